@@ -1,3 +1,29 @@
-"""cadforge: open generator of code-native multimodal CAD datasets on OpenCASCADE."""
+"""cadforge: open generator of code-native multimodal CAD datasets on OpenCASCADE.
+
+The modeling API is ``Part`` and ``Parameters``::
+
+    from cadforge import Part, Parameters
+
+They are imported lazily (on first use), so ``import cadforge`` stays cheap for tools that do
+not touch the kernel.
+"""
 
 __version__ = "0.1.0"
+
+_LAZY = {
+    "Part": ("cadforge.part", "Part"),
+    "Parameters": ("cadforge.parameters", "Parameters"),
+}
+
+__all__ = ["Part", "Parameters", "__version__"]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'cadforge' has no attribute {name!r}")
