@@ -243,5 +243,5 @@ def shell(target, faces, thickness):
     """Hollow the target inward to a wall ``thickness``, opening the selected faces."""
     if thickness <= 0:
         raise BuildError("shell: thickness must be positive")
-    return require_solid(target, "shell").shell(faces, -thickness, kind="intersection")
+    return require_solid(target, "shell").hollow(faces, -thickness, kind="intersection")
 
