@@ -18,6 +18,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from OCP.Bnd import Bnd_Box
+from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepGProp import BRepGProp
 from OCP.GProp import GProp_GProps
 
@@ -33,12 +35,14 @@ def geometry_fingerprint(shape) -> dict[str, np.ndarray]:
     vol, area = GProp_GProps(), GProp_GProps()
     BRepGProp.VolumeProperties_s(shape.wrapped, vol)
     BRepGProp.SurfaceProperties_s(shape.wrapped, area)
-    bb = shape.BoundingBox()
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape.wrapped, box, False)  # fast and deterministic; exact enough to see change
+    bb = dict(zip(("xmin", "ymin", "zmin", "xmax", "ymax", "zmax"), box.Get()))
     com = vol.CentreOfMass()
     mat = vol.MatrixOfInertia()
     inertia = np.array([[mat.Value(i, j) for j in (1, 2, 3)] for i in (1, 2, 3)])
     return {"volume": np.array([vol.Mass()]), "area": np.array([area.Mass()]),
-            "bbox": np.array([bb.xmin, bb.ymin, bb.zmin, bb.xmax, bb.ymax, bb.zmax]),
+            "bbox": np.array([bb["xmin"], bb["ymin"], bb["zmin"], bb["xmax"], bb["ymax"], bb["zmax"]]),
             "centre": np.array([com.X(), com.Y(), com.Z()]), "inertia": inertia.ravel()}
 
 

@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 
 import cadquery as cq
+from OCP.Bnd import Bnd_Box
+from OCP.BRepBndLib import BRepBndLib
 
 from .errors import BuildError
 
@@ -77,8 +79,10 @@ def rotate_2d(point: tuple[float, float], angle_deg: float) -> tuple[float, floa
 
 
 def size_of(shape: cq.Shape) -> float:
-    """Diagonal of the shape's bounding box (a scale for tool lengths)."""
-    return max(shape.BoundingBox().DiagonalLength, 1e-6)
+    """Diagonal of the shape's (fast, slightly loose) bounding box: a scale for tool lengths."""
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape.wrapped, box, False)
+    return max(math.sqrt(box.SquareExtent()), 1e-6)
 
 
 def single_solid(shape: cq.Shape) -> cq.Shape:

@@ -421,7 +421,8 @@ def operation(token: str, *, returns: str, labels: tuple[str, ...], role: str, a
 
 def ensure_registered() -> None:
     """Import the operation modules so that every operation is registered."""
-    from . import operations_feature, operations_primitive, operations_sketch, operations_solid  # noqa: F401
+    from . import operations_primitive, operations_sketch, operations_solid  # noqa: F401
+    from . import operations_feature  # noqa: F401  (registered last: the vocabulary order)
 
 
 def feature_labels() -> list[str]:

@@ -108,7 +108,8 @@ class Part:
         self.params = params if params is not None else Parameters()
         self.nodes: list[Feature] = []
         self._counters: dict[str, int] = {}
-        self._cache: tuple[tuple, dict] | None = None
+        self._node_cache: dict[str, tuple[tuple, Any]] = {}
+        self._reads_cache: dict[tuple, list[str]] = {}
         self.last_validation: dict[str, Any] = {}
 
     # recording --------------------------------------------------------------------------------
@@ -158,7 +159,6 @@ class Part:
             raise OperationError(f"{where}: role {role!r} is not one of {', '.join(ROLES)}")
         self._check_id(node_id)
         self.nodes.append(Feature(node_id, spec.token, label, role, args, deps, selectors))
-        self._cache = None
         return Handle(self, len(self.nodes) - 1, spec.returns)
 
     def _check_id(self, node_id: str) -> None:
@@ -176,6 +176,7 @@ class Part:
             return
         self._check_id(new_id)
         self.nodes[index].id = new_id
+        self._node_cache.clear()
         for node in self.nodes[index + 1:]:
             node.deps = [new_id if d == old else d for d in node.deps]
             for ref in list(_walk_refs(list(node.args.values()))) + node.selectors:
@@ -199,14 +200,22 @@ class Part:
 
     # kernel -----------------------------------------------------------------------------------
     def build_features(self) -> dict[str, Any]:
-        """Replay the history; returns every feature's value by id (solids, sketches, planes, paths)."""
-        key = tuple(sorted(self.params.values().items()))
-        if self._cache is not None and self._cache[0] == key:
-            return self._cache[1]
+        """Replay the history; returns every feature's value by id (solids, sketches, planes, paths).
+
+        Replay is incremental: a feature is rebuilt only when a parameter it reads, or a feature it
+        depends on, changed since the last build (so a parameter edit re-runs only its downstream).
+        """
         ctx = _BuildContext(self)
+        stamps: dict[str, tuple] = {}
         for node in self.nodes:
             spec = node.spec
             ctx.current = f"{node.id} ({node.op})"
+            stamp = (tuple(self.params.value(n) for n in self._reads(node)), tuple(stamps[d] for d in node.deps))
+            stamps[node.id] = stamp
+            cached = self._node_cache.get(node.id)
+            if cached is not None and cached[0] == stamp:
+                ctx.values[node.id] = cached[1]
+                continue
             resolved = {a.name: a.kind.resolve(node.args[a.name], ctx) for a in spec.args}
             try:
                 value = spec.kernel(**resolved)
@@ -219,8 +228,32 @@ class Part:
             if spec.returns == "solid" and (value is None or value.isNull() or not value.Solids()):
                 raise BuildError(f"{ctx.current}: produced no solid")
             ctx.values[node.id] = value
-        self._cache = (key, ctx.values)
+            self._node_cache[node.id] = (stamp, value)
         return ctx.values
+
+    def clear_cache(self) -> None:
+        """Forget built feature values (the next build replays everything)."""
+        self._node_cache.clear()
+
+    def _reads(self, node: Feature) -> list[str]:
+        """Names of the parameters a feature's arguments read (cached per feature)."""
+        key = (node.id, id(node.args))
+        if key not in self._reads_cache:
+            names: list[str] = []
+
+            def walk(data):
+                if isinstance(data, list):
+                    for item in data:
+                        walk(item)
+                elif isinstance(data, dict):
+                    if "param" in data:
+                        names.append(data["param"])
+                    elif "expr" in data:
+                        names.extend(parse_expression(data["expr"]).names())
+
+            walk(list(node.args.values()))
+            self._reads_cache[key] = sorted(set(names))
+        return self._reads_cache[key]
 
     def build(self):
         """Build the part and return its solid (a cadquery ``Shape``)."""

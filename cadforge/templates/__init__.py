@@ -117,3 +117,13 @@ def all_templates() -> list[Template]:
 def generate(name: str, seed: int) -> Part:
     """Build family ``name`` for ``seed``."""
     return get_template(name).generate(seed)
+
+
+def template_operations(t: Template, seeds: Sequence[int] = range(8)) -> list[str]:
+    """Operation tokens a family uses over a few seeds (in first-use order)."""
+    ops: list[str] = []
+    for seed in seeds:
+        for node in t.generate(seed).nodes:
+            if node.op not in ops:
+                ops.append(node.op)
+    return ops

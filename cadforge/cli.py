@@ -1,0 +1,188 @@
+"""The ``cadforge`` command line."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+                  help="cadforge: generate, convert and check code-native CAD datasets.")
+
+USAGE_ERROR = 2
+
+
+def fail(message: str, code: int = USAGE_ERROR) -> None:
+    """Print an error to stderr and exit (2: bad input)."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        fail(f"{path}: no such file")
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        fail(f"{path}: cannot read ({exc})")
+    raise AssertionError  # unreachable
+
+
+def load_part_file(path: Path):
+    """Load a feature tree (.json), training IR (.txt/.ir) or program (.py) into a Part.
+
+    Exits with code 2 and a message naming the line or field on bad input.
+    """
+    from .errors import CadforgeError
+    from .feature_tree import loads_tree, tree_to_part
+    from .program import load_program
+    from .training_ir import ir_to_tree
+
+    text = _read(path)
+    try:
+        if path.suffix == ".py":
+            return load_program(text, filename=str(path))
+        if path.suffix in (".txt", ".ir"):
+            return tree_to_part(ir_to_tree(text))
+        return tree_to_part(loads_tree(text))
+    except CadforgeError as exc:
+        fail(f"{path}: {exc}")
+    except Exception as exc:  # a program that raises something of its own
+        fail(f"{path}: {type(exc).__name__}: {exc}")
+
+
+TreeArg = Annotated[Path, typer.Argument(help="feature tree JSON (also accepts a program .py or an IR .txt)")]
+
+
+@app.command("to-program")
+def to_program(tree: TreeArg) -> None:
+    """Print the canonical program of a feature tree."""
+    sys.stdout.write(load_part_file(tree).to_program())
+
+
+@app.command("ir")
+def ir(tree: TreeArg) -> None:
+    """Print the training IR of a feature tree."""
+    sys.stdout.write(load_part_file(tree).to_ir())
+
+
+@app.command("tree")
+def tree_cmd(source: Annotated[Path, typer.Argument(help="a program .py, an IR .txt or a tree .json")]) -> None:
+    """Print the feature tree (JSON) of a program, training IR or tree."""
+    from .feature_tree import dumps_tree
+
+    sys.stdout.write(dumps_tree(load_part_file(source).to_tree()))
+
+
+@app.command("replay")
+def replay(tree: TreeArg,
+           out: Annotated[Path, typer.Option("--out", help="folder for model.step and point_cloud.npz")],
+           points: Annotated[int, typer.Option(help="point count", min=1)] = 2048,
+           seed: Annotated[int, typer.Option(help="point sampling seed")] = 0) -> None:
+    """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz."""
+    from .errors import CadforgeError
+
+    part = load_part_file(tree)
+    if out.exists() and not out.is_dir():
+        fail(f"--out {out} exists and is not a folder")
+    try:
+        if not part.validate():
+            fail(f"{tree}: the part does not build a valid solid: {part.last_validation.get('message')}")
+        out.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".replay-", dir=out))
+        try:
+            part.export_step(staging / "model.step")
+            part.export_pointcloud(staging / "point_cloud.npz", point_count=points, seed=seed)
+            for name in ("model.step", "point_cloud.npz"):
+                os.replace(staging / name, out / name)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    except CadforgeError as exc:
+        fail(f"{tree}: {exc}", code=1)
+    report = part.last_validation
+    typer.echo(json.dumps({"out": str(out), "volume": report["volume"], "area": report["area"],
+                           "faces": len(part.build().Faces()), "signature": part.signature()}))
+
+
+@app.command("ops")
+def ops(as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
+    """List the operation vocabulary with arguments and defaults."""
+    from .operations import OPERATIONS, ensure_registered
+
+    ensure_registered()
+    specs = [spec.describe() for spec in OPERATIONS.values()]
+    if as_json:
+        typer.echo(json.dumps(specs, indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{len(specs)} operations")
+    for col in ("token", "method", "returns", "arguments (default)", "labels"):
+        table.add_column(col)
+    for s in specs:
+        args = ", ".join(a["name"] + ("" if a["required"] else f"={a['default']!r}") for a in s["args"])
+        table.add_row(s["token"], s["method"], s["returns"], args, ", ".join(s["labels"]))
+    Console(width=200).print(table)
+
+
+@app.command("templates")
+def templates(as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
+    """List the template families (name, level, category, operations used)."""
+    from .templates import all_templates, template_operations
+
+    rows = [{"name": t.name, "level": t.level, "category": t.category, "description": t.description,
+             "operations": template_operations(t)} for t in all_templates()]
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{len(rows)} template families")
+    for col in ("name", "level", "category", "operations"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(r["name"], f"L{r['level']}", r["category"], " ".join(r["operations"]))
+    Console(width=200).print(table)
+
+
+@app.command("sample")
+def sample(name: Annotated[str, typer.Argument(help="template family")],
+           seed: Annotated[int, typer.Option(help="sample seed")] = 0,
+           out: Annotated[Optional[Path], typer.Option("--out", help="write program.py, feature_tree.json, "
+                                                       "training_ir.txt here (else print the program)")] = None) -> None:
+    """Instantiate a template family for a seed."""
+    from .errors import CadforgeError
+    from .feature_tree import dumps_tree
+    from .templates import get_template
+
+    try:
+        part = get_template(name).generate(seed)
+    except CadforgeError as exc:
+        fail(str(exc))
+    if out is None:
+        sys.stdout.write(part.to_program())
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"program.py": part.to_program(), "feature_tree.json": dumps_tree(part.to_tree()),
+             "training_ir.txt": part.to_ir()}
+    for fname, text in files.items():
+        tmp = out / f".{fname}.tmp"
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, out / fname)
+    typer.echo(json.dumps({"out": str(out), "files": sorted(files), "signature": part.signature()}))
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,24 @@
+"""Shared test helpers."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+STARTER_SEEDS = range(int(os.environ.get("CADFORGE_TEST_SEEDS", "20")))
+
+
+@pytest.fixture
+def cli():
+    """Run the cadforge CLI in a subprocess; returns CompletedProcess."""
+    import subprocess
+
+    def run(*args, cwd=None):
+        return subprocess.run([sys.executable, "-m", "cadforge.cli", *map(str, args)], capture_output=True,
+                              text=True, cwd=cwd, timeout=300)
+
+    return run
