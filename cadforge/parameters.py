@@ -177,7 +177,12 @@ class Parameters:
             raise ParameterError(f"parameter {name!r}: value must be a finite number, got {value!r}")
         _check_range(name, value, param.min, param.max)
         self._params[name] = replace(param, value=value)
-        self._refresh_derived()
+        try:
+            self._refresh_derived()
+        except ParameterError:
+            self._params[name] = param  # leave the set unchanged when a derived bound is violated
+            self._refresh_derived()
+            raise
 
     def _refresh_derived(self) -> None:
         for param in list(self._params.values()):
