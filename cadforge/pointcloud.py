@@ -338,6 +338,21 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0) -> PointCloud:
     )
 
 
+def _write_npz_deterministic(fh, arrays: dict) -> None:
+    """Like ``np.savez_compressed`` but with fixed zip timestamps, so equal arrays give equal bytes."""
+    import io
+    import zipfile
+
+    with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for key, arr in arrays.items():
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, buf.getvalue())
+
+
 def write_pointcloud_npz(
     path, cloud: PointCloud, normals: bool = True, face_ids: bool = True
 ) -> None:
@@ -362,7 +377,9 @@ def write_pointcloud_npz(
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
+            _write_npz_deterministic(fh, arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:
