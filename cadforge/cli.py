@@ -180,6 +180,71 @@ def sample(name: Annotated[str, typer.Argument(help="template family")],
     typer.echo(json.dumps({"out": str(out), "files": sorted(files), "signature": part.signature()}))
 
 
+def _parse_percentages(text: str, count: int, what: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        fail(f"{what} must be {count} comma-separated numbers, got {text!r}")
+    if len(values) != count:
+        fail(f"{what} must be {count} comma-separated numbers, got {len(values)}")
+    return values
+
+
+@app.command("generate")
+def generate(out: Annotated[Path, typer.Option("--out", help="release folder (created; resumed if it holds this release)")],
+             samples: Annotated[int, typer.Option("--samples", help="number of accepted samples")],
+             seed: Annotated[int, typer.Option(help="release seed")] = 0,
+             workers: Annotated[int, typer.Option(help="worker processes")] = max(1, (os.cpu_count() or 1)),
+             quotas: Annotated[str, typer.Option(help="L1,L2,L3,L4 percentages (sum 100)")] = "3,17,55,25",
+             splits: Annotated[str, typer.Option(help="train,val,test percentages (sum 100)")] = "80,10,10",
+             template: Annotated[Optional[list[str]], typer.Option("--template", help="only these families (repeat)")] = None,
+             template_disjoint: Annotated[bool, typer.Option(help="keep each family in one split")] = False,
+             name: Annotated[str, typer.Option(help="release name")] = "cadforge-release",
+             progress: Annotated[bool, typer.Option(help="show a live progress bar")] = True) -> None:
+    """Generate a complete, verified release on this machine (resumable: re-run the same command)."""
+    from pydantic import ValidationError
+
+    from .release.embedded import ReleaseFolderError, generate_release
+    from .release.spec import ReleaseSpec
+    from .release.state import SpecMismatch
+
+    if samples < 1:
+        fail(f"--samples must be at least 1, got {samples}")
+    if workers < 1:
+        fail(f"--workers must be at least 1, got {workers}")
+    try:
+        spec = ReleaseSpec(name=name, samples=samples, seed=seed, quotas=_parse_percentages(quotas, 4, "--quotas"),
+                           splits=_parse_percentages(splits, 3, "--splits"), templates=template or None,
+                           template_disjoint_splits=template_disjoint)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        field = ".".join(str(p) for p in first["loc"]) or "spec"
+        fail(f"invalid release spec: {field}: {first['msg']}")
+    try:
+        summary = generate_release(out, spec, workers=workers, progress=progress)
+    except (ReleaseFolderError, SpecMismatch) as exc:
+        fail(str(exc))
+    from dataclasses import asdict
+
+    typer.echo(json.dumps(asdict(summary), indent=2))
+    if not summary.complete:
+        typer.echo(f"error: release incomplete: {len(summary.exhausted)} slot(s) exhausted their attempts", err=True)
+        raise typer.Exit(1)
+
+
+@app.command("verify")
+def verify(release: Annotated[Path, typer.Argument(help="release folder")]) -> None:
+    """Re-read a release and check hashes, completeness, schemas, splits and duplicates (exit 0 if clean)."""
+    from .release.verify import verify_release
+
+    if not (release / "dataset_manifest.json").is_file():
+        fail(f"{release}: no dataset_manifest.json (not a packaged release)")
+    report = verify_release(release)
+    typer.echo(json.dumps(report, indent=2))
+    if not report["ok"]:
+        raise typer.Exit(1)
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

@@ -1,0 +1,1 @@
+"""Release generation: spec, planning, the per-sample pipeline, commit, packaging and verification."""

@@ -1,0 +1,68 @@
+"""Running candidates in sandboxed children, and committing their folders atomically."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+from pathlib import Path
+from typing import Any
+
+from ..sandbox import Limits, run_isolated
+from .layout import STAGING_DIR, sample_id, sample_relpath
+from .sample import fsync_tree, produce_sample
+from .spec import ReleaseSpec
+
+_SANDBOX_REASONS = {"timeout": "timeout", "crash": "crash", "oom": "oom", "error": "exec_error"}
+
+
+def limits_for(spec: ReleaseSpec) -> Limits:
+    """Sandbox limits of a release's candidates."""
+    return Limits(address_space_mb=spec.memory_mb, cpu_seconds=int(spec.timeout_s * 2) + 5,
+                  file_size_mb=512, open_files=256, wall_seconds=spec.timeout_s)
+
+
+def staging_path(root: Path, slot: int, attempt: int) -> Path:
+    return root / STAGING_DIR / f"{sample_id(slot)}.a{attempt}"
+
+
+def execute_candidate(candidate: dict, spec_json: str, root: str, producer=produce_sample) -> dict[str, Any]:
+    """Run one candidate in a forked, resource-limited child; never raises for a candidate's failure.
+
+    Returns the producer's summary plus ``wall_s``, ``worker`` and ``staging``; a failed attempt's
+    staging folder is removed.
+    """
+    spec = ReleaseSpec.model_validate_json(spec_json)
+    staging = staging_path(Path(root), candidate["slot"], candidate["attempt"])
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.parent.mkdir(parents=True, exist_ok=True)
+    outcome = run_isolated(producer, candidate, spec_json, str(staging), limits=limits_for(spec))
+    if outcome.status == "ok" and isinstance(outcome.value, dict):
+        result = dict(outcome.value)
+    else:
+        reason = _SANDBOX_REASONS.get(outcome.status, "crash")
+        detail = f"{outcome.error_type}: {outcome.message}" if outcome.error_type else outcome.message
+        result = {"status": "failed", "reason": reason, "message": detail[:2000]}
+    if result.get("status") != "ok":
+        shutil.rmtree(staging, ignore_errors=True)
+    result.update(wall_s=outcome.wall_s, worker=f"{socket.gethostname()}:{os.getpid()}", staging=str(staging))
+    return result
+
+
+def commit_sample(root: Path, staging: Path, slot: int) -> Path:
+    """Move a finished staging folder into place: fsync its files, rename, fsync the shard folder.
+
+    A sample folder therefore appears complete or not at all.
+    """
+    final = root / sample_relpath(slot)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    fsync_tree(staging)
+    if final.exists():  # left by an earlier run that died before recording it and was not adopted
+        shutil.rmtree(final)
+    os.rename(staging, final)
+    fd = os.open(final.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    return final

@@ -1,0 +1,30 @@
+"""Release folder layout, shared with the real dataset so its tools read ours."""
+
+from __future__ import annotations
+
+from ..views import VIEW_NAMES
+
+SAMPLE_PREFIX = "cf"
+STAGING_DIR = ".staging"
+STATE_FILE = ".cadforge/state.sqlite"
+
+SAMPLE_FILES = (
+    "program.py", "feature_tree.json", "training_ir.txt", "model.step", "point_cloud.npz", "brep.json",
+    "text/descriptions.json", "text/llm_descriptions.jsonl",
+    *(f"images/canonical/{name}" for name in VIEW_NAMES),
+)
+"""Every file of a complete sample besides ``metadata.json`` (which lists their hashes)."""
+
+CONTENT_HASH_FILES = {"program": "program.py", "tree": "feature_tree.json", "ir": "training_ir.txt",
+                      "step": "model.step", "pointcloud": "point_cloud.npz"}
+"""Per-sample hashes that the dataset manifest carries (metadata.json holds timings, so not it)."""
+
+
+def sample_id(index: int) -> str:
+    """``cf_0000012`` for slot 12."""
+    return f"{SAMPLE_PREFIX}_{index:07d}"
+
+
+def sample_relpath(index: int) -> str:
+    """``shard_0000/cf_0000012``: shards of 1,000 samples, as in the real dataset."""
+    return f"shard_{index // 1000:04d}/{sample_id(index)}"

@@ -1,0 +1,240 @@
+"""The per-sample pipeline: execute -> validate -> export, into a staging folder.
+
+:func:`produce_sample` runs inside a sandboxed child (see :mod:`cadforge.release.execution`).
+It writes every file of the sample into ``staging`` and returns a summary; failures return
+``{"status": "failed", "reason": <FAILURE_REASONS>, "message": ...}``. Crashes, timeouts and
+memory exhaustion are classified by the parent from the sandbox outcome.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+from .layout import SAMPLE_FILES, sample_id, sample_relpath
+
+FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "export_error", "timeout",
+                   "crash", "oom", "duplicate_signature")
+"""The fixed taxonomy of failed attempts."""
+
+STEP_VOLUME_TOLERANCE = 1e-6
+
+
+class SampleFailure(Exception):
+    def __init__(self, reason: str, message: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def sha256_text(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+
+
+def library_versions() -> dict[str, str]:
+    import cadquery
+    import numpy
+    import OCP
+
+    from .. import __version__
+
+    return {"cadforge": __version__, "cadquery": cadquery.__version__,
+            "ocp": getattr(OCP, "__version__", "unknown"), "numpy": numpy.__version__,
+            "python": platform.python_version()}
+
+
+def construction_counts(tree: dict) -> dict[str, int]:
+    """Features (non-construction nodes), tree nodes, history depth, dependency edges, parameters."""
+    depth: dict[str, int] = {}
+    for node in tree["features"]:
+        depth[node["id"]] = 1 + max((depth[d] for d in node["deps"]), default=0)
+    return {"features": sum(n["role"] != "construction" for n in tree["features"]),
+            "tree_nodes": len(tree["features"]), "depth": max(depth.values(), default=0),
+            "dependency_edges": sum(len(n["deps"]) for n in tree["features"]),
+            "parameters": len(tree["parameters"])}
+
+
+def solid_signature(measures: dict) -> str:
+    """Hash of a solid's quantized mass properties and topology (exact-duplicate detection)."""
+    from ..signature import quantize
+
+    key = [quantize(measures["volume"]), quantize(measures["area"]), measures["faces"], measures["edges"],
+           measures["vertices"], [quantize(v) for v in measures["bbox_size"]]]
+    return hashlib.sha256(json.dumps(key).encode()).hexdigest()
+
+
+def produce_sample(candidate: dict, spec_json: str, staging: str) -> dict[str, Any]:
+    """Run one candidate through the pipeline, writing its files into ``staging``."""
+    try:
+        return _produce(candidate, spec_json, Path(staging))
+    except SampleFailure as exc:
+        return {"status": "failed", "reason": exc.reason, "message": str(exc)[:2000]}
+
+
+def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
+    from ..errors import CadforgeError
+    from ..feature_tree import dumps_tree
+    from ..signature import construction_signature
+    from ..step_io import read_step, write_step
+    from ..templates import get_template
+    from ..training_ir import tokenize_ir
+    from ..validation import check_solid, mass_properties
+    from .spec import ReleaseSpec
+
+    spec = ReleaseSpec.model_validate_json(spec_json)
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[stage] = round(now - clock, 6)
+        clock = now
+
+    try:
+        family = get_template(c["template"])
+        part = family.generate(c["seed"])
+        tree = part.to_tree()
+        program, ir = part.to_program(), part.to_ir()
+    except Exception as exc:
+        raise SampleFailure("exec_error", f"{type(exc).__name__}: {exc}") from None
+    lap("exec")
+    try:
+        shape = part.build()
+    except CadforgeError as exc:
+        raise SampleFailure("build_error", str(exc)) from None
+    lap("build")
+    report = check_solid(shape)
+    if not report["ok"]:
+        raise SampleFailure("invalid_solid", report["message"])
+    lap("validate")
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        step_path = write_step(shape, out / "model.step", product=family.name)
+        reread = read_step(step_path)
+        recheck = check_solid(reread)
+        rel = abs(recheck["volume"] - report["volume"]) / report["volume"]
+        faces, reread_faces = len(shape.Faces()), len(reread.Faces())
+        if not recheck["ok"] or rel > STEP_VOLUME_TOLERANCE or faces != reread_faces:
+            raise SampleFailure("step_error", f"STEP reload differs: valid={recheck['ok']} volume rel diff {rel:.3g} "
+                                              f"faces {faces} -> {reread_faces}")
+    except SampleFailure:
+        raise
+    except Exception as exc:
+        raise SampleFailure("step_error", f"{type(exc).__name__}: {exc}") from None
+    lap("step")
+    try:
+        _exports(out, part, tree, program, ir, reread, spec, c, family, timings)
+    except SampleFailure:
+        raise
+    except Exception as exc:
+        raise SampleFailure("export_error", f"{type(exc).__name__}: {exc}") from None
+    clock = time.perf_counter()
+    bb = reread.BoundingBox()
+    size = [bb.xlen, bb.ylen, bb.zlen]
+    measures = {**mass_properties(reread), "faces": reread_faces, "edges": len(reread.Edges()),
+                "vertices": len(reread.Vertices()), "bbox_size": size}
+    counts = construction_counts(tree)
+    counts.update({"faces": measures["faces"], "edges": measures["edges"], "vertices": measures["vertices"],
+                   "program_lines": program.count("\n"), "ir_tokens": len(tokenize_ir(ir))})
+    op_counts: dict[str, int] = {}
+    for node in tree["features"]:
+        op_counts[node["op"]] = op_counts.get(node["op"], 0) + 1
+    index = c["slot"]
+    files = [{"path": rel_path, "sha256": sha256_file(out / rel_path), "bytes": (out / rel_path).stat().st_size}
+             for rel_path in SAMPLE_FILES]
+    hashes = {"program": sha256_text(program), "tree": sha256_text(dumps_tree(tree)), "ir": sha256_text(ir),
+              "step": files[3]["sha256"], "pointcloud": files[4]["sha256"],
+              "signature": construction_signature(tree), "solid": solid_signature(measures)}
+    smallest = min(v for v in size if v > 0)
+    metadata = {
+        "schema_version": "1.0",
+        "sample_id": sample_id(index), "index": index, "relpath": sample_relpath(index),
+        "release": {"name": spec.name, "seed": spec.seed},
+        "level": c["level"], "complexity_level": f"L{c['level']}",
+        "template": family.name, "template_family": family.name, "category": family.category,
+        "seed": c["seed"], "attempt": c["attempt"],
+        "parameters": {p["name"]: p["value"] for p in tree["parameters"]},
+        "operations": [n["op"] for n in tree["features"]], "op_counts": op_counts,
+        "num_features": counts["features"], "counts": counts,
+        "volume": measures["volume"], "area": measures["area"],
+        "bbox": {"min": [bb.xmin, bb.ymin, bb.zmin], "max": [bb.xmax, bb.ymax, bb.zmax], "size": size,
+                 "aspect_ratio": max(size) / smallest},
+        "validation": {"brep_valid": report["brep_valid"], "solids": report["solids"], "closed": report["closed"],
+                       "step_reload": {"valid": recheck["ok"], "volume_rel_diff": rel, "faces_equal": True}},
+        "hashes": hashes,
+        "timings": {**timings, "metadata": round(time.perf_counter() - clock, 6)},
+        "versions": library_versions(),
+        "files": files,
+    }
+    write_text(out / "metadata.json", json.dumps(metadata, indent=2) + "\n")
+    return {"status": "ok", "sample_id": metadata["sample_id"], "relpath": metadata["relpath"],
+            "level": c["level"], "template": family.name, "category": family.category, "hashes": hashes,
+            "timings": metadata["timings"]}
+
+
+def _exports(out: Path, part, tree: dict, program: str, ir: str, solid, spec, c: dict, family, timings) -> None:
+    from ..brep_records import brep_records
+    from ..feature_tree import dumps_tree
+    from ..pointcloud import sample_surface, write_pointcloud_npz
+    from ..views import render_views
+
+    clock = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[stage] = round(now - clock, 6)
+        clock = now
+
+    write_text(out / "program.py", program)
+    write_text(out / "feature_tree.json", dumps_tree(tree))
+    write_text(out / "training_ir.txt", ir)
+    lap("code")
+    # Sample the re-read STEP solid, so face_ids index the STEP file's faces in TopExp order.
+    cloud = sample_surface(solid, point_count=spec.point_count, seed=c["seed"])
+    write_pointcloud_npz(out / "point_cloud.npz", cloud)
+    lap("pointcloud")
+    render_views(solid, out / "images" / "canonical", size=spec.image_size)
+    lap("views")
+    write_text(out / "brep.json", json.dumps(brep_records(solid), indent=1) + "\n")
+    lap("brep")
+    from ..text_descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
+
+    facts = record_facts(tree, solid, level=c["level"], template=family.name)
+    write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c["seed"])])
+    lap("text")
+
+
+def fsync_tree(root: Path) -> None:
+    """fsync every file and folder under ``root`` (before it is renamed into place)."""
+    for folder, _dirs, names in os.walk(root):
+        for name in names:
+            fd = os.open(os.path.join(folder, name), os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)

@@ -1,0 +1,59 @@
+"""The release specification (validated with pydantic; unknown fields are refused)."""
+
+from __future__ import annotations
+
+import json
+from typing import Optional
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+MAX_SAMPLES = 10_000_000
+DEFAULT_QUOTAS = (3.0, 17.0, 55.0, 25.0)
+DEFAULT_SPLITS = (80.0, 10.0, 10.0)
+
+
+class ReleaseSpec(BaseModel):
+    """What a release contains. Equal specs (and library versions) give identical releases."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field("cadforge-release", pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
+    samples: int = Field(..., ge=1, le=MAX_SAMPLES)
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    quotas: tuple[float, float, float, float] = Field(DEFAULT_QUOTAS, description="L1-L4 percentages")
+    splits: tuple[float, float, float] = Field(DEFAULT_SPLITS, description="train/val/test percentages")
+    template_disjoint_splits: bool = False
+    templates: Optional[list[str]] = Field(None, description="only these template families")
+    point_count: int = Field(2048, ge=16, le=1_000_000)
+    image_size: int = Field(512, ge=64, le=4096)
+    max_attempts: int = Field(8, ge=1, le=100)
+    timeout_s: float = Field(120.0, gt=0, le=3600)
+    memory_mb: int = Field(4096, ge=1500, le=65536)
+
+    @field_validator("quotas", "splits")
+    @classmethod
+    def _percentages(cls, value):
+        if any(v < 0 for v in value):
+            raise ValueError("percentages must be non-negative")
+        if abs(sum(value) - 100.0) > 1e-6:
+            raise ValueError(f"percentages must sum to 100, got {sum(value):g}")
+        return tuple(float(v) for v in value)
+
+    @model_validator(mode="after")
+    def _templates_exist(self):
+        from ..templates import all_templates
+
+        known = {t.name: t for t in all_templates()}
+        if self.templates is not None:
+            unknown = [t for t in self.templates if t not in known]
+            if unknown:
+                raise ValueError(f"unknown template(s): {', '.join(unknown)}")
+        chosen = self.templates if self.templates is not None else list(known)
+        for level, share in enumerate(self.quotas, start=1):
+            if share > 0 and not any(known[t].level == level for t in chosen):
+                raise ValueError(f"level L{level} has a quota of {share:g}% but no template of that level is selected")
+        return self
+
+    def canonical_json(self) -> str:
+        """Stable JSON text of the spec (the release's identity)."""
+        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
