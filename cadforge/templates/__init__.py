@@ -97,7 +97,13 @@ class Sampler:
 
 
 def _load_families() -> None:
-    from . import families_basic, families_mechanical  # noqa: F401
+    """Import every ``families_*`` module of this package (each registers its families)."""
+    import importlib
+    import pkgutil
+
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("families_"):
+            importlib.import_module(f"{__name__}.{info.name}")
 
 
 def get_template(name: str) -> Template:
