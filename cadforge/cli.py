@@ -245,6 +245,16 @@ def verify(release: Annotated[Path, typer.Argument(help="release folder")]) -> N
         raise typer.Exit(1)
 
 
+@app.command("stats")
+def stats(release: Annotated[Path, typer.Argument(help="release folder")],
+          plot: Annotated[Optional[Path], typer.Option("--plot", help="write the four distribution figures here")] = None,
+          as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
+    """Print the release's statistic tables beside the real dataset's; store them in quality_report.json."""
+    from .release.stats import stats_command
+
+    raise typer.Exit(stats_command(release, plot, as_json))
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 
