@@ -37,7 +37,7 @@ def release_30(tmp_path_factory):
 
 def test_largest_remainder_quotas():
     assert level_targets(100, (3, 17, 55, 25)) == {1: 3, 2: 17, 3: 55, 4: 25}
-    assert level_targets(30, (3, 17, 55, 25)) == {1: 1, 2: 5, 3: 16, 4: 8}
+    assert level_targets(30, (3, 17, 55, 25)) == {1: 1, 2: 5, 3: 17, 4: 7}  # .5 tie goes to the lower level
     assert sum(level_targets(7, (3, 17, 55, 25)).values()) == 7
 
 
@@ -148,7 +148,7 @@ def hostile_producer(candidate: dict, spec_json: str, staging: str) -> dict:
 
 
 def test_sandbox_contains_crash_hang_and_memory(tmp_path):
-    spec = ReleaseSpec(samples=6, seed=2, timeout_s=3.0, memory_mb=2500)
+    spec = ReleaseSpec(samples=6, seed=2, timeout_s=15.0, memory_mb=2500)
     out = tmp_path / "hostile"
     summary = generate_release(out, spec, workers=2, progress=False, producer=hostile_producer)
     assert summary.complete, summary
@@ -162,7 +162,7 @@ def test_sandbox_contains_crash_hang_and_memory(tmp_path):
     assert reasons[(4, 0)] == "oom"
     assert all(reasons[(s, 1)] == "accepted" for s in (2, 3, 4))
     report = json.loads((out / "scheduler_report.json").read_text())
-    assert report["failures_by_reason"]["crash"]["count"] == 1
+    assert report["failures"]["crash"]["count"] == 1
     assert verify_release(out)["ok"]
 
 

@@ -1,0 +1,822 @@
+"""Packaging a finished release: manifest, reports, splits, schemas, vocabularies, Parquet, card.
+
+:func:`package_release` reads every accepted sample folder once (hashing each file against the
+``files`` list of its ``metadata.json``) and writes, at the release root::
+
+    dataset_manifest.json     spec, versions, template catalog, counts, every sample with its hashes
+    quality_report.json       completeness per modality, duplicates, coverage, warnings
+    scheduler_report.json     targets vs accepted, attempts, failures by reason, exhausted slots
+    splits/{train,val,test}.txt
+    schema/*.schema.json      JSON Schemas of every JSON file of the release
+    vocab/{op_tokens,feature_labels,ir_tokens}.txt
+    parquet/{train,val,test}.parquet
+    README.md                 the dataset card
+    croissant.json            Croissant 1.0 metadata
+
+Every file is written to a temporary name beside it and moved into place with ``os.replace``.
+The output is a pure function of the inputs (spec, sample rows, attempt rows, targets and the
+sample folders' bytes): no timestamps, no host names, sorted or slot-ordered everything, so
+packaging the same release twice gives byte-identical files. Beyond that, everything except
+``scheduler_report.json`` (a record of the run: wall times, workers, stage timings) is independent
+of timings, so a regeneration of the same spec packages to the same manifest, splits, Parquet,
+quality report, card and Croissant file (``metadata.json`` holds timings, so neither its hash
+nor its timings reach those files).
+
+Memory is bounded: Parquet rows are buffered per split and flushed in row groups of
+:data:`ROW_GROUP_SIZE`; only per-sample hashes (for duplicate counts) and small counters are kept
+for the whole release. Sample folders are read by a small thread pool, in slot order.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+import random
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+from .layout import CONTENT_HASH_FILES, SAMPLE_FILES
+from .planner import derive_seed
+from .spec import ReleaseSpec
+
+SPLITS = ("train", "val", "test")
+ROW_GROUP_SIZE = 256
+MANIFEST_HASHES = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
+DUPLICATE_HASHES = ("program", "tree", "ir", "signature", "solid")
+FAILED_EXPORT_REASONS = ("export_error", "step_error")
+MAX_EXAMPLES = 5
+DATA_LICENSE = "CC-BY-4.0"
+DATA_LICENSE_URL = "https://creativecommons.org/licenses/by/4.0/"
+RELEASE_SCHEMAS = ("feature_tree", "brep", "metadata", "dataset_manifest", "quality_report", "scheduler_report")
+"""Schemas copied into ``<release>/schema/`` (``<name>.schema.json``)."""
+
+MODALITIES: dict[str, tuple[str, ...]] = {
+    "code": ("program.py", "feature_tree.json", "training_ir.txt"),
+    "step": ("model.step",),
+    "pointcloud": ("point_cloud.npz",),
+    "images": tuple(p for p in SAMPLE_FILES if p.startswith("images/")),
+    "brep": ("brep.json",),
+    "text": ("text/descriptions.json", "text/llm_descriptions.jsonl"),
+    "metadata": ("metadata.json",),
+}
+"""The sample files by modality (every file of ``SAMPLE_FILES`` plus ``metadata.json``)."""
+
+MANIFEST_FILE = "dataset_manifest.json"
+QUALITY_FILE = "quality_report.json"
+SCHEDULER_FILE = "scheduler_report.json"
+CROISSANT_FILE = "croissant.json"
+README_FILE = "README.md"
+
+_CAPTION_KEYS = ("caption", "short_caption", "deterministic_caption", "summary")
+_DESCRIPTION_KEYS = ("description", "summary")
+
+
+# atomic, deterministic writing ------------------------------------------------------------------
+def _tmp_path(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
+
+
+@contextlib.contextmanager
+def atomic_open(path: Path, mode: str = "w") -> Iterator[Any]:
+    """Open a temporary file beside ``path``; on success fsync it and move it onto ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _tmp_path(path)
+    kwargs = {"encoding": "utf-8", "newline": "\n"} if "b" not in mode else {}
+    try:
+        with open(tmp, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_atomic(path: Path, data: str | bytes) -> None:
+    with atomic_open(path, "wb") as fh:
+        fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+
+
+def dump_json(obj: Any) -> str:
+    """The release's JSON text form: 2-space indent, UTF-8, trailing newline."""
+    return json.dumps(obj, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _share(part: int, whole: int) -> float:
+    return round(part / whole, 6) if whole else 0.0
+
+
+# splits ---------------------------------------------------------------------------------------
+def split_counts(n: int, percentages: Iterable[float]) -> list[int]:
+    """Samples per split by largest-remainder rounding (ties go to the earlier split)."""
+    exact = [n * p / 100.0 for p in percentages]
+    counts = [int(x) for x in exact]
+    order = sorted(range(len(exact)), key=lambda i: (-(exact[i] - counts[i]), i))
+    for i in order[: n - sum(counts)]:
+        counts[i] += 1
+    return counts
+
+
+def assign_splits(spec: ReleaseSpec, samples: list[dict]) -> dict[str, list[str]]:
+    """``{split: sorted relpaths}`` for the sample rows (needs ``relpath`` and ``template``).
+
+    Without ``template_disjoint_splits`` the relpaths (slot order) are shuffled with a seed derived
+    from ``spec.seed`` and cut into train/val/test at the largest-remainder counts of
+    ``spec.splits``: the sizes are exact.
+
+    With ``template_disjoint_splits`` whole template families go to one split. The families
+    (sorted by name) are shuffled with a seed derived from ``spec.seed``; in that order each
+    family goes to the split whose remaining quota (target count minus samples already given to
+    it) is largest, ties to the earlier split. A split with a 0% share never receives a family,
+    and a split ends at most one family's sample count above its target, so the ratios are met up
+    to the granularity of the families (few families or one dominant family give coarse splits;
+    the achieved counts are in the manifest and deviations are warned about in the quality report).
+    """
+    rows = sorted(samples, key=lambda r: r["slot"])
+    targets = split_counts(len(rows), spec.splits)
+    out: dict[str, list[str]] = {name: [] for name in SPLITS}
+    if not spec.template_disjoint_splits:
+        relpaths = [r["relpath"] for r in rows]
+        random.Random(derive_seed(spec.seed, "splits")).shuffle(relpaths)
+        start = 0
+        for name, count in zip(SPLITS, targets):
+            out[name] = sorted(relpaths[start:start + count])
+            start += count
+        return out
+    families: dict[str, list[str]] = {}
+    for r in rows:
+        families.setdefault(r["template"], []).append(r["relpath"])
+    order = sorted(families)
+    random.Random(derive_seed(spec.seed, "split-families")).shuffle(order)
+    assigned = [0, 0, 0]
+    for family in order:
+        i = max(range(3), key=lambda k: (targets[k] - assigned[k], -k))
+        assigned[i] += len(families[family])
+        out[SPLITS[i]].extend(families[family])
+    return {name: sorted(paths) for name, paths in out.items()}
+
+
+# per-sample scan --------------------------------------------------------------------------------
+def _load_json(path: Path) -> Any:
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def _first_text(doc: dict, keys: tuple[str, ...]) -> str | None:
+    for key in keys:
+        value = doc.get(key)
+        if isinstance(value, str) and value:
+            return value
+    return None
+
+
+def scan_sample(root: Path, row: dict) -> dict[str, Any]:
+    """Read one sample folder: per-modality completeness, problems, coverage sets and its Parquet row."""
+    folder = root / row["relpath"]
+    status: dict[str, str] = {}
+    problems: list[str] = []
+    sid = row["sample_id"]
+    meta: dict | None = None
+    try:
+        meta = _load_json(folder / "metadata.json")
+        if not isinstance(meta, dict):
+            raise ValueError("not an object")
+    except FileNotFoundError:
+        status["metadata"] = "missing"
+        problems.append(f"{sid}: metadata.json missing")
+        meta = None
+    except (OSError, ValueError) as exc:
+        status["metadata"] = "invalid"
+        problems.append(f"{sid}: metadata.json unreadable: {exc}")
+        meta = None
+    listed: dict[str, str] = {}
+    if meta is not None:
+        listed = {f.get("path"): f.get("sha256") for f in meta.get("files", []) if isinstance(f, dict)}
+        mismatch = []
+        if meta.get("sample_id") != sid or meta.get("relpath") != row["relpath"]:
+            mismatch.append("sample_id/relpath")
+        mhashes = meta.get("hashes") or {}
+        mismatch += [k for k in MANIFEST_HASHES if mhashes.get(k) != row["hashes"].get(k)]
+        unlisted = [p for p in SAMPLE_FILES if p not in listed]
+        if mismatch:
+            status["metadata"] = "hash_mismatch"
+            problems.append(f"{sid}: metadata.json disagrees with the state on {', '.join(mismatch)}")
+        elif unlisted:
+            status["metadata"] = "missing"
+            problems.append(f"{sid}: metadata.json does not list {', '.join(unlisted[:3])}")
+        else:
+            status["metadata"] = "ok"
+    file_sha: dict[str, str] = {}
+    for modality, paths in MODALITIES.items():
+        if modality == "metadata":
+            continue
+        state = "ok"
+        for rel in paths:
+            path = folder / rel
+            if not path.is_file():
+                state = "missing"
+                problems.append(f"{sid}: {rel} missing")
+                break
+            digest = _sha256(path)
+            file_sha[rel] = digest
+            if rel not in listed or listed[rel] != digest:
+                state = "hash_mismatch"
+                problems.append(f"{sid}: {rel} sha256 differs from metadata.json")
+                break
+        status[modality] = state
+    for key, rel in CONTENT_HASH_FILES.items():
+        if rel in file_sha and row["hashes"].get(key) != file_sha[rel]:
+            if status.get(_modality_of(rel)) == "ok":
+                status[_modality_of(rel)] = "hash_mismatch"
+            problems.append(f"{sid}: {rel} sha256 differs from the recorded {key} hash")
+
+    labels: list[str] = []
+    tree_text = _read_text(folder / "feature_tree.json")
+    if tree_text is not None:
+        with contextlib.suppress(ValueError, TypeError, KeyError):
+            labels = sorted({n["label"] for n in json.loads(tree_text)["features"]})
+    texts: dict = {}
+    with contextlib.suppress(OSError, ValueError):
+        texts = _load_json(folder / "text" / "descriptions.json")
+        texts = texts if isinstance(texts, dict) else {}
+    llm: dict = {}
+    llm_text = _read_text(folder / "text" / "llm_descriptions.jsonl")
+    if llm_text:
+        with contextlib.suppress(ValueError):
+            first = json.loads(llm_text.splitlines()[0])
+            llm = first if isinstance(first, dict) else {}
+    m = meta or {}
+    counts = m.get("counts") or {}
+    bbox = (m.get("bbox") or {}).get("size") or [None, None, None]
+    operations = m.get("operations") or []
+    steps = texts.get("construction_steps")
+    record = {
+        "sample_id": sid, "relpath": row["relpath"], "slot": row["slot"], "level": row["level"],
+        "template": row["template"], "category": row["category"], "seed": row.get("seed"),
+        "attempt": row.get("attempt"),
+        "num_features": m.get("num_features"), "num_operations": len(operations) if meta else None,
+        "operations": " ".join(operations) if meta else None,
+        "op_counts": json.dumps(m.get("op_counts") or {}, sort_keys=True) if meta else None,
+        "tree_nodes": counts.get("tree_nodes"), "history_depth": counts.get("depth"),
+        "dependency_edges": counts.get("dependency_edges"), "num_parameters": counts.get("parameters"),
+        "faces": counts.get("faces"), "edges": counts.get("edges"), "vertices": counts.get("vertices"),
+        "volume": m.get("volume"), "area": m.get("area"),
+        "bbox_x": bbox[0], "bbox_y": bbox[1], "bbox_z": bbox[2],
+        "aspect_ratio": (m.get("bbox") or {}).get("aspect_ratio"),
+        "program_lines": counts.get("program_lines"), "ir_tokens": counts.get("ir_tokens"),
+        "program": _read_text(folder / "program.py"), "feature_tree": tree_text,
+        "training_ir": _read_text(folder / "training_ir.txt"),
+        "caption": _first_text(texts, _CAPTION_KEYS), "description": _first_text(texts, _DESCRIPTION_KEYS),
+        "construction_steps": json.dumps(steps, ensure_ascii=False) if isinstance(steps, list) else None,
+        "llm_caption": llm.get("caption") if isinstance(llm.get("caption"), str) else None,
+        "llm_description": llm.get("description") if isinstance(llm.get("description"), str) else None,
+        "llm_source": llm.get("source") if isinstance(llm.get("source"), str) else None,
+        "signature": row["hashes"].get("signature"), "solid_hash": row["hashes"].get("solid"),
+    }
+    return {"status": status, "problems": problems, "operations": sorted(set(operations)), "labels": labels,
+            "versions": m.get("versions"), "record": record}
+
+
+def _modality_of(rel: str) -> str:
+    return next(k for k, paths in MODALITIES.items() if rel in paths)
+
+
+def _read_text(path: Path) -> str | None:
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            return fh.read()
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _ordered_map(fn, items: list, workers: int, chunk: int = 64) -> Iterator:
+    """``map(fn, items)`` in order, on a thread pool, with at most ``chunk * 2`` results pending."""
+    if workers <= 1:
+        yield from map(fn, items)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        pending = None
+        for start in range(0, len(items), chunk):
+            batch = [pool.submit(fn, item) for item in items[start:start + chunk]]
+            if pending is not None:
+                for fut in pending:
+                    yield fut.result()
+            pending = batch
+        for fut in pending or []:
+            yield fut.result()
+
+
+# parquet --------------------------------------------------------------------------------------
+def parquet_schema():
+    import pyarrow as pa
+
+    i32, i64, f64, s = pa.int32(), pa.int64(), pa.float64(), pa.string()
+    return pa.schema([
+        ("sample_id", s), ("relpath", s), ("split", s), ("slot", i64), ("level", i32), ("template", s),
+        ("category", s), ("seed", i64), ("attempt", i32), ("num_features", i32), ("num_operations", i32),
+        ("operations", s), ("op_counts", s), ("tree_nodes", i32), ("history_depth", i32),
+        ("dependency_edges", i32), ("num_parameters", i32), ("faces", i32), ("edges", i32), ("vertices", i32),
+        ("volume", f64), ("area", f64), ("bbox_x", f64), ("bbox_y", f64), ("bbox_z", f64),
+        ("aspect_ratio", f64), ("program_lines", i32), ("ir_tokens", i32), ("program", s),
+        ("feature_tree", s), ("training_ir", s), ("caption", s), ("description", s),
+        ("construction_steps", s), ("llm_caption", s), ("llm_description", s), ("llm_source", s),
+        ("signature", s), ("solid_hash", s),
+    ])
+
+
+PARQUET_COLUMN_DOCS = {
+    "sample_id": "sample id (cf_<slot:07d>)", "relpath": "sample folder relative to the release root",
+    "split": "train, val or test", "slot": "slot number (1-based)", "level": "complexity level 1-4",
+    "template": "template family", "category": "part category", "seed": "the template seed",
+    "attempt": "attempt number that was accepted", "num_features": "features (non-construction nodes)",
+    "num_operations": "operations in the feature tree (all nodes)",
+    "operations": "OP_ tokens in construction order, space-separated",
+    "op_counts": "JSON object: OP_ token -> count", "tree_nodes": "feature tree nodes",
+    "history_depth": "longest dependency chain", "dependency_edges": "dependency edges",
+    "num_parameters": "declared parameters", "faces": "B-Rep faces", "edges": "B-Rep edges",
+    "vertices": "B-Rep vertices", "volume": "solid volume (mm^3)", "area": "surface area (mm^2)",
+    "bbox_x": "bounding box size X (mm)", "bbox_y": "bounding box size Y (mm)", "bbox_z": "bounding box size Z (mm)",
+    "aspect_ratio": "largest / smallest bounding box side", "program_lines": "program lines",
+    "ir_tokens": "training IR tokens", "program": "program.py text", "feature_tree": "feature_tree.json text",
+    "training_ir": "training_ir.txt text", "caption": "deterministic caption (text/descriptions.json)",
+    "description": "deterministic description (text/descriptions.json)",
+    "construction_steps": "JSON list of construction step sentences",
+    "llm_caption": "caption of the first row of text/llm_descriptions.jsonl",
+    "llm_description": "description of the first row of text/llm_descriptions.jsonl",
+    "llm_source": "source of that row (template paraphrase or an LLM)",
+    "signature": "construction signature (sha256)", "solid_hash": "quantized solid signature (sha256)",
+}
+
+
+class _SplitWriters:
+    """One ParquetWriter per split, fed row by row, flushed every ROW_GROUP_SIZE rows."""
+
+    def __init__(self, folder: Path, row_group_size: int | None = None):
+        import pyarrow.parquet as pq
+
+        self.schema = parquet_schema()
+        self.size = row_group_size or ROW_GROUP_SIZE
+        self.paths = {name: folder / f"{name}.parquet" for name in SPLITS}
+        folder.mkdir(parents=True, exist_ok=True)
+        self.tmps = {name: _tmp_path(p) for name, p in self.paths.items()}
+        self.writers = {name: pq.ParquetWriter(str(self.tmps[name]), self.schema, compression="zstd",
+                                               compression_level=3, write_statistics=True)
+                        for name in SPLITS}
+        self.buffers: dict[str, list[dict]] = {name: [] for name in SPLITS}
+        self.rows = dict.fromkeys(SPLITS, 0)
+        self.row_groups = dict.fromkeys(SPLITS, 0)
+
+    def add(self, split: str, record: dict) -> None:
+        self.buffers[split].append(record)
+        if len(self.buffers[split]) >= self.size:
+            self._flush(split)
+
+    def _flush(self, split: str) -> None:
+        import pyarrow as pa
+
+        rows = self.buffers[split]
+        if rows:
+            table = pa.Table.from_pylist(rows, schema=self.schema)
+            self.writers[split].write_table(table, row_group_size=self.size)
+            self.rows[split] += len(rows)
+            self.row_groups[split] += 1
+            self.buffers[split] = []
+
+    def close(self) -> None:
+        for name in SPLITS:
+            self._flush(name)
+            self.writers[name].close()
+            with open(self.tmps[name], "rb") as fh:
+                os.fsync(fh.fileno())
+            os.replace(self.tmps[name], self.paths[name])
+
+    def abort(self) -> None:
+        for name in SPLITS:
+            with contextlib.suppress(Exception):
+                self.writers[name].close()
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.tmps[name])
+
+
+# reports --------------------------------------------------------------------------------------
+def template_catalog(spec: ReleaseSpec) -> list[dict]:
+    """``{name, category, level, description}`` of every family the spec allows (level, name order)."""
+    from ..templates import all_templates
+
+    chosen = set(spec.templates) if spec.templates is not None else None
+    return [{"name": t.name, "category": t.category, "level": t.level, "description": t.description}
+            for t in all_templates() if chosen is None or t.name in chosen]
+
+
+def scheduler_report(spec: ReleaseSpec, samples: list[dict], attempts: list[dict],
+                     targets: dict[int, int]) -> dict:
+    """Targets vs accepted, attempts, duplicate retries, failures by reason, exhausted slots."""
+    from .layout import sample_id
+
+    accepted = Counter(r["level"] for r in samples)
+    per_level = {f"L{lvl}": {"target": int(targets.get(lvl, 0)), "accepted": accepted.get(lvl, 0),
+                             "missing": max(0, int(targets.get(lvl, 0)) - accepted.get(lvl, 0))}
+                 for lvl in sorted(set(targets) | set(accepted))}
+    ordered = sorted(attempts, key=lambda a: (a["slot"], a["attempt"]))
+    failures: dict[str, dict] = {}
+    per_slot = Counter(a["slot"] for a in ordered)
+    wall = [a["wall_s"] for a in ordered if isinstance(a.get("wall_s"), (int, float))]
+    for a in ordered:
+        if a["outcome"] == "accepted":
+            continue
+        entry = failures.setdefault(a["outcome"], {"count": 0, "examples": []})
+        entry["count"] += 1
+        if len(entry["examples"]) < MAX_EXAMPLES:
+            entry["examples"].append({"sample_id": sample_id(a["slot"]), "slot": a["slot"], "attempt": a["attempt"],
+                                      "template": a["template"], "seed": a["seed"],
+                                      "message": (a.get("message") or "")[:500]})
+    done = {r["slot"] for r in samples}
+    exhausted = sorted(s for s, n in per_slot.items() if s not in done and n >= spec.max_attempts)
+    unfilled = [s for s in range(1, spec.samples + 1) if s not in done]
+    templates_tried = Counter(a["template"] for a in ordered)
+    templates_failed = Counter(a["template"] for a in ordered if a["outcome"] != "accepted")
+    stage_totals: dict[str, float] = {}
+    for r in samples:
+        for stage, seconds in (r.get("timings") or {}).items():
+            if isinstance(seconds, (int, float)):
+                stage_totals[stage] = stage_totals.get(stage, 0.0) + seconds
+    return {
+        "schema_version": "1.0",
+        "targets": per_level,
+        "samples": {"target": spec.samples, "accepted": len(samples), "unfilled": len(unfilled)},
+        "attempts": {"total": len(ordered), "accepted": sum(a["outcome"] == "accepted" for a in ordered),
+                     "failed": sum(a["outcome"] != "accepted" for a in ordered),
+                     "per_accepted_sample": round(len(ordered) / len(samples), 6) if samples else None,
+                     "max_per_slot": spec.max_attempts},
+        "duplicate_signature_retries": failures.get("duplicate_signature", {}).get("count", 0),
+        "failures": {reason: failures[reason] for reason in sorted(failures)},
+        "failures_by_template": {t: {"attempts": templates_tried[t], "failed": templates_failed[t]}
+                                 for t in sorted(templates_tried)},
+        "exhausted_slots": {"count": len(exhausted), "slots": exhausted[:1000]},
+        "worker_seconds": {"total": round(sum(wall), 3), "mean_per_attempt": round(sum(wall) / len(wall), 6)
+                           if wall else None},
+        "stage_seconds_mean": {k: round(v / len(samples), 6) for k, v in sorted(stage_totals.items())},
+    }
+
+
+# the packager -----------------------------------------------------------------------------------
+def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts: list[dict],
+                    targets: dict[int, int], workers: int | None = None) -> dict:
+    """Write the packaged files of a release whose sample folders are committed under ``root``.
+
+    ``samples`` are :meth:`ReleaseState.samples` rows, ``attempts`` :meth:`ReleaseState.attempts`
+    rows, ``targets`` the per-level targets. Returns a small summary (counts, files written).
+    """
+    import time
+
+    from ..operations import OPERATIONS, ensure_registered, feature_labels
+    from ..training_ir import ir_vocabulary
+    from .sample import library_versions
+
+    started = time.perf_counter()
+    root = Path(root)
+    rows = sorted(samples, key=lambda r: r["slot"])
+    workers = workers if workers is not None else min(4, os.cpu_count() or 1)
+    splits = assign_splits(spec, rows)
+    split_of = {p: name for name, paths in splits.items() for p in paths}
+    ensure_registered()
+    op_tokens, labels = list(OPERATIONS), feature_labels()
+    catalog = template_catalog(spec)
+    warnings: list[str] = []
+
+    # one pass over the sample folders: parquet rows, completeness, coverage, duplicates
+    modality = {m: Counter() for m in MODALITIES}
+    incomplete: list[dict] = []
+    problem_count = incomplete_count = 0
+    op_use, label_use = Counter(), Counter()
+    seen: dict[str, set[bytes]] = {k: set() for k in DUPLICATE_HASHES}
+    dup_counts = dict.fromkeys(DUPLICATE_HASHES, 0)
+    versions_seen: dict[str, dict] = {}
+    writers = _SplitWriters(root / "parquet")
+    try:
+        for row, scan in zip(rows, _ordered_map(lambda r: scan_sample(root, r), rows, workers)):
+            for m, state in scan["status"].items():
+                modality[m][state] += 1
+            if scan["problems"]:
+                problem_count += len(scan["problems"])
+                incomplete_count += 1
+                if len(incomplete) < 50:
+                    incomplete.append({"sample_id": row["sample_id"], "problems": scan["problems"][:5]})
+            op_use.update(scan["operations"])
+            label_use.update(scan["labels"])
+            for key in DUPLICATE_HASHES:
+                value = row["hashes"].get(key)
+                if value is None:
+                    continue
+                digest = bytes.fromhex(value) if len(value) == 64 else value.encode()
+                if digest in seen[key]:
+                    dup_counts[key] += 1
+                else:
+                    seen[key].add(digest)
+            if scan["versions"] is not None:
+                versions_seen.setdefault(json.dumps(scan["versions"], sort_keys=True), scan["versions"])
+            record = scan["record"]
+            record["split"] = split_of[row["relpath"]]
+            writers.add(record["split"], record)
+        writers.close()
+    except BaseException:
+        writers.abort()
+        raise
+    distinct = {k: len(v) for k, v in seen.items()}
+    del seen
+
+    n = len(rows)
+    if versions_seen:
+        versions = next(iter(versions_seen.values()))
+        if len(versions_seen) > 1:
+            warnings.append(f"samples were made with {len(versions_seen)} different library version sets; "
+                            "the manifest lists the first")
+    else:
+        versions = library_versions()
+    per_level = Counter(r["level"] for r in rows)
+    for lvl in sorted(targets):
+        if per_level.get(lvl, 0) != targets[lvl]:
+            warnings.append(f"L{lvl}: {per_level.get(lvl, 0)} accepted samples, target {targets[lvl]}")
+    split_targets = split_counts(n, spec.splits)
+    for name, target in zip(SPLITS, split_targets):
+        if len(splits[name]) != target:
+            warnings.append(f"split {name}: {len(splits[name])} samples, target {target} "
+                            "(template-disjoint splits assign whole families)")
+    for key, count in dup_counts.items():
+        if count and key in ("signature", "solid", "program"):
+            warnings.append(f"{count} exact duplicate(s) by {key} hash")
+    for m, counter in modality.items():
+        if counter.get("ok", 0) != n:
+            warnings.append(f"modality {m}: {n - counter.get('ok', 0)} of {n} samples incomplete or mismatched")
+    failed_exports = sum(a["outcome"] in FAILED_EXPORT_REASONS for a in attempts)
+    if failed_exports:
+        warnings.append(f"{failed_exports} attempt(s) failed at export (step_error/export_error)")
+
+    manifest = {
+        "schema_version": "1.0",
+        "name": spec.name,
+        "spec": spec.model_dump(mode="json"),
+        "versions": versions,
+        "template_catalog": catalog,
+        "counts": {
+            "samples": n,
+            "targets": {f"L{lvl}": int(targets[lvl]) for lvl in sorted(targets)},
+            "per_level": {f"L{lvl}": per_level.get(lvl, 0) for lvl in sorted(set(targets) | set(per_level))},
+            "per_split": {name: len(splits[name]) for name in SPLITS},
+            "split_targets": dict(zip(SPLITS, split_targets)),
+            "per_template": dict(sorted(Counter(r["template"] for r in rows).items())),
+            "per_category": dict(sorted(Counter(r["category"] for r in rows).items())),
+        },
+        "layout": {"sample_files": ["metadata.json", *SAMPLE_FILES], "splits": {s: f"splits/{s}.txt" for s in SPLITS},
+                   "parquet": {s: f"parquet/{s}.parquet" for s in SPLITS}},
+    }
+    with atomic_open(root / MANIFEST_FILE) as fh:
+        # The sample list is written one compact object per line (greppable, diffable, streamed).
+        head = dump_json(manifest).rstrip("\n")
+        fh.write(head[:-1].rstrip() + ',\n  "samples": [')
+        for i, r in enumerate(rows):
+            entry = {"sample_id": r["sample_id"], "slot": r["slot"], "relpath": r["relpath"],
+                     "split": split_of[r["relpath"]], "level": r["level"], "template": r["template"],
+                     "category": r["category"], "hashes": {k: r["hashes"].get(k) for k in MANIFEST_HASHES}}
+            fh.write(("\n    " if i == 0 else ",\n    ") + json.dumps(entry, ensure_ascii=False, separators=(", ", ": ")))
+        fh.write("\n  ]\n}\n" if rows else "]\n}\n")
+
+    quality = {
+        "schema_version": "1.0",
+        "samples": n,
+        "completeness": {m: {"complete": c.get("ok", 0), "missing": c.get("missing", 0),
+                             "invalid": c.get("invalid", 0), "hash_mismatch": c.get("hash_mismatch", 0),
+                             "share": _share(c.get("ok", 0), n), "files": list(MODALITIES[m])}
+                         for m, c in modality.items()},
+        "incomplete_samples": {"count": incomplete_count, "problems": problem_count, "examples": incomplete},
+        "duplicates": {k: {"duplicates": dup_counts[k], "distinct": distinct[k]} for k in DUPLICATE_HASHES},
+        "failed_exports": {"count": failed_exports,
+                           "by_reason": {r: sum(a["outcome"] == r for a in attempts) for r in FAILED_EXPORT_REASONS}},
+        "operation_coverage": {
+            "tokens": {t: {"samples": op_use.get(t, 0), "share": _share(op_use.get(t, 0), n)} for t in op_tokens},
+            "used": sum(1 for t in op_tokens if op_use.get(t)), "vocabulary": len(op_tokens),
+            "never_used": [t for t in op_tokens if not op_use.get(t)],
+            "unknown": sorted(t for t in op_use if t not in OPERATIONS),
+        },
+        "feature_label_coverage": {
+            "labels": {lab: {"samples": label_use.get(lab, 0), "share": _share(label_use.get(lab, 0), n)}
+                       for lab in labels},
+            "used": sum(1 for lab in labels if label_use.get(lab)), "vocabulary": len(labels),
+            "never_used": [lab for lab in labels if not label_use.get(lab)],
+            "unknown": sorted(set(label_use) - set(labels)),
+        },
+        "warnings": warnings,
+    }
+    _write_quality(root, quality, replace_keys=set(quality))
+    write_atomic(root / SCHEDULER_FILE, dump_json(scheduler_report(spec, rows, attempts, targets)))
+    for name in SPLITS:
+        write_atomic(root / "splits" / f"{name}.txt", "".join(f"{p}\n" for p in splits[name]))
+    for name in RELEASE_SCHEMAS:
+        text = resources.files("cadforge.schema").joinpath(f"{name}.schema.json").read_bytes()
+        write_atomic(root / "schema" / f"{name}.schema.json", text)
+    write_atomic(root / "vocab" / "op_tokens.txt", "".join(f"{t}\n" for t in op_tokens))
+    write_atomic(root / "vocab" / "feature_labels.txt", "".join(f"{t}\n" for t in labels))
+    write_atomic(root / "vocab" / "ir_tokens.txt", "".join(f"{t}\n" for t in ir_vocabulary()))
+
+    from .croissant import croissant_metadata
+
+    parquet_files = {s: {"path": f"parquet/{s}.parquet", "sha256": _sha256(writers.paths[s]),
+                         "bytes": writers.paths[s].stat().st_size, "rows": writers.rows[s]} for s in SPLITS}
+    write_atomic(root / CROISSANT_FILE, dump_json(croissant_metadata(spec, manifest, parquet_files)))
+    write_atomic(root / README_FILE, dataset_card(spec, manifest, quality, parquet_files))
+    files = [MANIFEST_FILE, QUALITY_FILE, SCHEDULER_FILE, README_FILE, CROISSANT_FILE,
+             *(f"splits/{s}.txt" for s in SPLITS), *(f"parquet/{s}.parquet" for s in SPLITS),
+             *(f"schema/{s}.schema.json" for s in RELEASE_SCHEMAS),
+             "vocab/op_tokens.txt", "vocab/feature_labels.txt", "vocab/ir_tokens.txt"]
+    return {"samples": n, "splits": {s: len(splits[s]) for s in SPLITS},
+            "row_groups": dict(writers.row_groups), "warnings": len(warnings), "problems": problem_count,
+            "files": files, "seconds": round(time.perf_counter() - started, 3)}
+
+
+# quality report merging -------------------------------------------------------------------------
+@contextlib.contextmanager
+def _report_lock(root: Path) -> Iterator[None]:
+    lock_dir = root / ".cadforge"
+    lock_dir.mkdir(parents=True, exist_ok=True)
+    with open(lock_dir / "quality_report.lock", "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _write_quality(root: Path, values: dict, replace_keys: set[str]) -> None:
+    """Merge ``values`` into quality_report.json under a lock: keys written by other code survive."""
+    path = root / QUALITY_FILE
+    with _report_lock(root):
+        current: dict = {}
+        with contextlib.suppress(FileNotFoundError, ValueError):
+            loaded = _load_json(path)
+            current = loaded if isinstance(loaded, dict) else {}
+        for key in replace_keys:
+            current.pop(key, None)
+        current.update(values)
+        write_atomic(path, json.dumps(current, indent=2, sort_keys=True, ensure_ascii=False, allow_nan=False) + "\n")
+
+
+def update_quality_report(root: Path, key: str, value: Any) -> dict:
+    """Set one top-level key of ``<root>/quality_report.json`` (atomic; other keys are kept).
+
+    The report's keys are written sorted, so the file is the same whatever order keys were added
+    in. Re-packaging replaces the packager's own keys and keeps keys added here. Returns the report.
+    """
+    if not isinstance(key, str) or not key:
+        raise ValueError("the key must be a non-empty string")
+    json.dumps(value, allow_nan=False)  # refuse what the report could not hold, before touching it
+    root = Path(root)
+    _write_quality(root, {key: value}, replace_keys={key})
+    return _load_json(root / QUALITY_FILE)
+
+
+# the dataset card -----------------------------------------------------------------------------
+def dataset_card(spec: ReleaseSpec, manifest: dict, quality: dict, parquet_files: dict) -> str:
+    """README.md of the release (Hugging Face style front matter, then the card)."""
+    counts = manifest["counts"]
+    n = counts["samples"]
+    size = ("n<1K" if n < 1_000 else "1K<n<10K" if n < 10_000 else "10K<n<100K" if n < 100_000
+            else "100K<n<1M" if n < 1_000_000 else "1M<n<10M")
+    lines = [
+        "---",
+        f"license: {DATA_LICENSE.lower()}",
+        f"pretty_name: {spec.name}",
+        "size_categories:",
+        f"- {size}",
+        "tags:",
+        "- cad",
+        "- b-rep",
+        "- step",
+        "- code-generation",
+        "- point-cloud",
+        "configs:",
+        "- config_name: default",
+        "  data_files:",
+        *(f"  - split: {s}\n    path: parquet/{s}.parquet" for s in SPLITS),
+        "---",
+        "",
+        f"# {spec.name}",
+        "",
+        f"A code-native CAD dataset generated by cadforge {manifest['versions'].get('cadforge', '?')} on "
+        f"OpenCASCADE (CadQuery {manifest['versions'].get('cadquery', '?')}, OCP "
+        f"{manifest['versions'].get('ocp', '?')}). Each of its {n:,} samples is a parametric modeling program "
+        "with its feature tree, training IR, exact B-Rep solid (STEP), per-face/per-edge B-Rep records, a "
+        "surface point cloud, eight canonical line-drawing views and text descriptions. The release is a "
+        "deterministic function of its spec and the library versions below: the same spec regenerates the "
+        "same samples.",
+        "",
+        "## Spec",
+        "",
+        "```json",
+        json.dumps(manifest["spec"], indent=2),
+        "```",
+        "",
+        "Versions: " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()) + ".",
+        "",
+        "## Counts",
+        "",
+        "| level | target | samples |",
+        "| --- | ---: | ---: |",
+        *(f"| {lvl} | {counts['targets'].get(lvl, 0):,} | {counts['per_level'].get(lvl, 0):,} |"
+          for lvl in counts["per_level"]),
+        f"| all | {spec.samples:,} | {n:,} |",
+        "",
+        "| split | samples | parquet rows |",
+        "| --- | ---: | ---: |",
+        *(f"| {s} | {counts['per_split'][s]:,} | {parquet_files[s]['rows']:,} |" for s in SPLITS),
+        "",
+        f"Template families: {len(manifest['template_catalog'])} allowed, {len(counts['per_template'])} used.",
+        "",
+        "| family | category | level | samples |",
+        "| --- | --- | ---: | ---: |",
+        *(f"| {t['name']} | {t['category']} | L{t['level']} | {counts['per_template'].get(t['name'], 0):,} |"
+          for t in manifest["template_catalog"]),
+        "",
+        "## Layout",
+        "",
+        "```",
+        "dataset_manifest.json      spec, versions, template_catalog, counts, every sample with hashes",
+        "quality_report.json        completeness per modality, duplicates, coverage, warnings",
+        "scheduler_report.json      targets vs accepted, attempts, failures by reason",
+        "splits/{train,val,test}.txt  sample folders (relative paths), one per line",
+        "parquet/{train,val,test}.parquet  one row per sample: ids, counts, program, tree, IR, captions",
+        "schema/*.schema.json       JSON Schemas of the JSON files",
+        "vocab/op_tokens.txt, feature_labels.txt, ir_tokens.txt",
+        "croissant.json             Croissant 1.0 metadata",
+        "shard_NNNN/cf_NNNNNNN/     one folder per sample (1,000 per shard)",
+        "```",
+        "",
+        "Files of a sample folder:",
+        "",
+        "| file | content |",
+        "| --- | --- |",
+        "| `metadata.json` | ids, level, template, parameters, operations, counts, measures, validation, "
+        "sha256 and size of every other file |",
+        "| `program.py` | the parametric program (leaves a module-level `part`) |",
+        "| `feature_tree.json` | the construction history (schema `schema/feature_tree.schema.json`) |",
+        "| `training_ir.txt` | the line-based training IR |",
+        "| `model.step` | the solid, AP214 STEP |",
+        f"| `point_cloud.npz` | `points` ({spec.point_count} x 3), `normals`, `face_ids` (STEP face order) |",
+        "| `brep.json` | per-face, per-edge and per-vertex records with adjacency (schema `schema/brep.schema.json`) |",
+        "| `text/descriptions.json` | deterministic caption, short caption, summary, description, construction steps |",
+        "| `text/llm_descriptions.jsonl` | paraphrased captions/descriptions/prompts, one JSON object per line |",
+        f"| `images/canonical/*.png` | eight canonical views ({spec.image_size} px): "
+        + ", ".join(f"`{p.rsplit('/', 1)[1]}`" for p in MODALITIES["images"]) + " |",
+        "",
+        "## Splits",
+        "",
+        ("Whole template families are assigned to splits (a seeded family order, each family to the split with "
+         "the largest remaining quota), so no family spans two splits; the ratios hold up to one family's size."
+         if spec.template_disjoint_splits else
+         "Samples are shuffled with a seed derived from the release seed and cut at the spec's percentages "
+         "(largest-remainder rounding); the sizes are exact."),
+        "",
+        "## Quality",
+        "",
+        *(f"- {m}: {c['complete']:,} of {n:,} complete" for m, c in quality["completeness"].items()),
+        f"- exact duplicates by construction signature: {quality['duplicates']['signature']['duplicates']}, "
+        f"by solid: {quality['duplicates']['solid']['duplicates']}",
+        f"- operation tokens used: {quality['operation_coverage']['used']} of "
+        f"{quality['operation_coverage']['vocabulary']}; feature labels used: "
+        f"{quality['feature_label_coverage']['used']} of {quality['feature_label_coverage']['vocabulary']}",
+        *(f"- warning: {w}" for w in quality["warnings"]),
+        "",
+        "## License",
+        "",
+        f"The samples are synthetic outputs of cadforge's templates and hold no third-party data. They are "
+        f"offered under {DATA_LICENSE} ({DATA_LICENSE_URL}) unless the publisher of this release states otherwise; "
+        "the cadforge generator itself is Apache-2.0.",
+        "",
+        "## Verify",
+        "",
+        "```",
+        "cadforge verify <this folder>",
+        "```",
+        "",
+        "re-reads every sample and checks every sha256 against `metadata.json`, the JSON Schemas, that no "
+        "partial or unlisted sample folder exists, that the splits are disjoint and cover the manifest, that "
+        "no construction signature repeats, and that the Parquet row counts and per-level counts match.",
+        "",
+    ]
+    return "\n".join(lines)
+
