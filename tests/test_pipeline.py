@@ -148,7 +148,7 @@ def hostile_producer(candidate: dict, spec_json: str, staging: str) -> dict:
 
 
 def test_sandbox_contains_crash_hang_and_memory(tmp_path):
-    spec = ReleaseSpec(samples=6, seed=2, timeout_s=15.0, memory_mb=2500)
+    spec = ReleaseSpec(samples=6, seed=2, timeout_s=15.0, memory_mb=1500)
     out = tmp_path / "hostile"
     summary = generate_release(out, spec, workers=2, progress=False, producer=hostile_producer)
     assert summary.complete, summary

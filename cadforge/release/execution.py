@@ -16,9 +16,20 @@ from .spec import ReleaseSpec
 _SANDBOX_REASONS = {"timeout": "timeout", "crash": "crash", "oom": "oom", "error": "exec_error"}
 
 
+def _mapped_mb() -> int:
+    """Address space already mapped by this process (a forked child inherits it)."""
+    with open("/proc/self/statm") as fh:
+        pages = int(fh.read().split()[0])
+    return pages * os.sysconf("SC_PAGE_SIZE") // (1024 * 1024)
+
+
 def limits_for(spec: ReleaseSpec) -> Limits:
-    """Sandbox limits of a release's candidates."""
-    return Limits(address_space_mb=spec.memory_mb, cpu_seconds=int(spec.timeout_s * 2) + 5,
+    """Sandbox limits of a release's candidates.
+
+    ``spec.memory_mb`` is the headroom a candidate may allocate on top of what the pre-imported
+    worker already maps (RLIMIT_AS counts inherited mappings too).
+    """
+    return Limits(address_space_mb=_mapped_mb() + spec.memory_mb, cpu_seconds=int(spec.timeout_s * 2) + 5,
                   file_size_mb=512, open_files=256, wall_seconds=spec.timeout_s)
 
 

@@ -28,7 +28,7 @@ class ReleaseSpec(BaseModel):
     image_size: int = Field(512, ge=64, le=4096)
     max_attempts: int = Field(8, ge=1, le=100)
     timeout_s: float = Field(120.0, gt=0, le=3600)
-    memory_mb: int = Field(4096, ge=1500, le=65536)
+    memory_mb: int = Field(3072, ge=256, le=65536, description="per-candidate memory headroom above the worker")
 
     @field_validator("quotas", "splits")
     @classmethod
