@@ -255,6 +255,26 @@ def stats(release: Annotated[Path, typer.Argument(help="release folder")],
     raise typer.Exit(stats_command(release, plot, as_json))
 
 
+@app.command("enrich")
+def enrich(release: Annotated[Path, typer.Argument(help="packaged release folder (enriched in place)")],
+           llm_url: Annotated[Optional[str], typer.Option("--llm-url", help="OpenAI-compatible server base URL (env CADFORGE_LLM_URL)")] = None,
+           model: Annotated[Optional[str], typer.Option("--model", help="model name (env CADFORGE_LLM_MODEL)")] = None,
+           concurrency: Annotated[Optional[int], typer.Option(help="requests in flight (default 4)", min=1)] = None,
+           timeout: Annotated[Optional[float], typer.Option(help="seconds per request (default 120)")] = None,
+           max_retries: Annotated[Optional[int], typer.Option(help="transport retries per request (default 4)", min=0)] = None,
+           max_attempts: Annotated[Optional[int], typer.Option(help="answers per sample before the template fallback (default 3)", min=1)] = None,
+           force: Annotated[bool, typer.Option(help="redo samples already enriched by this model")] = False,
+           limit: Annotated[Optional[int], typer.Option(help="only the first N samples", min=0)] = None,
+           progress: Annotated[bool, typer.Option(help="print progress to stderr")] = True) -> None:
+    """Enrich a release's text with a local LLM, checking every answer against the record (resumable)."""
+    from .text_enrichment import enrich_command
+
+    code = enrich_command(release, llm_url, model, concurrency, timeout=timeout, max_retries=max_retries,
+                          max_attempts=max_attempts, force=force, limit=limit, progress=progress)
+    if code:
+        raise typer.Exit(code)
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

@@ -1,0 +1,785 @@
+"""LLM-enriched text of a release, checked against the record (``cadforge enrich``).
+
+A local LLM behind any OpenAI-compatible chat-completions endpoint (vLLM, llama.cpp server, Ollama) rewrites the
+deterministic text of each sample into ``text/llm_descriptions.jsonl``: a compact retrieval caption, a detailed
+technical description and three user-prompt variants. The LLM never touches geometry; it is conditioned on the
+deterministic caption, summary, construction steps, key facts and the training IR (parameter ranges stripped),
+and every answer is checked by :func:`cadforge.text_faithfulness.check_answer`. A rejected answer is retried with
+the problems fed back; after ``max_attempts`` answers the row is the deterministic paraphrase
+(:func:`cadforge.text_descriptions.template_paraphrases`) with ``source: "template"`` and the failure types.
+
+:func:`enrich_release` enriches a packaged release in place:
+
+* per sample, the new ``llm_descriptions.jsonl`` and ``metadata.json`` (its ``files`` sha256/bytes and a
+  ``text_enrichment`` record) are written into a hard-linked copy of the sample folder, which is swapped with
+  the live folder in one ``renameat2(RENAME_EXCHANGE)``: a reader or a kill -9 sees the old or the new sample,
+  never a mix. Where the filesystem cannot exchange, both files are replaced one after the other (jsonl, then
+  metadata) and a torn sample is redone by the next run;
+* a journal ``.cadforge/enrich.jsonl`` gets one fsynced line per finished sample; a re-run skips journaled
+  samples (same model and prompt template version) and adopts finished but unjournaled ones without asking
+  the LLM again;
+* at the end the release is re-packaged with :func:`cadforge.release.packager.package_release` (manifest,
+  Parquet ``llm_*`` columns, Croissant, card) and ``quality_report.json`` gets a ``text_enrichment`` key
+  counting rows accepted, retried and replaced, by mismatch type. Every sample folder is self-consistent at
+  every moment (with the exchange), so ``verify_release`` passes even on a release killed mid-run; only its
+  Parquet ``llm_*`` columns and the report lag until the re-run finishes.
+
+Transport problems (timeouts, 429, 5xx, connection errors, an unreadable response body) are retried with
+exponential backoff (tenacity; ``Retry-After`` is honoured); a sample whose requests keep failing is left as it
+was and counted ``unavailable`` (a re-run picks it up). A 4xx other than 408/409/425/429 stops the run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import errno
+import hashlib
+import json
+import os
+import re
+import shutil
+import sys
+import threading
+import time
+from collections import Counter
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import httpx
+from pydantic import Field, SecretStr, ValidationError
+from pydantic_settings import BaseSettings, SettingsConfigDict
+from tenacity import Retrying, retry_if_exception_type, stop_after_attempt, wait_exponential, wait_random
+
+from .text_faithfulness import (CHECKER_VERSION, MISMATCH_TYPES, MalformedAnswer, Mismatch, RecordIndex,
+                                check_answer, clean_answer, mismatch_types, parse_answer)
+
+PROMPT_TEMPLATE_VERSION = "cadforge-enrich-1"
+"""Version of the prompt template below; recorded in every row and ``metadata.json``. Bump it on any change."""
+
+SYSTEM_PROMPT = (
+    "You write text for a CAD dataset. You are given the verified record of one mechanical part: its "
+    "deterministic caption, summary and construction steps, key facts and its construction program in a "
+    "line-based IR. Rewrite it as natural English. Never invent or change anything: every number you write must "
+    "appear in the record exactly as given, and you must not compute new numbers (no sums, no unit conversions, "
+    "no diameters from radii). Write lengths in mm, areas in mm², volumes in mm³ and angles in degrees, and no "
+    "other units. Mention only features the record has: if it has no holes, fillets, chamfers, slots, pockets, "
+    "bosses, ribs, threads, grooves or patterns, do not mention them. Answer with one JSON object only.")
+USER_PROMPT = """Write three texts for this part and return them as a JSON object with exactly these keys:
+- "caption": one compact sentence for retrieval (at most 30 words) naming the part, its overall size and its main \
+features.
+- "description": a detailed technical description (3 to 6 sentences): the base shape, each feature in construction \
+order with its dimensions, and the hole, face and feature counts.
+- "prompts": a list of exactly 3 different requests that a user might type to ask a CAD assistant for this part \
+(vary the wording and the level of detail; each states the overall size).
+
+Record:
+```json
+{record}
+```"""
+RETRY_PROMPT = ("Your answer was rejected because it does not match the record:\n{problems}\n"
+                "Answer again with the corrected JSON object only, using only facts and numbers from the record.")
+PROMPT_TEMPLATE_SHA256 = hashlib.sha256("\0".join((SYSTEM_PROMPT, USER_PROMPT, RETRY_PROMPT)).encode()).hexdigest()
+
+JOURNAL_FILE = ".cadforge/enrich.jsonl"
+STAGING_DIR = ".cadforge/enrich-staging"
+LLM_FILE = "text/llm_descriptions.jsonl"
+REPORT_KEY = "text_enrichment"
+IR_CHARS = 6000
+
+
+class EnrichError(Exception):
+    """Bad input: not a packaged release, no endpoint or model, bad settings."""
+
+
+class TransientError(Exception):
+    """A request that may succeed if repeated (timeout, 429, 5xx, connection error, unreadable body)."""
+
+    def __init__(self, message: str, kind: str, retry_after: float | None = None):
+        super().__init__(message)
+        self.kind, self.retry_after = kind, retry_after
+
+
+class PermanentError(Exception):
+    """A request the endpoint refuses for good (wrong model, key or request)."""
+
+
+# settings ---------------------------------------------------------------------------------------
+class EnrichSettings(BaseSettings):
+    """Endpoint and limits, from ``CADFORGE_LLM_*`` environment variables, overridable by arguments."""
+
+    model_config = SettingsConfigDict(env_prefix="CADFORGE_LLM_", extra="ignore")
+
+    url: str | None = Field(None, description="base URL of an OpenAI-compatible server (CADFORGE_LLM_URL)")
+    model: str | None = Field(None, description="model name as the server knows it (CADFORGE_LLM_MODEL)")
+    api_key: SecretStr | None = Field(None, description="bearer token, if the server wants one (CADFORGE_LLM_API_KEY)")
+    timeout: float = Field(120.0, gt=0, description="seconds per request (CADFORGE_LLM_TIMEOUT)")
+    max_retries: int = Field(4, ge=0, le=50, description="transport retries per request (CADFORGE_LLM_MAX_RETRIES)")
+    max_attempts: int = Field(3, ge=1, le=20, description="answers per sample before the template fallback")
+    concurrency: int = Field(4, ge=1, le=512, description="requests in flight (CADFORGE_LLM_CONCURRENCY)")
+    temperature: float = Field(0.3, ge=0, le=2)
+    max_tokens: int = Field(1024, ge=64)
+    response_format: Literal["auto", "json_object", "none"] = Field(
+        "auto", description="ask for a JSON object; 'auto' drops it when the server refuses it")
+    backoff_initial: float = Field(0.5, ge=0, description="first retry wait, seconds (doubles, with jitter)")
+    backoff_max: float = Field(30.0, ge=0, description="longest retry wait, seconds (also caps Retry-After)")
+
+
+def enrich_settings(**overrides: Any) -> EnrichSettings:
+    """Settings from the environment, with every override that is not None on top."""
+    try:
+        return EnrichSettings(**{k: v for k, v in overrides.items() if v is not None})
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        raise EnrichError(f"invalid setting {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+
+
+def chat_endpoint(url: str) -> str:
+    """``{url}/v1/chat/completions``; a URL that already ends in ``/v1`` or ``/chat/completions`` is kept."""
+    base = url.rstrip("/")
+    if base.endswith("/chat/completions"):
+        return base
+    return base + ("/chat/completions" if base.endswith("/v1") else "/v1/chat/completions")
+
+
+# the client -------------------------------------------------------------------------------------
+def _retry_after(response: httpx.Response) -> float | None:
+    try:
+        return max(0.0, float(response.headers.get("retry-after", "")))
+    except ValueError:
+        return None
+
+
+class ChatClient:
+    """A thread-safe chat-completions client with bounded retries (use one per run, from many threads)."""
+
+    def __init__(self, settings: EnrichSettings, transport: httpx.BaseTransport | None = None):
+        if not settings.url or not settings.model:
+            raise EnrichError("no LLM endpoint: give --llm-url and --model (or CADFORGE_LLM_URL, CADFORGE_LLM_MODEL)")
+        self.settings = settings
+        self.endpoint = chat_endpoint(settings.url)
+        headers = {"Authorization": f"Bearer {settings.api_key.get_secret_value()}"} if settings.api_key else {}
+        self.http = httpx.Client(timeout=httpx.Timeout(settings.timeout, connect=min(settings.timeout, 10.0)),
+                                 headers=headers, transport=transport,
+                                 limits=httpx.Limits(max_connections=settings.concurrency + 2,
+                                                     max_keepalive_connections=settings.concurrency + 2))
+        self.use_response_format = settings.response_format != "none"
+        self.stats: Counter = Counter()
+        self._lock = threading.Lock()
+
+    def __enter__(self) -> "ChatClient":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.http.close()
+
+    def _count(self, key: str, n: int = 1) -> None:
+        with self._lock:
+            self.stats[key] += n
+
+    def _wait(self, retry_state) -> float:
+        s = self.settings
+        base = wait_exponential(multiplier=s.backoff_initial, max=s.backoff_max) + wait_random(0, s.backoff_initial)
+        exc = retry_state.outcome.exception() if retry_state.outcome else None
+        if isinstance(exc, TransientError) and exc.retry_after is not None:
+            return min(exc.retry_after, s.backoff_max)
+        return base(retry_state)
+
+    def complete(self, messages: list[dict], seed: int | None = None) -> str:
+        """The content of the first choice, retrying transient failures; raises TransientError when they last."""
+        retrying = Retrying(stop=stop_after_attempt(self.settings.max_retries + 1), wait=self._wait,
+                            retry=retry_if_exception_type(TransientError), reraise=True,
+                            before_sleep=lambda state: self._count("transport_retries"))
+        for attempt in retrying:
+            with attempt:
+                return self._once(messages, seed)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _once(self, messages: list[dict], seed: int | None) -> str:
+        s = self.settings
+        body: dict[str, Any] = {"model": s.model, "messages": messages, "temperature": s.temperature,
+                                "max_tokens": s.max_tokens, "stream": False}
+        if seed is not None:
+            body["seed"] = seed
+        with_format = self.use_response_format
+        if with_format:
+            body["response_format"] = {"type": "json_object"}
+        self._count("requests")
+        try:
+            r = self.http.post(self.endpoint, json=body)
+        except httpx.TimeoutException as exc:
+            self._count("timeout")
+            raise TransientError(f"timeout ({type(exc).__name__}) after {s.timeout:g} s", "timeout") from None
+        except httpx.TransportError as exc:
+            self._count("connection_error")
+            raise TransientError(f"connection error: {exc}", "connection_error") from None
+        status = r.status_code
+        if status in (400, 422) and with_format and s.response_format == "auto":
+            self.use_response_format = False  # a server without JSON mode; the prompt still asks for JSON
+            self._count("response_format_dropped")
+            return self._once(messages, seed)
+        if status == 429 or status >= 500 or status in (408, 409, 425):
+            kind = "http_429" if status == 429 else f"http_{status // 100}xx" if status >= 500 else f"http_{status}"
+            self._count(kind)
+            raise TransientError(f"HTTP {status}: {r.text[:200]}", kind, _retry_after(r))
+        if status >= 400:
+            raise PermanentError(f"HTTP {status} from {self.endpoint}: {r.text[:300]}")
+        try:
+            choice = r.json()["choices"][0]
+            content = choice["message"]["content"]
+        except (ValueError, KeyError, IndexError, TypeError):
+            self._count("bad_body")
+            raise TransientError(f"unreadable response body: {r.text[:120]!r}", "bad_body") from None
+        return content if isinstance(content, str) else ""
+
+
+# one record -------------------------------------------------------------------------------------
+@dataclass
+class SampleRecord:
+    """What enrichment reads of a sample: ids, seed, facts, deterministic text, feature tree, training IR."""
+
+    sample_id: str
+    seed: int
+    descriptions: dict
+    tree: dict
+    ir: str
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def facts(self) -> dict:
+        return self.descriptions["facts"]
+
+    @classmethod
+    def load(cls, folder: Path) -> "SampleRecord":
+        meta = json.loads((folder / "metadata.json").read_text(encoding="utf-8"))
+        desc = json.loads((folder / "text" / "descriptions.json").read_text(encoding="utf-8"))
+        tree = json.loads((folder / "feature_tree.json").read_text(encoding="utf-8"))
+        ir = (folder / "training_ir.txt").read_text(encoding="utf-8")
+        return cls(meta["sample_id"], int(meta["seed"]), desc, tree, ir, meta)
+
+
+def strip_ir_ranges(ir: str) -> str:
+    """The training IR without parameter ranges and the seed (numbers that are no facts of the part)."""
+    text = re.sub(r" (?:MIN|MAX) \S+", "", ir)
+    return re.sub(r"^(PART .*?) SEED \S+", r"\1", text, flags=re.MULTILINE)[:IR_CHARS]
+
+
+def record_payload(rec: SampleRecord) -> dict:
+    """The record the LLM sees: deterministic text, key facts and the IR (no template description)."""
+    f, d = rec.facts, rec.descriptions
+    return {
+        "sample_id": rec.sample_id,
+        "part": {"category": f["category"], "template": f["template"], "level": f["level"], "units": f["units"]},
+        "caption": d["caption"], "summary": d["summary"], "construction_steps": d["construction_steps"],
+        "facts": {"size_mm": f["size"], "volume_mm3": f["volume"], "surface_area_mm2": f["surface_area"],
+                  "faces": f["faces"], "edges": f["edges"], "vertices": f["vertices"],
+                  "features": f["feature_count"], "holes": f["hole_count"], "hole_diameters_mm": f["hole_diameters"],
+                  "patterns": f["pattern_count"], "fillets": f["fillet_count"], "chamfers": f["chamfer_count"]},
+        "training_ir": strip_ir_ranges(rec.ir),
+    }
+
+
+def build_messages(rec: SampleRecord) -> list[dict]:
+    """The chat messages of a record's first request."""
+    record = json.dumps(record_payload(rec), indent=1, ensure_ascii=False)
+    return [{"role": "system", "content": SYSTEM_PROMPT},
+            {"role": "user", "content": USER_PROMPT.format(record=record)}]
+
+
+@dataclass
+class EnrichResult:
+    """The row of one record and how it was made."""
+
+    row: dict
+    source: str
+    attempts: int
+    failures: list[list[str]]
+    mismatches: list[Mismatch]
+
+
+def enrich_record(client: ChatClient, rec: SampleRecord) -> EnrichResult:
+    """Ask for an answer, check it, retry with the problems fed back; fall back to the template paraphrase.
+
+    Raises:
+        TransientError: the endpoint kept failing (the record is left for a later run).
+        PermanentError: the endpoint refuses the request.
+    """
+    from .text_descriptions import template_paraphrases
+
+    settings, index = client.settings, RecordIndex(rec.facts)
+    first = build_messages(rec)
+    messages, failures, last = first, [], []
+    for attempt in range(1, settings.max_attempts + 1):
+        content = client.complete(messages, seed=(rec.seed + attempt) % 2**31)
+        try:
+            answer = parse_answer(content)
+            mismatches = check_answer(answer, index)
+        except MalformedAnswer as exc:
+            answer, mismatches = None, [Mismatch("malformed", "answer", "", str(exc))]
+        if not mismatches:
+            row = {**clean_answer(answer), "source": "llm", "model": settings.model,
+                   "prompt_template_version": PROMPT_TEMPLATE_VERSION, "attempts": attempt}
+            return EnrichResult(row, "llm", attempt, failures, [])
+        failures.append(mismatch_types(mismatches))
+        last = mismatches
+        problems = "\n".join(f"- {m}" for m in mismatches[:10])
+        messages = first + [{"role": "assistant", "content": content[:6000]},
+                            {"role": "user", "content": RETRY_PROMPT.format(problems=problems)}]
+    row = template_paraphrases(rec.facts, rec.tree, rec.seed)
+    row.update({"model": settings.model, "attempts": settings.max_attempts,
+                "failures": [t for t in MISMATCH_TYPES if any(t in f for f in failures)]})
+    return EnrichResult(row, "template", settings.max_attempts, failures, last)
+
+
+# writing a sample -------------------------------------------------------------------------------
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _write_synced(path: Path, data: bytes) -> None:
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _renameat2():
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+def exchange_paths(a: Path, b: Path) -> bool:
+    """Atomically swap two paths (Linux ``renameat2(RENAME_EXCHANGE)``); False where that is not supported."""
+    fn = _renameat2()
+    if fn is None:
+        return False
+    if fn(_AT_FDCWD, os.fsencode(str(a)), _AT_FDCWD, os.fsencode(str(b)), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EXDEV, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EPERM):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def exchange_supported(root: Path) -> bool:
+    """Whether sample folders of ``root`` can be swapped atomically (probed in the staging folder)."""
+    staging = Path(root) / STAGING_DIR
+    probe_a, probe_b = staging / ".probe-a", staging / ".probe-b"
+    for p in (probe_a, probe_b):
+        shutil.rmtree(p, ignore_errors=True)
+        p.mkdir(parents=True)
+    (probe_a / "a").touch()
+    try:
+        return exchange_paths(probe_a, probe_b) and (probe_b / "a").exists()
+    finally:
+        for p in (probe_a, probe_b):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _link_or_copy(src: Path, dst: Path) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def sample_update(meta: dict, row: dict, result: EnrichResult) -> tuple[bytes, bytes, dict]:
+    """The new jsonl and metadata.json bytes of a sample, and its ``text_enrichment`` record."""
+    jsonl = (json.dumps(row, ensure_ascii=False) + "\n").encode("utf-8")
+    record = {"model": row.get("model"), "prompt_template_version": PROMPT_TEMPLATE_VERSION,
+              "prompt_template_sha256": PROMPT_TEMPLATE_SHA256, "checker_version": CHECKER_VERSION,
+              "source": result.source, "attempts": result.attempts, "failures": result.failures}
+    new = dict(meta)
+    new["files"] = [dict(f, sha256=hashlib.sha256(jsonl).hexdigest(), bytes=len(jsonl)) if f["path"] == LLM_FILE
+                    else f for f in meta["files"]]
+    if not any(f["path"] == LLM_FILE for f in new["files"]):
+        raise EnrichError(f"{meta.get('sample_id')}: metadata.json does not list {LLM_FILE}")
+    new["text_enrichment"] = record
+    return jsonl, (json.dumps(new, indent=2) + "\n").encode("utf-8"), record
+
+
+def commit_sample(root: Path, folder: Path, jsonl: bytes, metadata: bytes, exchange: bool) -> None:
+    """Put the new jsonl and metadata.json into a sample folder, atomically when ``exchange``."""
+    staging = root / STAGING_DIR
+    stage = staging / folder.name
+    shutil.rmtree(stage, ignore_errors=True)
+    if exchange:
+        for dirpath, _dirs, names in os.walk(folder):
+            rel_dir = Path(dirpath).relative_to(folder)
+            (stage / rel_dir).mkdir(parents=True, exist_ok=True)
+            for name in names:
+                rel = (rel_dir / name).as_posix()
+                if rel not in (LLM_FILE, "metadata.json"):
+                    _link_or_copy(Path(dirpath) / name, stage / rel)
+        (stage / "text").mkdir(parents=True, exist_ok=True)
+        _write_synced(stage / LLM_FILE, jsonl)
+        _write_synced(stage / "metadata.json", metadata)
+        _fsync_dir(stage / "text")
+        _fsync_dir(stage)
+        if not exchange_paths(stage, folder):
+            raise OSError(errno.ENOTSUP, "the filesystem refused RENAME_EXCHANGE", str(folder))
+        _fsync_dir(folder.parent)
+        shutil.rmtree(stage, ignore_errors=True)  # the old folder
+        return
+    stage.mkdir(parents=True)
+    for rel, data in ((LLM_FILE, jsonl), ("metadata.json", metadata)):  # jsonl first: metadata names its hash
+        tmp = stage / rel.replace("/", "__")
+        _write_synced(tmp, data)
+        os.replace(tmp, folder / rel)
+        _fsync_dir((folder / rel).parent)
+    shutil.rmtree(stage, ignore_errors=True)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def is_enriched(folder: Path, meta: dict, model: str) -> bool:
+    """A sample finished by this model and prompt template version, its jsonl hash matching its metadata."""
+    te = meta.get("text_enrichment") or {}
+    if te.get("model") != model or te.get("prompt_template_version") != PROMPT_TEMPLATE_VERSION:
+        return False
+    listed = next((f["sha256"] for f in meta.get("files", []) if f.get("path") == LLM_FILE), None)
+    try:
+        return listed == _sha256(folder / LLM_FILE)
+    except OSError:
+        return False
+
+
+# the journal ------------------------------------------------------------------------------------
+class Journal:
+    """``.cadforge/enrich.jsonl``: one fsynced line per finished sample (a torn last line is dropped)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.entries: dict[str, dict] = {}
+        data = path.read_bytes() if path.exists() else b""
+        if data and not data.endswith(b"\n"):  # killed while appending: drop the torn line
+            data = data[:data.rfind(b"\n") + 1]
+            with open(path, "r+b") as fh:
+                fh.truncate(len(data))
+                os.fsync(fh.fileno())
+        for line in data.decode("utf-8", "replace").splitlines():
+            with contextlib.suppress(ValueError, TypeError, KeyError):
+                entry = json.loads(line)
+                self.entries[entry["sample_id"]] = entry
+        self._fh = open(path, "a", encoding="utf-8")
+
+    def done(self, sample_id: str, model: str) -> bool:
+        e = self.entries.get(sample_id)
+        return bool(e) and e.get("model") == model and e.get("prompt_template_version") == PROMPT_TEMPLATE_VERSION
+
+    def append(self, entry: dict) -> None:
+        self._fh.write(json.dumps(entry, ensure_ascii=False, sort_keys=True) + "\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self.entries[entry["sample_id"]] = entry
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+# the release ------------------------------------------------------------------------------------
+def _load_manifest(root: Path) -> dict:
+    from .release.packager import MANIFEST_FILE
+
+    try:
+        manifest = json.loads((root / MANIFEST_FILE).read_text(encoding="utf-8"))
+        assert isinstance(manifest.get("samples"), list)
+        return manifest
+    except (OSError, ValueError, AssertionError):
+        raise EnrichError(f"{root}: no readable {MANIFEST_FILE} (not a packaged release)") from None
+
+
+def _enrich_sample(root: Path, entry: dict, client: ChatClient, exchange: bool, force: bool,
+                   stop: threading.Event) -> dict:
+    sid = entry["sample_id"]
+    out: dict[str, Any] = {"sample_id": sid, "relpath": entry["relpath"]}
+    if stop.is_set():
+        return {**out, "status": "not_attempted"}
+    folder = root / entry["relpath"]
+    try:
+        rec = SampleRecord.load(folder)
+    except (OSError, ValueError, KeyError) as exc:
+        return {**out, "status": "error", "error": f"{sid}: cannot read the sample: {exc}"}
+    model = client.settings.model
+    if not force and is_enriched(folder, rec.metadata, model):
+        te = rec.metadata["text_enrichment"]
+        return {**out, "status": "adopted", "source": te["source"], "attempts": te["attempts"],
+                "llm_sha256": _sha256(folder / LLM_FILE)}
+    try:
+        result = enrich_record(client, rec)
+    except TransientError as exc:
+        return {**out, "status": "unavailable", "error": str(exc), "kind": exc.kind}
+    except PermanentError as exc:
+        stop.set()
+        return {**out, "status": "error", "error": str(exc)}
+    try:
+        jsonl, metadata, _record = sample_update(rec.metadata, result.row, result)
+        commit_sample(root, folder, jsonl, metadata, exchange)
+    except (OSError, EnrichError) as exc:
+        stop.set()
+        return {**out, "status": "error", "error": f"{sid}: cannot write the sample: {exc}"}
+    return {**out, "status": "accepted" if result.source == "llm" else "replaced", "source": result.source,
+            "attempts": result.attempts, "failures": result.failures,
+            "llm_sha256": hashlib.sha256(jsonl).hexdigest()}
+
+
+def enrichment_report(root: Path, entries: list[dict] | None = None) -> dict:
+    """The ``text_enrichment`` key of quality_report.json, counted over every sample's metadata.json."""
+    root = Path(root)
+    entries = entries if entries is not None else _load_manifest(root)["samples"]
+    rows: Counter = Counter()
+    mismatches: Counter = Counter()
+    replaced_by: Counter = Counter()
+    models: Counter = Counter()
+    versions: Counter = Counter()
+    answers = rejected = 0
+    for e in entries:
+        try:
+            te = json.loads((root / e["relpath"] / "metadata.json").read_text(encoding="utf-8")).get(REPORT_KEY)
+        except (OSError, ValueError):
+            te = None
+        if not isinstance(te, dict):
+            rows["not_enriched"] += 1
+            continue
+        rows["enriched"] += 1
+        models[str(te.get("model"))] += 1
+        versions[str(te.get("prompt_template_version"))] += 1
+        failures = te.get("failures") or []
+        answers += int(te.get("attempts") or 0)
+        rejected += len(failures)
+        for types in failures:
+            mismatches.update(set(types))
+        if failures:
+            rows["retried"] += 1
+        if te.get("source") == "llm":
+            rows["accepted"] += 1
+            rows["accepted_first_attempt" if not failures else "accepted_after_retry"] += 1
+        else:
+            rows["replaced"] += 1
+            replaced_by.update({t for types in failures for t in types})
+    return {
+        "checker_version": CHECKER_VERSION, "prompt_template_version": PROMPT_TEMPLATE_VERSION,
+        "samples": len(entries), "enriched": rows["enriched"], "not_enriched": rows["not_enriched"],
+        "rows": {k: rows[k] for k in ("accepted", "accepted_first_attempt", "accepted_after_retry", "retried",
+                                       "replaced")},
+        "answers": answers, "rejected_answers": rejected,
+        "mismatches": {t: mismatches[t] for t in MISMATCH_TYPES},
+        "replaced_by_type": {t: replaced_by[t] for t in MISMATCH_TYPES},
+        "models": dict(sorted(models.items())), "prompt_template_versions": dict(sorted(versions.items())),
+    }
+
+
+def repackage(root: Path) -> dict:
+    """Re-run the packager over a release's sample folders (manifest, reports, Parquet, Croissant, card).
+
+    The sample and attempt rows come from the release state (``.cadforge/state.sqlite``); a release without
+    one (a copied or downloaded release) is re-packaged from its manifest and metadata, keeping its scheduler
+    report as it was.
+    """
+    from .release.layout import STATE_FILE
+    from .release.packager import SCHEDULER_FILE, package_release, write_atomic
+    from .release.planner import Planner
+    from .release.spec import ReleaseSpec
+
+    root = Path(root)
+    keep: bytes | None = None
+    if (root / STATE_FILE).is_file():
+        from .release.state import ReleaseState
+
+        state = ReleaseState(root / STATE_FILE)
+        try:
+            spec = ReleaseSpec.model_validate_json(state.stored_spec())
+            samples, attempts = state.samples(), state.attempts()
+        finally:
+            state.close()
+    else:
+        manifest = _load_manifest(root)
+        spec = ReleaseSpec.model_validate(manifest["spec"])
+        samples, attempts = [], []
+        for e in manifest["samples"]:
+            meta = json.loads((root / e["relpath"] / "metadata.json").read_text(encoding="utf-8"))
+            samples.append({"slot": e["slot"], "sample_id": e["sample_id"], "relpath": e["relpath"],
+                            "level": e["level"], "template": e["template"], "category": e["category"],
+                            "attempt": meta["attempt"], "seed": meta["seed"], "signature": e["hashes"]["signature"],
+                            "hashes": e["hashes"], "timings": meta.get("timings", {})})
+            attempts.append({"slot": e["slot"], "attempt": meta["attempt"], "template": e["template"],
+                             "seed": meta["seed"], "outcome": "accepted", "message": "", "wall_s": None,
+                             "worker": None})
+        with contextlib.suppress(OSError):
+            keep = (root / SCHEDULER_FILE).read_bytes()
+    summary = package_release(root, spec, samples, attempts, Planner(spec).targets)
+    if keep is not None:
+        write_atomic(root / SCHEDULER_FILE, keep)
+    return summary
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.done, self.shown, self.last = total, enabled, 0, -1, 0.0
+        self.started = time.time()
+
+    def update(self, counts: Counter, final: bool = False) -> None:
+        self.done += 0 if final else 1
+        now = time.time()
+        if not self.enabled or (not final and now - self.last < 1.0 and self.done != self.total) or \
+                (final and self.shown == self.done):
+            return
+        self.last, self.shown = now, self.done
+        rate = self.done / max(now - self.started, 1e-9)
+        shown = " ".join(f"{k} {v}" for k, v in sorted(counts.items()) if v)
+        end = "\n" if final or not sys.stderr.isatty() else "\r"
+        sys.stderr.write(f"enrich: {self.done}/{self.total} {shown} ({rate:.2f}/s){end}")
+        sys.stderr.flush()
+
+
+def _run_samples(root: Path, todo: list[dict], client: ChatClient, exchange: bool, force: bool, journal: Journal,
+                 progress: bool) -> tuple[Counter, Counter, list[str]]:
+    """Enrich ``todo`` on a thread pool (at most ``2 * concurrency`` queued), journaling each finished sample."""
+    settings = client.settings
+    counts: Counter = Counter()
+    mismatches: Counter = Counter()
+    errors: list[str] = []
+    stop = threading.Event()
+    bar = _Progress(len(todo), progress)
+    consecutive_unavailable = submitted = 0
+    pending: set[Future] = set()
+    queue = iter(todo)
+    with client, ThreadPoolExecutor(max_workers=settings.concurrency, thread_name_prefix="enrich") as pool:
+        try:
+            while True:
+                while not stop.is_set() and len(pending) < 2 * settings.concurrency:
+                    entry = next(queue, None)
+                    if entry is None:
+                        break
+                    submitted += 1
+                    pending.add(pool.submit(_enrich_sample, root, entry, client, exchange, force, stop))
+                if not pending:
+                    break
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for out in (fut.result() for fut in finished):
+                    status = out["status"]
+                    counts[status] += 1
+                    if status in ("accepted", "replaced", "adopted"):
+                        consecutive_unavailable = 0
+                        for types in out.get("failures", []):
+                            mismatches.update(set(types))
+                        journal.append({"sample_id": out["sample_id"], "relpath": out["relpath"],
+                                        "model": settings.model, "prompt_template_version": PROMPT_TEMPLATE_VERSION,
+                                        "source": out["source"], "attempts": out["attempts"],
+                                        "llm_sha256": out["llm_sha256"]})
+                    elif status in ("unavailable", "error"):
+                        if len(errors) < 10:
+                            errors.append(out["error"])
+                        consecutive_unavailable += status == "unavailable"
+                        if consecutive_unavailable >= max(3, settings.concurrency):
+                            stop.set()  # the endpoint is down: stop asking, a re-run resumes
+                    bar.update(counts)
+        except BaseException:  # Ctrl-C: in-flight samples finish or give up, no more start
+            stop.set()
+            raise
+        finally:
+            bar.update(counts, final=True)
+    counts["not_attempted"] += len(todo) - submitted
+    return counts, mismatches, errors
+
+
+def enrich_release(root: Path, settings: EnrichSettings, *, force: bool = False, limit: int | None = None,
+                   progress: bool = False, transport: httpx.BaseTransport | None = None) -> dict:
+    """Enrich every sample of a packaged release in place (resumable), re-package it and update its report.
+
+    Args:
+        root: the release folder (it has ``dataset_manifest.json``).
+        settings: endpoint, model and limits.
+        force: redo samples already enriched by this model and prompt template version.
+        limit: only the first ``limit`` samples of the manifest (the report still counts all).
+        progress: print progress to stderr.
+        transport: an httpx transport (tests).
+
+    Returns:
+        A summary: counts per outcome, requests and transport retries, mismatches by type, seconds and
+        throughput, ``complete`` (every sample considered is enriched) and ``errors`` (the first few).
+    """
+    root = Path(root)
+    manifest = _load_manifest(root)
+    entries = manifest["samples"][:limit] if limit is not None else manifest["samples"]
+    started = time.perf_counter()
+    client = ChatClient(settings, transport=transport)
+    shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
+    exchange = exchange_supported(root)
+    journal = Journal(root / JOURNAL_FILE)
+    todo = [e for e in entries if force or not journal.done(e["sample_id"], settings.model)]
+    try:
+        counts, mismatches, errors = _run_samples(root, todo, client, exchange, force, journal, progress)
+    finally:
+        journal.close()
+    counts["skipped"] = len(entries) - len(todo)
+    shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
+    llm_seconds = time.perf_counter() - started
+    packaged = repackage(root)
+    from .release.packager import update_quality_report
+
+    report = enrichment_report(root, manifest["samples"])
+    update_quality_report(root, REPORT_KEY, report)
+    done = sum(1 for e in entries if journal.done(e["sample_id"], settings.model))
+    enriched = counts["accepted"] + counts["replaced"]
+    return {
+        "release": str(root), "model": settings.model, "endpoint": re.sub(r"//[^/@]*@", "//", client.endpoint),
+        "prompt_template_version": PROMPT_TEMPLATE_VERSION, "samples": len(entries), "done": done,
+        "complete": done == len(entries),
+        "outcomes": {k: counts[k] for k in ("accepted", "replaced", "adopted", "skipped", "unavailable", "error",
+                                            "not_attempted")},
+        "mismatches": {t: mismatches[t] for t in MISMATCH_TYPES},
+        "requests": dict(sorted(client.stats.items())),
+        "atomic_exchange": exchange,
+        "seconds": round(time.perf_counter() - started, 3), "seconds_llm": round(llm_seconds, 3),
+        "seconds_package": packaged.get("seconds"),
+        "samples_per_second": round(enriched / llm_seconds, 3) if enriched else 0.0,
+        "quality_report": report, "errors": errors,
+    }
+
+
+def enrich_command(release: Path, llm_url: str | None, model: str | None, concurrency: int | None = None, *,
+                   timeout: float | None = None, max_retries: int | None = None, max_attempts: int | None = None,
+                   force: bool = False, limit: int | None = None, progress: bool = True) -> int:
+    """The body of ``cadforge enrich RELEASE --llm-url URL --model NAME``: prints a JSON summary.
+
+    Returns the exit code: 0 every sample is enriched, 1 some are left (endpoint unavailable or refusing;
+    re-run to resume), 2 bad input (not a packaged release, no endpoint or model, bad settings).
+    """
+    try:
+        settings = enrich_settings(url=llm_url, model=model, concurrency=concurrency, timeout=timeout,
+                                   max_retries=max_retries, max_attempts=max_attempts)
+        if limit is not None and limit < 0:
+            raise EnrichError(f"--limit must be at least 0, got {limit}")
+        summary = enrich_release(Path(release), settings, force=force, limit=limit, progress=progress)
+    except EnrichError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
+    sys.stdout.write(json.dumps(summary, indent=2) + "\n")
+    if not summary["complete"]:
+        left = summary["samples"] - summary["done"]
+        sys.stderr.write(f"error: {left} sample(s) not enriched ({'; '.join(summary['errors'][:3])}); "
+                         "re-run to resume\n")
+        return 1
+    return 0
