@@ -53,6 +53,7 @@ from pydantic import Field, SecretStr, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
 from tenacity import Retrying, retry_if_exception_type, stop_after_attempt, wait_exponential, wait_random
 
+from .release.sample import sha256_file
 from .text_faithfulness import (CHECKER_VERSION, MISMATCH_TYPES, MalformedAnswer, Mismatch, RecordIndex,
                                 check_answer, clean_answer, mismatch_types, parse_answer)
 
@@ -448,10 +449,6 @@ def commit_sample(root: Path, folder: Path, jsonl: bytes, metadata: bytes, excha
     shutil.rmtree(stage, ignore_errors=True)
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def is_enriched(folder: Path, meta: dict, model: str) -> bool:
     """A sample finished by this model and prompt template version, its jsonl hash matching its metadata."""
     te = meta.get("text_enrichment") or {}
@@ -459,7 +456,7 @@ def is_enriched(folder: Path, meta: dict, model: str) -> bool:
         return False
     listed = next((f["sha256"] for f in meta.get("files", []) if f.get("path") == LLM_FILE), None)
     try:
-        return listed == _sha256(folder / LLM_FILE)
+        return listed == sha256_file(folder / LLM_FILE)
     except OSError:
         return False
 
@@ -525,7 +522,7 @@ def _enrich_sample(root: Path, entry: dict, client: ChatClient, exchange: bool, 
     if not force and is_enriched(folder, rec.metadata, model):
         te = rec.metadata["text_enrichment"]
         return {**out, "status": "adopted", "source": te["source"], "attempts": te["attempts"],
-                "llm_sha256": _sha256(folder / LLM_FILE)}
+                "llm_sha256": sha256_file(folder / LLM_FILE)}
     try:
         result = enrich_record(client, rec)
     except TransientError as exc:

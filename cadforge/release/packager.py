@@ -43,6 +43,7 @@ from typing import Any, Iterable, Iterator
 
 from .layout import CONTENT_HASH_FILES, SAMPLE_FILES
 from .planner import derive_seed
+from .sample import sha256_file
 from .spec import ReleaseSpec
 
 SPLITS = ("train", "val", "test")
@@ -108,14 +109,6 @@ def write_atomic(path: Path, data: str | bytes) -> None:
 def dump_json(obj: Any) -> str:
     """The release's JSON text form: 2-space indent, UTF-8, trailing newline."""
     return json.dumps(obj, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _share(part: int, whole: int) -> float:
@@ -233,7 +226,7 @@ def scan_sample(root: Path, row: dict) -> dict[str, Any]:
                 state = "missing"
                 problems.append(f"{sid}: {rel} missing")
                 break
-            digest = _sha256(path)
+            digest = sha256_file(path)
             file_sha[rel] = digest
             if rel not in listed or listed[rel] != digest:
                 state = "hash_mismatch"
@@ -636,7 +629,7 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
 
     from .croissant import croissant_metadata
 
-    parquet_files = {s: {"path": f"parquet/{s}.parquet", "sha256": _sha256(writers.paths[s]),
+    parquet_files = {s: {"path": f"parquet/{s}.parquet", "sha256": sha256_file(writers.paths[s]),
                          "bytes": writers.paths[s].stat().st_size, "rows": writers.rows[s]} for s in SPLITS}
     write_atomic(root / CROISSANT_FILE, dump_json(croissant_metadata(spec, manifest, parquet_files)))
     write_atomic(root / README_FILE, dataset_card(spec, manifest, quality, parquet_files))
