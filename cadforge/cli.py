@@ -275,6 +275,42 @@ def enrich(release: Annotated[Path, typer.Argument(help="packaged release folder
         raise typer.Exit(code)
 
 
+@app.command("evaluate")
+def evaluate_cmd(release: Annotated[Path, typer.Option("--release", help="reference release folder")],
+                 predictions: Annotated[Path, typer.Option("--predictions", help="JSONL rows {sample_id, prediction}")],
+                 out: Annotated[Path, typer.Option("--out", help="report JSON (rows are appended beside it)")],
+                 split: Annotated[str, typer.Option(help="train, val, test or all")] = "test",
+                 workers: Annotated[int, typer.Option(min=1, help="sandboxed evaluator processes")] = 1,
+                 fmt: Annotated[str, typer.Option("--format", help="program, tree or ir")] = "program",
+                 unsafe_no_sandbox: Annotated[bool, typer.Option("--unsafe-no-sandbox", help="run without bubblewrap")] = False,
+                 timeout: Annotated[float, typer.Option("--timeout", help="seconds per prediction")] = 60.0,
+                 memory_mb: Annotated[int, typer.Option("--memory-mb", help="memory per prediction")] = 4096,
+                 progress: Annotated[bool, typer.Option(help="show progress")] = True) -> None:
+    """Score predictions (untrusted model output) against a release, inside the OS sandbox."""
+    from .evaluation import evaluate_command
+
+    raise typer.Exit(evaluate_command(release, predictions, split, out, workers, fmt, unsafe_no_sandbox,
+                                      timeout_s=timeout, memory_mb=memory_mb, progress=progress, echo=typer.echo))
+
+
+@app.command("evaluate-edits")
+def evaluate_edits_cmd(release: Annotated[Path, typer.Option("--release", help="reference release folder")],
+                       out: Annotated[Path, typer.Option("--out", help="report JSON")],
+                       split: Annotated[str, typer.Option(help="train, val, test or all")] = "test",
+                       workers: Annotated[int, typer.Option(min=1)] = 1,
+                       predictions: Annotated[Optional[Path], typer.Option("--predictions", help="probe these programs instead of the references")] = None,
+                       fmt: Annotated[str, typer.Option("--format", help="program, tree or ir")] = "program",
+                       unsafe_no_sandbox: Annotated[bool, typer.Option("--unsafe-no-sandbox")] = False,
+                       timeout: Annotated[float, typer.Option("--timeout")] = 600.0,
+                       limit: Annotated[Optional[int], typer.Option(help="only the first N samples")] = None,
+                       progress: Annotated[bool, typer.Option(help="show progress")] = True) -> None:
+    """Move each declared parameter -25/-10/+10/+25% and classify the rebuilds."""
+    from .evaluation import evaluate_edits_command
+
+    raise typer.Exit(evaluate_edits_command(release, split, out, workers, unsafe_no_sandbox, predictions, fmt,
+                                            timeout_s=timeout, limit=limit, progress=progress, echo=typer.echo))
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

@@ -1,0 +1,233 @@
+"""Program metrics, read from the syntax tree (nothing is executed).
+
+* ``code_similarity``: :class:`difflib.SequenceMatcher` ratio on the raw program strings
+  (default arguments, prediction first).
+* ``op_precision/recall/f1``: multiset overlap of the ``part.<op>(...)`` call names. Names come
+  from :mod:`ast` ``Call`` nodes whose function is the attribute of the name ``part`` (an
+  identifier that is not called, in a string or a comment, does not count), in source order.
+* ``op_lcs``: length of the longest common subsequence of the two call-name sequences divided
+  by the reference's length (order relative to the reference).
+* ``arg_accuracy``: of the calls the LCS matches, the share whose arguments all agree;
+  ``arg_value_accuracy``: of the keyword arguments of matched calls (union of both sides), the
+  share with equal values. Values compare structurally: numbers numerically (``10 == 10.0``),
+  ``params['x']`` by name, a variable bound to an earlier call by that call's LCS partner.
+* ``param_accuracy``: of the declared parameters (``params.add(name, value, ...)``, union of
+  both sides), the share declared on both sides with the same value and range.
+"""
+
+from __future__ import annotations
+
+import ast
+import difflib
+import json
+from collections import Counter
+from typing import Any
+
+__all__ = ["ProgramInfo", "code_similarity", "compare", "lcs_pairs", "multiset_prf", "parametric_coverage",
+           "parse_program", "token_ops"]
+
+MAX_CALLS = 20_000
+_DEPTH = 60
+
+
+class ProgramInfo:
+    """The calls, bindings and parameter declarations of a parsed program."""
+
+    def __init__(self, module: ast.Module | None):
+        self.calls: list[ast.Call] = []
+        self.bindings: dict[str, int] = {}
+        self.params: dict[str, tuple] = {}
+        if module is None:
+            return
+        found = [n for n in ast.walk(module) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
+                 and isinstance(n.func.value, ast.Name) and n.func.value.id == "part"]
+        self.calls = sorted(found, key=lambda n: (n.lineno, n.col_offset))[:MAX_CALLS]
+        index = {id(c): i for i, c in enumerate(self.calls)}
+        for stmt in module.body:
+            if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 and isinstance(stmt.targets[0], ast.Name) \
+                    and id(stmt.value) in index:
+                self.bindings[stmt.targets[0].id] = index[id(stmt.value)]
+            call = stmt.value if isinstance(stmt, ast.Expr) else None
+            if isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute) and call.func.attr == "add" \
+                    and isinstance(call.func.value, ast.Name) and call.func.value.id == "params" and call.args \
+                    and isinstance(call.args[0], ast.Constant) and isinstance(call.args[0].value, str):
+                rest = tuple(_canon(a, {}, None) for a in call.args[1:])
+                kws = tuple(sorted((k.arg or "**", _canon(k.value, {}, None)) for k in call.keywords))
+                self.params[call.args[0].value] = (rest, kws)
+
+    @property
+    def ops(self) -> list[str]:
+        return [c.func.attr for c in self.calls]
+
+
+def parse_program(text: str) -> ProgramInfo:
+    """:class:`ProgramInfo` of a program text (empty when it does not parse)."""
+    try:
+        return ProgramInfo(ast.parse(text))
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return ProgramInfo(None)
+
+
+def token_ops(text: str, fmt: str) -> list[str]:
+    """Operation method names of a feature tree (JSON) or training IR, without loading it."""
+    from ..operations import OPERATIONS, ensure_registered
+
+    ensure_registered()
+    tokens: list[str] = []
+    if fmt == "tree":
+        try:
+            doc = json.loads(text)
+            tokens = [str(f.get("op")) for f in doc.get("features", []) if isinstance(f, dict)]
+        except (ValueError, AttributeError, TypeError, RecursionError):
+            return []
+    elif fmt == "ir":
+        tokens = [line.split(" ")[2] for line in text.split("\n") if line.startswith("F ") and len(line.split(" ")) > 2]
+    return [OPERATIONS[t].method if t in OPERATIONS else t for t in tokens[:MAX_CALLS]]
+
+
+def code_similarity(pred: str, ref: str) -> float:
+    """``difflib.SequenceMatcher(None, pred, ref).ratio()`` on the raw strings."""
+    return difflib.SequenceMatcher(None, pred, ref).ratio()
+
+
+def multiset_prf(pred: list[str], ref: list[str]) -> tuple[float, float, float]:
+    """Precision, recall and F1 of multiset overlap (both empty: 1, 1, 1)."""
+    if not pred and not ref:
+        return 1.0, 1.0, 1.0
+    common = sum((Counter(pred) & Counter(ref)).values())
+    p = common / len(pred) if pred else 0.0
+    r = common / len(ref) if ref else 0.0
+    return p, r, (0.0 if p + r == 0 else 2 * p * r / (p + r))
+
+
+def lcs_pairs(a: list[str], b: list[str]) -> list[tuple[int, int]]:
+    """Index pairs of one longest common subsequence (the same one for the same inputs)."""
+    m, n = len(a), len(b)
+    table = [[0] * (n + 1) for _ in range(m + 1)]
+    for i in range(m - 1, -1, -1):
+        row, below = table[i], table[i + 1]
+        for j in range(n - 1, -1, -1):
+            row[j] = below[j + 1] + 1 if a[i] == b[j] else max(below[j], row[j + 1])
+    pairs, i, j = [], 0, 0
+    while i < m and j < n:
+        if a[i] == b[j]:
+            pairs.append((i, j))
+            i, j = i + 1, j + 1
+        elif table[i + 1][j] >= table[i][j + 1]:
+            i += 1
+        else:
+            j += 1
+    return pairs
+
+
+def _canon(node: ast.AST, bindings: dict[str, int], mapping: dict[int, int] | None, depth: int = 0) -> Any:
+    """A comparable form of an argument expression (see the module docstring)."""
+    if depth > _DEPTH:
+        return ("deep",)
+    rec = lambda n: _canon(n, bindings, mapping, depth + 1)  # noqa: E731
+    if isinstance(node, ast.Constant):
+        v = node.value
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return ("num", float(v))
+        return ("const", type(v).__name__, repr(v))
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)) \
+            and isinstance(node.operand, ast.Constant) and isinstance(node.operand.value, (int, float)) \
+            and not isinstance(node.operand.value, bool):
+        return ("num", float(node.operand.value) * (-1 if isinstance(node.op, ast.USub) else 1))
+    if isinstance(node, ast.Name):
+        if node.id in bindings:
+            idx = bindings[node.id]
+            return ("ref", idx if mapping is None else mapping.get(idx, ("unmatched", idx)))
+        return ("name", node.id)
+    if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id == "params" \
+            and isinstance(node.slice, ast.Constant):
+        return ("param", repr(node.slice.value))
+    if isinstance(node, ast.Attribute):
+        return ("attr", rec(node.value), node.attr)
+    if isinstance(node, ast.Call):
+        return ("call", rec(node.func), tuple(rec(a) for a in node.args),
+                tuple(sorted((k.arg or "**", rec(k.value)) for k in node.keywords)))
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return ("seq", tuple(rec(e) for e in node.elts))
+    if isinstance(node, ast.BinOp):
+        return ("bin", type(node.op).__name__, rec(node.left), rec(node.right))
+    if isinstance(node, ast.UnaryOp):
+        return ("unary", type(node.op).__name__, rec(node.operand))
+    return ("ast", ast.dump(node))
+
+
+def _call_args(call: ast.Call, bindings: dict[str, int], mapping: dict[int, int] | None):
+    positional = tuple(_canon(a, bindings, mapping) for a in call.args)
+    keywords = {(k.arg or "**"): _canon(k.value, bindings, mapping) for k in call.keywords}
+    return positional, keywords
+
+
+def compare(pred: ProgramInfo, ref: ProgramInfo, pred_ops: list[str] | None = None) -> dict:
+    """Operation, argument and parameter metrics of a prediction against the reference.
+
+    Args:
+        pred_ops: the prediction's operation names when they do not come from ``pred``'s calls
+            (tree and IR predictions; their arguments then come from ``pred``, the canonical
+            program rendered from the loaded prediction, when there is one).
+    """
+    p_ops = pred.ops if pred_ops is None else pred_ops
+    r_ops = ref.ops
+    precision, recall, f1 = multiset_prf(p_ops, r_ops)
+    pairs = lcs_pairs(p_ops, r_ops)
+    lcs = (len(pairs) / len(r_ops)) if r_ops else (1.0 if not p_ops else 0.0)
+    arg_pairs = lcs_pairs(pred.ops, r_ops) if pred_ops is not None else pairs
+    mapping = dict(arg_pairs)
+    agree = kw_total = kw_agree = 0
+    for i, j in arg_pairs:
+        p_pos, p_kw = _call_args(pred.calls[i], pred.bindings, mapping)
+        r_pos, r_kw = _call_args(ref.calls[j], ref.bindings, None)
+        agree += p_pos == r_pos and p_kw == r_kw
+        names = set(p_kw) | set(r_kw)
+        kw_total += len(names)
+        kw_agree += sum(1 for k in names if k in p_kw and k in r_kw and p_kw[k] == r_kw[k])
+    matched = len(arg_pairs) if pred_ops is None else len(pairs)
+    agree = min(agree, matched)
+    names = set(pred.params) | set(ref.params)
+    param_agree = sum(1 for k in names if k in pred.params and k in ref.params and pred.params[k] == ref.params[k])
+    return {"op_precision": precision, "op_recall": recall, "op_f1": f1, "op_lcs": lcs,
+            "pred_ops": len(p_ops), "ref_ops": len(r_ops), "arg_matched": matched, "arg_agree": agree,
+            "arg_accuracy": (agree / matched) if matched else None,
+            "arg_keywords": kw_total, "arg_keywords_agree": kw_agree,
+            "arg_value_accuracy": (kw_agree / kw_total) if kw_total else None,
+            "params_total": len(names), "params_agree": param_agree,
+            "param_accuracy": (param_agree / len(names)) if names else None}
+
+
+def _value_slots(node: ast.AST, depth: int = 0) -> tuple[int, int]:
+    """(parametric, literal) numeric value slots of an argument expression."""
+    if depth > _DEPTH:
+        return 0, 0
+    if any(isinstance(n, ast.Subscript) and isinstance(n.value, ast.Name) and n.value.id == "params"
+           for n in ast.walk(node)):
+        return 1, 0
+    if isinstance(node, (ast.List, ast.Tuple)):
+        slots = [_value_slots(e, depth + 1) for e in node.elts]
+        return sum(s[0] for s in slots), sum(s[1] for s in slots)
+    if isinstance(node, ast.Constant):
+        return (0, 1) if isinstance(node.value, (int, float)) and not isinstance(node.value, bool) else (0, 0)
+    if isinstance(node, (ast.UnaryOp, ast.BinOp)):
+        has_number = any(isinstance(n, ast.Constant) and isinstance(n.value, (int, float))
+                         and not isinstance(n.value, bool) for n in ast.walk(node))
+        return (0, 1) if has_number else (0, 0)
+    return 0, 0
+
+
+def parametric_coverage(info: ProgramInfo) -> dict:
+    """Share of the numeric values in modeling calls that are reached through ``params[...]``.
+
+    Each argument value (each element of a list or point) is one slot: parametric when its
+    expression reads a parameter, literal when it is a number or arithmetic on numbers only.
+    Selector and string arguments are not numeric slots.
+    """
+    parametric = literal = 0
+    for call in info.calls:
+        for node in list(call.args) + [k.value for k in call.keywords]:
+            p, lit = _value_slots(node)
+            parametric, literal = parametric + p, literal + lit
+    total = parametric + literal
+    return {"parametric": parametric, "literal": literal, "coverage": (parametric / total) if total else None}

@@ -1,0 +1,365 @@
+"""The text-to-program benchmark run: predictions through the sandbox, metrics, resumable rows.
+
+Each prediction's row is appended (and fsynced) to ``<out>.rows.jsonl`` as soon as it is
+known, keyed by a hash of the prediction, its format, seed and point count; a re-run reuses
+the rows whose key still matches and evaluates the rest. Before a prediction is sent to the
+sandbox its key is appended to ``<out>.attempts.jsonl``: a prediction that took the whole
+evaluator down twice is then recorded as a crash instead of being retried forever.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import queue
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, static_gates
+from .geometry_metrics import cloud_metrics
+from .program_metrics import ProgramInfo, code_similarity, compare, parse_program, token_ops
+from .references import (FORMATS, InputError, Reference, load_references, prediction_key, read_predictions,
+                         release_point_count)
+from .sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+
+EVALUATOR_VERSION = "cadforge-eval/1"
+MAX_ATTEMPTS = 2
+_STATUS_CLASS = {"timeout": "timeout", "crash": "crash", "oom": "memory", "error": "crash"}
+
+
+@dataclass
+class RunResult:
+    """What :func:`evaluate` did: the report, where it went, and how fast."""
+
+    report: dict
+    report_path: Path
+    rows_path: Path
+    evaluated: int
+    reused: int
+    seconds: float
+    workers: int
+    sandbox: dict
+    startup_s: float = 0.0
+
+    @property
+    def per_worker_rate(self) -> float | None:
+        """Predictions evaluated per second per worker in this run, server start-up included."""
+        return self.evaluated / self.seconds / self.workers if self.evaluated and self.seconds > 0 else None
+
+    @property
+    def steady_per_worker_rate(self) -> float | None:
+        """The same without the servers' start-up (importing cadquery once per worker)."""
+        busy = self.seconds - self.startup_s
+        return self.evaluated / busy / self.workers if self.evaluated and busy > 0 else None
+
+
+def side_path(out: Path, suffix: str) -> Path:
+    return out.with_name(out.name + suffix)
+
+
+def load_rows(path: Path) -> dict[str, dict]:
+    """Stored rows by key (a torn last line is ignored)."""
+    rows: dict[str, dict] = {}
+    if path.is_file():
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                try:
+                    row = json.loads(line)
+                except ValueError:
+                    continue
+                if isinstance(row, dict) and isinstance(row.get("key"), str):
+                    rows[row["key"]] = row
+    return rows
+
+
+def _attempt_counts(path: Path) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    if path.is_file():
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                try:
+                    key = json.loads(line).get("key")
+                except (ValueError, AttributeError):
+                    continue
+                if isinstance(key, str):
+                    counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+class _Appender:
+    """Appends JSON lines durably, from several threads."""
+
+    def __init__(self, path: Path, fsync: bool = True):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.fh = open(path, "a+b")  # noqa: SIM115
+        self.fsync = fsync
+        self.lock = threading.Lock()
+        self.fh.seek(0, os.SEEK_END)
+        if self.fh.tell() > 0:
+            self.fh.seek(-1, os.SEEK_END)
+            if self.fh.read(1) != b"\n":  # a torn line from an interrupted run
+                self.fh.write(b"\n")
+        self.fh.seek(0, os.SEEK_END)
+
+    def write(self, obj: dict) -> None:
+        data = json.dumps(obj, ensure_ascii=False, allow_nan=False).encode() + b"\n"
+        with self.lock:
+            self.fh.write(data)
+            self.fh.flush()
+            if self.fsync:
+                os.fsync(self.fh.fileno())
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def _decode_points(data: object, count: int) -> np.ndarray | None:
+    if not isinstance(data, str) or len(data) > (count * 12) * 2 + 64:
+        return None
+    try:
+        raw = base64.b64decode(data, validate=True)
+    except ValueError:
+        return None
+    if len(raw) != count * 12:
+        return None
+    pts = np.frombuffer(raw, dtype="<f4").reshape(count, 3).astype(np.float64)
+    return pts if np.isfinite(pts).all() else None
+
+
+def interpret_reply(reply: dict, fmt: str, point_count: int) -> tuple[list[str], dict | None, dict]:
+    """Gates passed, failure and checked values from a server reply (which is not trusted)."""
+    status = reply.get("status")
+    value = reply.get("value") if status == "ok" else None
+    if isinstance(value, dict) and isinstance(value.get("passed"), list):
+        passed = [g for g in value["passed"] if isinstance(g, str)]
+        if passed != list(GATES[:len(passed)]):
+            return [], {"gate": "load", "class": "crash", "message": "inconsistent reply from the sandbox"}, {}
+        extra = {}
+        if isinstance(value.get("solid"), dict):
+            extra["solid"] = {k: (int(v) if k == "faces" else float(v)) for k, v in value["solid"].items()
+                              if k in ("volume", "area", "faces") and isinstance(v, (int, float))
+                              and v == v and abs(v) != float("inf")}
+        if isinstance(value.get("timings"), dict):
+            extra["timings"] = {k: round(float(v), 4) for k, v in list(value["timings"].items())[:16]
+                                if k in GATES + ("done",) and isinstance(v, (int, float))}
+        if isinstance(value.get("program"), str) and len(value["program"]) < 1_000_000:
+            extra["program"] = value["program"]
+        if len(passed) == len(GATES):
+            points = _decode_points(value.get("points"), point_count)
+            if points is None:
+                return passed[:-1], {"gate": "point_cloud", "class": "point_cloud_error",
+                                     "message": "the sandbox returned no valid point cloud"}, extra
+            extra["points"] = points
+            return passed, None, extra
+        gate = GATES[len(passed)]
+        cls = value.get("failure_class") if value.get("failure_class") in FAILURE_CLASSES else "exec_error"
+        return passed, {"gate": gate, "class": cls, "message": str(value.get("message", ""))[:MESSAGE_CHARS]}, extra
+    stage = reply.get("stage") if reply.get("stage") in GATES else ("load" if fmt == "program" else "syntax")
+    cls = _STATUS_CLASS.get(status, "crash")
+    detail = str(reply.get("message") or "")
+    if reply.get("error_type") and status == "error":
+        detail = f"{reply['error_type']}: {detail}"
+    return list(GATES[:GATES.index(stage)]), {"gate": stage, "class": cls, "message": detail[:MESSAGE_CHARS]}, {}
+
+
+class _RefCache:
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.infos: dict[str, ProgramInfo] = {}
+
+    def info(self, ref: Reference) -> ProgramInfo:
+        with self.lock:
+            if ref.sample_id not in self.infos:
+                self.infos[ref.sample_id] = parse_program(ref.text("program"))
+            return self.infos[ref.sample_id]
+
+
+def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxServer | None, point_count: int,
+                 ref_info: ProgramInfo | None = None, before_sandbox: Callable[[], None] | None = None) -> dict:
+    """Evaluate one prediction against its reference.
+
+    ``server`` may be None only when the prediction fails the static gates; ``before_sandbox``
+    is called just before the prediction is sent to it.
+    """
+    t0 = time.perf_counter()
+    passed, failure, module = static_gates(text, fmt)
+    pred_info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
+    extra: dict = {}
+    reply_info: dict = {}
+    if failure is None:
+        payload = {"format": fmt, "text": text, "seed": ref.seed, "point_count": point_count}
+        if before_sandbox is not None:
+            before_sandbox()
+        reply = server.request("predict", payload)
+        reply_info = {"status": reply.get("status"), "sandbox_wall_s": reply.get("wall_s")}
+        passed, failure, extra = interpret_reply(reply, fmt, point_count)
+        if fmt != "program" and "program" in extra:
+            pred_info = parse_program(extra["program"])
+    ref_info = ref_info or parse_program(ref.text("program"))
+    metrics = compare(pred_info, ref_info, pred_ops=None if fmt == "program" else token_ops(text, fmt))
+    row = {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
+           "gates": {g: g in passed for g in GATES},
+           "failed_gate": failure["gate"] if failure else None,
+           "failure_class": failure["class"] if failure else None,
+           "message": failure["message"] if failure else "",
+           "code_similarity": code_similarity(text, ref.text(fmt)), **metrics}
+    if "points" in extra:
+        row.update(cloud_metrics(extra["points"], ref.points(), ref.bbox_min, ref.bbox_max))
+    else:
+        row.update(chamfer=None, fscore=None)
+    if "solid" in extra:
+        row["solid"] = extra["solid"]
+    if "timings" in extra:
+        row["timings"] = extra["timings"]
+    row.update(reply_info, wall_s=round(time.perf_counter() - t0, 4))
+    return row
+
+
+def missing_row(ref: Reference, fmt: str) -> dict:
+    """The row of a sample without a prediction (every gate failed, metrics zero)."""
+    metrics = compare(ProgramInfo(None), parse_program(ref.text("program")), pred_ops=[])
+    return {"key": None, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
+            "gates": {g: False for g in GATES}, "failed_gate": "syntax", "failure_class": "missing",
+            "message": "no prediction for this sample", "code_similarity": 0.0, **metrics, "chamfer": None,
+            "fscore": None}
+
+
+def _crash_row(ref: Reference, text: str, fmt: str, key: str, attempts: int) -> dict:
+    passed, _, module = static_gates(text, fmt)
+    info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
+    metrics = compare(info, parse_program(ref.text("program")),
+                      pred_ops=None if fmt == "program" else token_ops(text, fmt))
+    return {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
+            "gates": {g: g in passed for g in GATES}, "failed_gate": "load" if fmt == "program" else "syntax",
+            "failure_class": "crash", "message": f"the evaluator died {attempts} times while this prediction ran",
+            "code_similarity": code_similarity(text, ref.text(fmt)), **metrics, "chamfer": None, "fscore": None}
+
+
+def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", fmt: str = "program",
+             workers: int = 1, config: SandboxConfig = SandboxConfig(),
+             progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Run the benchmark and write the report to ``out`` (rows beside it, resumable).
+
+    Raises:
+        InputError: a missing or malformed release, split or predictions file.
+        SandboxUnavailable: ``config.isolation == "bwrap"`` and bubblewrap cannot run here.
+    """
+    from .report import build_report, write_json
+
+    if fmt not in FORMATS:
+        raise InputError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    if workers < 1:
+        raise InputError(f"workers must be at least 1, got {workers}")
+    release, out = Path(release), Path(out)
+    refs = load_references(release, split)
+    preds, pstats = read_predictions(Path(predictions), fmt)
+    point_count = release_point_count(release)
+    known = {r.sample_id for r in refs}
+    pstats["unknown_ids"] = len(set(preds) - known)
+    rows_path, attempts_path = side_path(out, ".rows.jsonl"), side_path(out, ".attempts.jsonl")
+    stored, attempts = load_rows(rows_path), _attempt_counts(attempts_path)
+    rows: dict[str, dict] = {}
+    todo: list[tuple[Reference, str, str]] = []
+    appender = _Appender(rows_path)
+    attempt_log = _Appender(attempts_path, fsync=False)
+    reused = 0
+    try:
+        for ref in refs:
+            if ref.sample_id not in preds:
+                rows[ref.sample_id] = missing_row(ref, fmt)
+                continue
+            text = preds[ref.sample_id]
+            key = prediction_key(ref.sample_id, text, fmt, point_count, ref.seed, EVALUATOR_VERSION)
+            if key in stored and stored[key].get("sample_id") == ref.sample_id:
+                rows[ref.sample_id] = stored[key]
+                reused += 1
+            elif attempts.get(key, 0) >= MAX_ATTEMPTS:
+                rows[ref.sample_id] = row = _crash_row(ref, text, fmt, key, attempts[key])
+                appender.write(row)
+            else:
+                todo.append((ref, text, key))
+        if todo and config.isolation == "bwrap":
+            probe = probe_sandbox(config)
+            if not probe["ok"]:
+                raise SandboxUnavailable(f"the OS sandbox is unavailable: {probe['reason']}")
+        t0 = time.perf_counter()
+        sandbox_info = _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, progress)
+        seconds = time.perf_counter() - t0
+    finally:
+        appender.close()
+        attempt_log.close()
+    context = {"release": release.name, "split": split, "format": fmt, "point_count": point_count,
+               "isolation": config.isolation, "predictions": pstats, "evaluator": EVALUATOR_VERSION}
+    report = build_report([rows[r.sample_id] for r in refs], context)
+    write_json(out, report)
+    startup = float(sandbox_info.pop("startup_s", 0.0)) if sandbox_info else 0.0
+    return RunResult(report, out, rows_path, len(todo), reused, seconds, min(workers, max(1, len(todo))),
+                     sandbox_info, startup)
+
+
+def _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, progress) -> dict:
+    if not todo:
+        return {}
+    jobs: queue.Queue = queue.Queue()
+    for item in todo:
+        jobs.put(item)
+    cache, lock, errors, info = _RefCache(), threading.Lock(), [], {}
+    done = [0]
+    stop = threading.Event()
+
+    def worker() -> None:
+        server = SandboxServer(config)
+        try:
+            t0 = time.perf_counter()
+            server.start()  # eagerly, so that its start-up is measured apart
+            with lock:
+                info["startup_s"] = max(info.get("startup_s", 0.0), time.perf_counter() - t0)
+            while not stop.is_set():
+                try:
+                    ref, text, key = jobs.get_nowait()
+                except queue.Empty:
+                    return
+                row = evaluate_row(ref, text, fmt, key, server, point_count, cache.info(ref),
+                                   lambda: attempt_log.write({"key": key, "sample_id": ref.sample_id}))
+                appender.write(row)
+                with lock:
+                    rows[ref.sample_id] = row
+                    done[0] += 1
+                    if server.info and "isolation" not in info:
+                        info.update(server.info)
+                    if progress:
+                        progress(done[0], len(todo))
+        except BaseException as exc:  # noqa: BLE001 - surfaced by the main thread
+            errors.append(exc)
+            stop.set()
+        finally:
+            server.close()
+
+    threads = [threading.Thread(target=worker, name=f"cadforge-eval-{i}", daemon=True)
+               for i in range(min(workers, len(todo)))]
+    for t in threads:
+        t.start()
+    try:
+        for t in threads:
+            while t.is_alive():
+                t.join(0.5)
+    except KeyboardInterrupt:
+        stop.set()
+        for t in threads:
+            t.join(30)
+        raise
+    if errors:
+        raise errors[0]
+    return info
+
+
+def print_progress(done: int, total: int) -> None:  # pragma: no cover - cosmetic
+    if done == total or done % 25 == 0:
+        print(f"evaluated {done}/{total}", file=sys.stderr, flush=True)
