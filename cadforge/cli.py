@@ -311,6 +311,52 @@ def evaluate_edits_cmd(release: Annotated[Path, typer.Option("--release", help="
                                             timeout_s=timeout, limit=limit, progress=progress, echo=typer.echo))
 
 
+@app.command("api")
+def api(host: Annotated[Optional[str], typer.Option(help="bind address (env CADFORGE_API_HOST)")] = None,
+        port: Annotated[Optional[int], typer.Option(help="port (env CADFORGE_API_PORT)")] = None) -> None:
+    """Run the REST API and live dashboard (FastAPI + uvicorn)."""
+    from services.cli import api_command
+
+    api_command(host=host, port=port)
+
+
+@app.command("scheduler")
+def scheduler(once: Annotated[bool, typer.Option(help="one planning pass, then exit")] = False) -> None:
+    """Run the Postgres scheduler: plan, claim signatures, enqueue Celery tasks, hand off to the packager."""
+    from services.cli import scheduler_command
+
+    scheduler_command(once=once)
+
+
+@app.command("worker")
+def worker(concurrency: Annotated[Optional[int], typer.Option(help="worker processes")] = None,
+           queue: Annotated[Optional[str], typer.Option(help="Celery queue name")] = None,
+           hostname: Annotated[Optional[str], typer.Option(help="Celery node name")] = None,
+           loglevel: Annotated[Optional[str], typer.Option(help="log level")] = None,
+           max_tasks_per_child: Annotated[Optional[int], typer.Option(help="recycle a process after N tasks")] = None) -> None:
+    """Run a Celery worker that executes candidates in the pipeline's sandbox."""
+    from services.cli import worker_command
+
+    worker_command(concurrency=concurrency, queue=queue, hostname=hostname, loglevel=loglevel,
+                   max_tasks_per_child=max_tasks_per_child)
+
+
+@app.command("packager")
+def packager(once: Annotated[bool, typer.Option(help="one pass, then exit")] = False) -> None:
+    """Run the packager service: package releases whose quotas are met and mark them complete."""
+    from services.cli import packager_command
+
+    packager_command(once=once)
+
+
+@app.command("migrate")
+def migrate(revision: Annotated[str, typer.Option(help="Alembic revision")] = "head") -> None:
+    """Apply the database migrations (Alembic)."""
+    from services.cli import migrate_command
+
+    migrate_command(revision=revision)
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

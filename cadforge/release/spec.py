@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import Optional
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -33,8 +34,8 @@ class ReleaseSpec(BaseModel):
     @field_validator("quotas", "splits")
     @classmethod
     def _percentages(cls, value):
-        if any(v < 0 for v in value):
-            raise ValueError("percentages must be non-negative")
+        if any(not math.isfinite(v) or v < 0 for v in value):
+            raise ValueError("percentages must be finite and non-negative")
         if abs(sum(value) - 100.0) > 1e-6:
             raise ValueError(f"percentages must sum to 100, got {sum(value):g}")
         return tuple(float(v) for v in value)

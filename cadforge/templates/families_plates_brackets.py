@@ -193,7 +193,7 @@ def sketch_profile_plate(s: Sampler, part) -> None:
         radii = [s.param(f"lobe_radius_{i + 1}", 26, 45, "radius") for i in range(count)]
         angles = [turn + 360 * i / count for i in range(count)]
         t = s.param("thickness", 4, 12, "thickness")
-        hub_r = s.param("hub_radius", 8, 13, "radius")
+        hub_r = s.param("hub_radius", 8, 11, "radius")
         hub_h = s.param("hub_projection", 2, 10, "height")
         profile = part.sketch_spline(plane="XY", points=[_polar(r, ang) for r, ang in zip(radii, angles)],
                                      label=s.choice(["spline_profile", "organic_profile"])).named("outline")
@@ -214,7 +214,7 @@ def sketch_profile_plate(s: Sampler, part) -> None:
             key = part.sketch_rectangle(plane="XY", width=depth * 2, height=s.param("keyway_width", 1.5, 3, "width", 0.1),
                                         center=(bore_d / 2, 0)).named("keyway_profile")
             body = part.profile_cut(target=body, sketch=key, label="profile_cutout").named("keyway")
-        tip_inset = s.param("tip_inset", 7, 10, "offset")
+        tip_inset = s.param("tip_inset", 7, 9, "offset")
         hole_d = s.param("lobe_hole_diameter", 3, 5, "diameter")
         kind = s.choice(["hole", "countersink", "counterbore"])
         if kind == "counterbore":
@@ -230,6 +230,10 @@ def sketch_profile_plate(s: Sampler, part) -> None:
             else:
                 body = part.counterbore(**where, cbore_diameter=cb_d, cbore_depth=cb_depth)
             body.named(f"lobe_hole_{i + 1}")
+        if s.chance(0.6):
+            part.bolt_circle(target=body, face=face, diameter=s.param("lightening_diameter", 3, 5, "diameter", 0.1),
+                             count=count, radius=s.param("lightening_radius", 15.5, 17.5, "radius", 0.1),
+                             start_angle=turn + 180 / count, label="bolt_circle").named("lightening_holes")
     else:
         w = s.param("width", 44, 90, "width")
         h = s.param("shoulder_height", 30, 60, "height")
@@ -238,9 +242,13 @@ def sketch_profile_plate(s: Sampler, part) -> None:
         profile = part.sketch_arc_profile(plane="XY", width=w, height=h, arc_height=rise).named("lug_profile")
         lug = part.extrude(sketch=profile, distance=t, label=s.choice(["extruded_plate", "extruded_profile_body"])).named("lug")
         body = lug
-        if s.chance(0.5):
+        dress = s.choice(["chamfer", "fillet", "none"])
+        if dress == "chamfer":
             body = part.chamfer(target=lug, edges=lug.edges("<Y"), distance=s.param("base_chamfer", 0.5, 1.5, "offset", 0.1),
                                 label="edge_chamfer").named("base_bevel")
+        elif dress == "fillet":
+            body = part.fillet(target=lug, edges=lug.edges(">Z"), radius=s.param("edge_radius", 0.5, 1.5, "radius", 0.1),
+                               label=s.choice(["edge_fillet", "blend_fillet"])).named("rounded_outline")
         face = lug.top_face()  # bounding-box centre (0, (h + rise) / 2)
         pin = (0, (h - rise) / 2)
         pin_d = s.param("pin_diameter", 6, 14, "diameter")
@@ -258,8 +266,13 @@ def sketch_profile_plate(s: Sampler, part) -> None:
         inset = s.param("base_hole_inset", 7, 11, "offset")
         base_d = s.param("base_hole_diameter", 4, 7, "diameter")
         row_y = inset - (h + rise) / 2
-        layout = s.choice(["pair", "triple", "slot"])
-        if layout == "slot":
+        layout = s.choice(["pair", "triple", "slot", "counterbored"])
+        if layout == "counterbored":
+            extra = s.param("base_cbore_extra", 2.5, 4, "offset", 0.1)
+            for i, sx in enumerate((1, -1)):
+                body = part.counterbore(target=body, face=face, diameter=base_d, cbore_diameter=base_d + extra,
+                                        cbore_depth=t * 0.3, position=(_k(w / 4, sx), row_y)).named(f"base_screw_{i + 1}")
+        elif layout == "slot":
             part.slot_cut(target=body, face=face, length=w * 0.4, width=base_d, position=(0, row_y),
                           label="adjustment_slot").named("base_slot")
         else:
@@ -353,7 +366,7 @@ def motor_bracket(s: Sampler, part) -> None:
 @template("u_bracket", level=3, category="bracket")
 def u_bracket(s: Sampler, part) -> None:
     """A U channel or hat-section bracket with a cross pin hole through both arms and base holes."""
-    w = s.param("outer_width", 30, 80, "width")
+    w = s.param("outer_width", 34, 80, "width")
     h = s.param("arm_height", 30, 70, "height")
     t = s.param("thickness", 3, 8, "thickness")
     depth = s.param("depth", 30, 80, "length")
@@ -383,7 +396,18 @@ def u_bracket(s: Sampler, part) -> None:
     steps.append(lambda b: part.hole(target=b, face=channel.faces("<X"), diameter=cross_d, position=cross_pos,
                                      label=s.choice(["bore", "through_hole"])).named("cross_hole"))
     base_d = s.param("base_hole_diameter", 4, 8, "diameter")
-    if s.chance(0.35):
+    base = s.choice(["slot", "row", "row", "counterbored"])
+    if base == "counterbored":
+        extra = s.param("base_cbore_extra", 2.5, 4, "offset", 0.1)
+
+        def counterbores(b):
+            for i, sy in enumerate((1, -1)):
+                b = part.counterbore(target=b, face=channel.faces("<Z[1]"), diameter=base_d, cbore_diameter=base_d + extra,
+                                     cbore_depth=t * 0.4, position=(0, _k(depth / 4, sy))).named(f"base_screw_{i + 1}")
+            return b
+
+        steps.append(counterbores)
+    elif base == "slot":
         slot_len = s.param("base_slot_length", 6, 16, "length")
         steps.append(lambda b: part.slot_cut(target=b, face=channel.bottom_face(), length=slot_len, width=base_d, angle=90,
                                              label="adjustment_slot").named("base_slot"))
@@ -672,7 +696,7 @@ def ribbed_heatsink_mount(s: Sampler, part) -> None:
         taper = s.param("fin_end_taper", 3, 10, "offset") if s.chance(0.6) else None
         for i in range(count):
             y = _k(pitch, i - (count - 1) / 2)
-            wp = part.workplane(plane="XZ", offset=0 if isinstance(y, int) else -y).named(f"fin_plane_{i + 1}")
+            wp = "XZ" if isinstance(y, int) else part.workplane(plane="XZ", offset=-y).named(f"fin_plane_{i + 1}")
             if taper is None:
                 sk = part.sketch_rectangle(plane=wp, width=fin_len, height=fin_h + base_t / 2,
                                            center=(0, base_t * 0.75 + fin_h / 2))
@@ -755,7 +779,7 @@ def z_bracket_gusseted(s: Sampler, part) -> None:
             k += 1
 
             def gusset(bd, y=y, corner=corner, k=k):
-                wp = part.workplane(plane="XZ", offset=-y if not isinstance(y, int) else 0).named(f"gusset_plane_{k}")
+                wp = "XZ" if isinstance(y, int) else part.workplane(plane="XZ", offset=-y).named(f"gusset_plane_{k}")
                 if corner == 1:
                     pts = [(0, t), (-g, t), (0, t + g)]
                 else:

@@ -15,7 +15,6 @@ import math
 
 from . import Sampler, template
 
-SIN60 = 0.866025
 HEX_CORNER = 1.154701  # across-corners / across-flats of a hexagon
 OCT_CORNER = 1.082392  # across-corners / across-flats of an octagon
 
@@ -721,14 +720,14 @@ def pulley_spoked(s: Sampler, part) -> None:
     sw = s.param("spoke_width", 4, 12, "width")
     x_in = (rb + hub_r) / 2
     x_out = inner_r + rim_t / 2
-    if s.chance(0.6):
+    if s.chance(0.65):
         st = s.param("spoke_thickness", 4, 12, "thickness")
         spoke = part.box(length=x_out - x_in, width=sw, height=st, origin=((x_in + x_out) / 2, 0, width / 2 - st / 2),
                          label="stock_block").named("spoke")
     else:
         spoke = part.cylinder(radius=sw / 2, height=x_out - x_in, axis="X", origin=(x_in, 0, width / 2),
                               label="shaft_body").named("spoke")
-    count = s.choice([3, 4, 5, 6])
+    count = s.choice([4, 5, 6])
     if s.chance(0.4):
         spoke = part.rotate(target=spoke, axis="Z", angle=180 / count, label="rotated_body").named("spoke_clocked")
     body = part.circular_pattern(target=body, tool=spoke, count=count, mode="add", label="spoke_array").named("spokes")
@@ -879,9 +878,18 @@ def turned_manifold_cap(s: Sampler, part) -> None:
         body = part.counterbore(target=body, face=rev.bottom_face(), diameter=cavity_d * 0.7, cbore_diameter=cavity_d,
                                 cbore_depth=tf + bh * 0.75, depth=tf + bh * 0.75 + s.param("sump_depth", 1, 4, "depth", 0.05),
                                 label="counterbored_hole").named("cavity")
-    body = part.bolt_circle(target=body, face=rev.bottom_face(), diameter=s.param("bolt_diameter", 4, 6, "diameter", 0.05),
-                            count=4, radius=flange_r - s.param("bolt_inset", 4.5, 8, "offset", 0.05), start_angle=45,
-                            label="flange_bolt_holes").named("bolt_holes")
+    hd = s.param("bolt_diameter", 4, 6, "diameter", 0.05)
+    bc_r = flange_r - s.param("bolt_inset", 4.5, 8, "offset", 0.05)
+    if s.chance(0.5):
+        body = part.bolt_circle(target=body, face=rev.bottom_face(), diameter=hd, count=4, radius=bc_r, start_angle=45,
+                                label="flange_bolt_holes").named("bolt_holes")
+    else:
+        flange_top = rev.faces("+Z")  # the flange's annular top face (the largest upward face)
+        extra = s.param("cbore_extra", 1.5, 2.5, "diameter", 0.05)
+        cb_depth = tf * s.param("cbore_depth_ratio", 0.25, 0.5, "ratio", 0.005)
+        for i in range(4):
+            body = part.counterbore(target=body, face=flange_top, diameter=hd, cbore_diameter=hd + extra, cbore_depth=cb_depth,
+                                    position=_polar(bc_r, 45 + 90 * i)).named(f"bolt_hole_{i + 1}")
     if s.chance(0.5):
         sk = part.sketch_rectangle(plane="XZ", width=s.param("seal_groove_width", 1.5, 3, "width", 0.05),
                                    height=s.param("seal_groove_depth", 1, 2, "depth", 0.05) * 2, center=(body_r, 0),

@@ -1,0 +1,1 @@
+"""Shared pieces of the services: settings, the PostgreSQL schema and its operations, storage."""

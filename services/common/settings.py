@@ -1,0 +1,99 @@
+"""Settings of every service, read from the environment (``CADFORGE_*``) with pydantic-settings.
+
+One class per service; they share the connection settings of :class:`CommonSettings`:
+
+==========================  =============================================  =================================
+variable                    meaning                                        default
+==========================  =============================================  =================================
+CADFORGE_DATABASE_URL       SQLAlchemy URL of PostgreSQL (psycopg 3)       postgresql+psycopg://postgres@127.0.0.1:5432/cadforge
+CADFORGE_BROKER_URL         Celery broker (Redis)                          redis://127.0.0.1:6379/0
+CADFORGE_QUEUE              Celery queue (a Redis list of that name)       cadforge
+CADFORGE_STORAGE            release storage, mounted on every service      ./releases
+==========================  =============================================  =================================
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class CommonSettings(BaseSettings):
+    """Connection settings every service needs."""
+
+    model_config = SettingsConfigDict(env_prefix="CADFORGE_", extra="ignore")
+
+    database_url: str = "postgresql+psycopg://postgres@127.0.0.1:5432/cadforge"
+    broker_url: str = "redis://127.0.0.1:6379/0"
+    queue: str = Field("cadforge", pattern=r"^[A-Za-z0-9_.:\-]{1,200}$")
+    storage: Path = Path("releases")
+    log_level: str = "INFO"
+
+
+class ApiSettings(CommonSettings):
+    """``cadforge api``: the REST API and the dashboard."""
+
+    api_host: str = "127.0.0.1"
+    api_port: int = Field(8000, ge=1, le=65535)
+    api_keys: str = Field("", description="comma-separated keys accepted on mutating routes")
+    max_samples: int = Field(1_000_000, ge=1, le=10_000_000, description="cap on POST /releases samples")
+    rate_window_s: float = Field(60.0, gt=0, description="window of the samples/s rate and its ETA")
+
+    @property
+    def keys(self) -> list[str]:
+        return [k.strip() for k in self.api_keys.split(",") if k.strip()]
+
+
+class SchedulerSettings(CommonSettings):
+    """``cadforge scheduler``: plans, claims signatures and keeps the queue at a bounded depth."""
+
+    queue_depth: int = Field(64, ge=1, le=100_000, description="queued (not yet started) tasks at most")
+    poll_s: float = Field(1.0, gt=0, le=60)
+    lost_grace_s: float = Field(10.0, gt=0, description="a queued task absent from an empty broker list "
+                                                        "for this long is re-published")
+    requeue_after_s: float = Field(1800.0, gt=0, description="re-publish a task queued this long regardless")
+    reconcile_s: float = Field(60.0, gt=0, description="interval of the storage reconciler per release")
+
+
+class WorkerSettings(CommonSettings):
+    """``cadforge worker``: Celery workers running candidates in the pipeline's sandbox."""
+
+    concurrency: int = Field(1, ge=1, le=512)
+    soft_time_limit_s: float = Field(600.0, gt=0, description="SoftTimeLimitExceeded: recorded as a timeout")
+    time_limit_s: float = Field(660.0, gt=0, description="hard limit: the pool child is killed, the task redelivered")
+    visibility_timeout_s: float = Field(900.0, gt=0, description="Redis re-delivers an unacknowledged task after this")
+    max_tasks_per_child: int = Field(200, ge=1)
+    max_deliveries: int = Field(3, ge=1, le=100, description="deliveries of one attempt before it counts as a crash")
+
+    @model_validator(mode="after")
+    def _limits_ordered(self):
+        if not self.soft_time_limit_s < self.time_limit_s < self.visibility_timeout_s:
+            raise ValueError("need soft_time_limit_s < time_limit_s < visibility_timeout_s "
+                             f"(got {self.soft_time_limit_s}, {self.time_limit_s}, {self.visibility_timeout_s})")
+        return self
+
+
+class PackagerSettings(CommonSettings):
+    """``cadforge packager``: packages releases whose quotas are met and marks them complete."""
+
+    packager_poll_s: float = Field(2.0, gt=0, le=600)
+    packager_threads: int = Field(4, ge=1, le=64, description="threads reading sample folders")
+
+
+SETTINGS_CLASSES = {"api": ApiSettings, "scheduler": SchedulerSettings, "worker": WorkerSettings,
+                    "packager": PackagerSettings}
+
+
+OTHER_VARIABLES = {"CADFORGE_HEARTBEAT_DIR", "CADFORGE_WORKER_PRELOAD"}
+"""Read outside the settings classes (services.health, services.worker.tasks)."""
+
+
+def environment_variables() -> set[str]:
+    """Every ``CADFORGE_*`` variable a service reads (the deploy files are checked against it)."""
+    names: set[str] = set(OTHER_VARIABLES)
+    for cls in SETTINGS_CLASSES.values():
+        prefix = cls.model_config.get("env_prefix", "")
+        names.update(f"{prefix}{field}".upper() for field in cls.model_fields)
+    return names

@@ -1,0 +1,223 @@
+"""Release operations on the PostgreSQL state, shared by the API, scheduler, worker and packager.
+
+Every function that changes state runs inside the caller's transaction (a ``Connection`` in a
+``begin()`` block) and conditions its updates on the current status, so a duplicate or late
+caller changes nothing. The accepting transaction inserts the sample row and increments the
+level's quota with ``WHERE accepted < target``; the CHECK constraint ``accepted <= target`` and
+the unique constraints on (release, slot) and (release, signature) back it up.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import Connection, Engine, text
+
+from cadforge.release.planner import Planner, level_targets, planner_for
+from cadforge.release.spec import ReleaseSpec
+
+from .models import FINAL_ATTEMPT_STATUSES
+
+
+class ReleaseNotFound(LookupError):
+    pass
+
+
+def release_dir(storage: Path, root: str) -> Path:
+    return Path(storage) / root
+
+
+def create_release(conn: Connection, spec: ReleaseSpec) -> int:
+    """Insert a pending release with its per-level quotas; returns its id."""
+    spec_json = spec.canonical_json()
+    rid = conn.execute(text(
+        "INSERT INTO releases (name, spec, spec_json, samples, status, root) "
+        "VALUES (:name, CAST(:spec AS jsonb), :spec_json, :samples, 'pending', '') RETURNING id"),
+        {"name": spec.name, "spec": spec_json, "spec_json": spec_json, "samples": spec.samples}).scalar_one()
+    conn.execute(text("UPDATE releases SET root = :root WHERE id = :id"), {"root": f"release-{rid:06d}", "id": rid})
+    targets = level_targets(spec.samples, spec.quotas)
+    conn.execute(text("INSERT INTO quotas (release_id, level, target) VALUES (:r, :l, :t)"),
+                 [{"r": rid, "l": lvl, "t": n} for lvl, n in targets.items()])
+    return int(rid)
+
+
+def get_release(conn: Connection, release_id: int) -> dict[str, Any]:
+    row = conn.execute(text("SELECT * FROM releases WHERE id = :id"), {"id": release_id}).mappings().first()
+    if row is None:
+        raise ReleaseNotFound(release_id)
+    return dict(row)
+
+
+def start_release(conn: Connection, release_id: int) -> bool:
+    """pending -> running: create the slots (levels from the deterministic planner). False if already started."""
+    row = conn.execute(text("UPDATE releases SET status = 'running', started_at = now(), updated_at = now() "
+                            "WHERE id = :id AND status = 'pending' RETURNING spec_json"), {"id": release_id}).first()
+    if row is None:
+        return False
+    planner = planner_for(row[0])
+    conn.execute(text("INSERT INTO slots (release_id, slot, level) "
+                      "SELECT :r, t.slot, t.level FROM unnest(CAST(:levels AS smallint[])) WITH ORDINALITY AS t(level, slot)"),
+                 {"r": release_id, "levels": list(planner.slot_levels)})
+    return True
+
+
+def cancel_release(conn: Connection, release_id: int) -> str | None:
+    """Cancel a pending or running release; returns the new status, or None when it cannot be cancelled."""
+    row = conn.execute(text("UPDATE releases SET status = 'cancelled', updated_at = now() "
+                            "WHERE id = :id AND status IN ('pending', 'running') RETURNING status"),
+                       {"id": release_id}).first()
+    if row is None:
+        return None
+    conn.execute(text("UPDATE attempts SET status = 'cancelled', outcome = 'cancelled', finished_at = now() "
+                      "WHERE release_id = :id AND status = 'queued'"), {"id": release_id})
+    return row[0]
+
+
+# attempts -----------------------------------------------------------------------------------------
+def lock_attempt(conn: Connection, attempt_id: int) -> dict[str, Any] | None:
+    """The attempt row joined with its release and slot, locked (FOR UPDATE of the attempt and slot)."""
+    row = conn.execute(text(
+        "SELECT a.*, s.status AS slot_status, s.attempt_id AS live_attempt_id, r.status AS release_status, "
+        "       r.spec_json, r.root "
+        "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
+        "JOIN releases r ON r.id = a.release_id WHERE a.id = :id FOR UPDATE OF a, s"), {"id": attempt_id}).mappings().first()
+    return dict(row) if row else None
+
+
+def read_attempt(conn: Connection, attempt_id: int) -> dict[str, Any] | None:
+    row = conn.execute(text(
+        "SELECT a.*, s.status AS slot_status, r.status AS release_status, r.spec_json, r.root "
+        "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
+        "JOIN releases r ON r.id = a.release_id WHERE a.id = :id"), {"id": attempt_id}).mappings().first()
+    return dict(row) if row else None
+
+
+def candidate_of(attempt: dict) -> dict[str, Any]:
+    """The planner candidate (``asdict(Candidate)``) an attempt row carries."""
+    return {"slot": attempt["slot"], "attempt": attempt["attempt"], "level": attempt["level"],
+            "template": attempt["template"], "seed": int(attempt["seed"])}
+
+
+def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str | None, wall_s: float | None,
+                    storage_path: str) -> str:
+    """Record a committed sample: sample row + quota + attempt + slot, conditioned on the attempt still live.
+
+    Returns ``"accepted"``, ``"duplicate"`` (the slot is done already, nothing changed) or
+    ``"quota_full"`` (the level's quota is met; nothing recorded: the caller removes the folder).
+    """
+    live = conn.execute(text("SELECT status FROM slots WHERE release_id = :r AND slot = :s FOR UPDATE"),
+                        {"r": attempt["release_id"], "s": attempt["slot"]}).scalar()
+    if live == "done" or conn.execute(text("SELECT 1 FROM samples WHERE release_id = :r AND slot = :s"),
+                                      {"r": attempt["release_id"], "s": attempt["slot"]}).first():
+        return "duplicate"
+    bumped = conn.execute(text("UPDATE quotas SET accepted = accepted + 1 "
+                               "WHERE release_id = :r AND level = :l AND accepted < target RETURNING accepted"),
+                          {"r": attempt["release_id"], "l": summary["level"]}).first()
+    if bumped is None:
+        return "quota_full"
+    conn.execute(text(
+        "INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, attempt_id, "
+        "  seed, signature, hashes, timings, storage_path, worker, wall_s) "
+        "VALUES (:r, :s, :sid, :rel, :lvl, :tpl, :cat, :a, :aid, :seed, :sig, CAST(:hashes AS jsonb), "
+        "  CAST(:timings AS jsonb), :path, :worker, :wall)"),
+        {"r": attempt["release_id"], "s": attempt["slot"], "sid": summary["sample_id"], "rel": summary["relpath"],
+         "lvl": summary["level"], "tpl": summary["template"], "cat": summary["category"], "a": attempt["attempt"],
+         "aid": attempt["id"], "seed": int(attempt["seed"]), "sig": summary["hashes"]["signature"],
+         "hashes": json.dumps(summary["hashes"], sort_keys=True), "timings": json.dumps(summary.get("timings", {})),
+         "path": storage_path, "worker": worker, "wall": wall_s})
+    conn.execute(text("UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :w, "
+                      "wall_s = :wall, finished_at = now() WHERE id = :id"),
+                 {"id": attempt["id"], "w": worker, "wall": wall_s})
+    conn.execute(text("UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s"),
+                 {"r": attempt["release_id"], "s": attempt["slot"]})
+    return "accepted"
+
+
+def record_failure(conn: Connection, attempt: dict, reason: str, message: str, worker: str | None,
+                   wall_s: float | None, max_attempts: int) -> bool:
+    """Record a failed attempt and move its slot on (re-planned by the scheduler with the next attempt).
+
+    Releases the attempt's signature claim (unless the failure is that claim), marks the slot
+    exhausted at the attempt cap. Returns False when the attempt was final already (nothing changed).
+    """
+    done = conn.execute(text("UPDATE attempts SET status = 'failed', outcome = :reason, message = :msg, worker = :w, "
+                             "wall_s = :wall, finished_at = now() "
+                             "WHERE id = :id AND status NOT IN ('accepted', 'failed', 'cancelled') RETURNING id"),
+                        {"id": attempt["id"], "reason": reason, "msg": (message or "")[:2000], "w": worker,
+                         "wall": wall_s}).first()
+    if done is None:
+        return False
+    _failure_row(conn, attempt, reason, message, worker, final=True)
+    if attempt.get("signature") and reason != "duplicate_signature":
+        conn.execute(text("DELETE FROM signatures WHERE release_id = :r AND signature = :sig AND slot = :s"),
+                     {"r": attempt["release_id"], "sig": attempt["signature"], "s": attempt["slot"]})
+    exhausted = attempt["attempt"] + 1 >= max_attempts
+    conn.execute(text("UPDATE slots SET status = :st, next_attempt = GREATEST(next_attempt, :n), updated_at = now() "
+                      "WHERE release_id = :r AND slot = :s AND status = 'active' AND attempt_id = :aid"),
+                 {"st": "exhausted" if exhausted else "pending", "n": attempt["attempt"] + 1,
+                  "r": attempt["release_id"], "s": attempt["slot"], "aid": attempt["id"]})
+    return True
+
+
+def record_lost_delivery(conn: Connection, attempt: dict, message: str, worker: str | None) -> None:
+    """A delivery of the attempt died with its worker: log it (the attempt itself is retried)."""
+    _failure_row(conn, attempt, "worker_lost", message, worker, final=False)
+
+
+def _failure_row(conn: Connection, attempt: dict, reason: str, message: str, worker: str | None, final: bool) -> None:
+    conn.execute(text("INSERT INTO failures (release_id, slot, attempt, attempt_id, template, seed, reason, message, "
+                      "worker, final) VALUES (:r, :s, :a, :aid, :tpl, :seed, :reason, :msg, :w, :final)"),
+                 {"r": attempt["release_id"], "s": attempt["slot"], "a": attempt["attempt"], "aid": attempt["id"],
+                  "tpl": attempt["template"], "seed": int(attempt["seed"]), "reason": reason,
+                  "msg": (message or "")[:2000], "w": worker, "final": final})
+
+
+# reading in the embedded state's shapes (what package_release takes) ----------------------------------
+def sample_rows(engine: Engine, release_id: int, batch: int = 2000) -> list[dict[str, Any]]:
+    """``ReleaseState.samples()`` rows of a release, streamed from a server-side cursor in slot order."""
+    cols = ("slot", "sample_id", "relpath", "level", "template", "category", "attempt", "seed", "signature",
+            "hashes", "timings")
+    out: list[dict[str, Any]] = []
+    with engine.connect() as conn:
+        result = conn.execution_options(stream_results=True, yield_per=batch).execute(
+            text(f"SELECT {', '.join(cols)} FROM samples WHERE release_id = :r ORDER BY slot"), {"r": release_id})
+        for row in result:
+            rec = dict(zip(cols, row))
+            rec["seed"] = int(rec["seed"])
+            out.append(rec)
+    return out
+
+
+def attempt_rows(engine: Engine, release_id: int, batch: int = 2000) -> list[dict[str, Any]]:
+    """``ReleaseState.attempts()`` rows: every final (accepted or failed) attempt, in (slot, attempt) order."""
+    cols = ("slot", "attempt", "template", "seed", "outcome", "message", "wall_s", "worker")
+    out: list[dict[str, Any]] = []
+    with engine.connect() as conn:
+        result = conn.execution_options(stream_results=True, yield_per=batch).execute(
+            text(f"SELECT {', '.join(cols)} FROM attempts WHERE release_id = :r AND status IN ('accepted', 'failed') "
+                 "ORDER BY slot, attempt"), {"r": release_id})
+        for row in result:
+            rec = dict(zip(cols, row))
+            rec["seed"] = int(rec["seed"])
+            out.append(rec)
+    return out
+
+
+def targets_of(conn: Connection, release_id: int) -> dict[int, int]:
+    return {int(lvl): int(t) for lvl, t in conn.execute(
+        text("SELECT level, target FROM quotas WHERE release_id = :r ORDER BY level"), {"r": release_id})}
+
+
+def spec_of(release: dict) -> ReleaseSpec:
+    return ReleaseSpec.model_validate_json(release["spec_json"])
+
+
+def planner_of(release: dict) -> Planner:
+    return planner_for(release["spec_json"])
+
+
+__all__ = ["FINAL_ATTEMPT_STATUSES", "ReleaseNotFound", "attempt_rows", "cancel_release", "candidate_of",
+           "create_release", "get_release", "lock_attempt", "read_attempt", "record_accepted", "record_failure",
+           "record_lost_delivery", "release_dir", "sample_rows", "spec_of", "start_release", "targets_of"]

@@ -1,0 +1,1 @@
+"""The packager service (``cadforge packager``)."""

@@ -1,0 +1,1 @@
+"""The Celery worker: ``celery -A services.worker.app worker`` (or ``cadforge worker``)."""

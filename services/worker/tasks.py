@@ -1,0 +1,145 @@
+"""The task: run one attempt in the pipeline's sandbox, commit its folder, record it in one transaction.
+
+Delivery is at least once (acks_late, reject_on_worker_lost, Redis visibility timeout); the
+database makes it effectively once:
+
+* a session advisory lock on (release, slot) is held from before the attempt is marked running
+  until its outcome is committed; a second delivery that finds it held does nothing, and a
+  worker killed with -9 frees it with its connection (the scheduler then re-queues the attempt);
+* ``deliveries`` counts starts: an attempt whose workers keep dying is recorded as a crash
+  after ``CADFORGE_MAX_DELIVERIES`` and its slot re-planned with the next attempt;
+* a delivery of a final attempt, or of a slot that is done, returns at once.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+from pathlib import Path
+
+from celery.exceptions import SoftTimeLimitExceeded
+from sqlalchemy import text
+from sqlalchemy.exc import IntegrityError
+
+from cadforge.release.execution import commit_sample, execute_candidate, staging_path
+from cadforge.release.layout import sample_relpath
+from cadforge.release.spec import ReleaseSpec
+from services.common import store
+from services.common.broker import TASK_NAME
+from services.common.db import engine_for, slot_lock
+from services.common.models import FINAL_ATTEMPT_STATUSES
+from services.common.reconcile import adopt_or_remove
+from services.common.settings import WorkerSettings
+
+from .app import app, settings as _settings
+
+log = logging.getLogger("cadforge.worker")
+
+
+def preload() -> None:
+    """Import the kernel and every pipeline module once, before the pool forks."""
+    import cadquery  # noqa: F401
+    import OCP  # noqa: F401
+
+    from cadforge import brep_records, pointcloud, step_io, text_descriptions, training_ir, validation, views  # noqa: F401
+    from cadforge.release import sample  # noqa: F401
+    from cadforge.templates import all_templates
+
+    all_templates()
+
+
+if os.environ.get("CADFORGE_WORKER_PRELOAD", "1") != "0":
+    preload()
+
+
+@app.task(name=TASK_NAME, bind=True, acks_late=True, reject_on_worker_lost=True, ignore_result=True)
+def run_attempt(self, attempt_id: int) -> str:
+    worker = f"{self.request.hostname or 'worker'}/{os.getpid()}"
+    outcome = process_attempt(int(attempt_id), worker, _settings)
+    log.info("attempt %s: %s", attempt_id, outcome)
+    return outcome
+
+
+def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings) -> str:
+    """Run attempt ``attempt_id`` unless it is done or running elsewhere; returns what happened."""
+    engine = engine_for(settings.database_url)
+    with engine.connect() as conn:
+        peek = store.read_attempt(conn, attempt_id)
+    if peek is None:
+        return "missing"
+    if peek["status"] in FINAL_ATTEMPT_STATUSES or peek["slot_status"] == "done":
+        return "final"
+    if peek["release_status"] != "running":
+        return "inactive"
+    with slot_lock(engine, peek["release_id"], peek["slot"]) as conn:
+        if conn is None:
+            return "busy"  # another delivery runs this slot; it will record the outcome
+        with conn.begin():
+            a = store.lock_attempt(conn, attempt_id)
+            if a is None or a["status"] in FINAL_ATTEMPT_STATUSES or a["slot_status"] == "done":
+                return "final"
+            if a["live_attempt_id"] != a["id"]:
+                return "stale"
+            if a["release_status"] != "running":
+                return "inactive"
+            spec = ReleaseSpec.model_validate_json(a["spec_json"])
+            if a["deliveries"] >= settings.max_deliveries:
+                store.record_failure(conn, a, "crash", f"its worker was lost {a['deliveries']} time(s) while running "
+                                     "it (a candidate that kills its worker?)", a["worker"], None, spec.max_attempts)
+                return "poison"
+            conn.execute(text("UPDATE attempts SET status = 'running', deliveries = deliveries + 1, started_at = now(), "
+                              "worker = :w WHERE id = :id"), {"id": attempt_id, "w": worker})
+        root = store.release_dir(settings.storage, a["root"])
+        final = root / sample_relpath(a["slot"])
+        if final.exists():  # committed by a delivery that died before recording it
+            if adopt_or_remove(conn, a, root, final) == "adopted":
+                return "adopted"
+        try:
+            result = execute_candidate(store.candidate_of(a), a["spec_json"], str(root))
+        except SoftTimeLimitExceeded:
+            shutil.rmtree(staging_path(root, a["slot"], a["attempt"]), ignore_errors=True)
+            result = {"status": "failed", "reason": "timeout", "wall_s": settings.soft_time_limit_s,
+                      "message": f"exceeded the worker's soft time limit of {settings.soft_time_limit_s:g} s"}
+        if result.get("status") == "ok":
+            return _accept(conn, attempt_id, a["slot"], root, final, result, worker, a["root"], spec)
+        with conn.begin():
+            a = store.lock_attempt(conn, attempt_id)
+            if a is not None:
+                store.record_failure(conn, a, result.get("reason", "crash"), result.get("message", ""), worker,
+                                     result.get("wall_s"), spec.max_attempts)
+        return f"failed:{result.get('reason', 'crash')}"
+
+
+def _accept(conn, attempt_id: int, slot: int, root: Path, final: Path, result: dict, worker: str,
+            release_root: str, spec: ReleaseSpec) -> str:
+    """Commit the staging folder (fsync, rename: complete or absent), then record it in one transaction.
+
+    Only the holder of the slot's lock renames into or removes the slot's folder, so this never
+    replaces a recorded sample.
+    """
+    commit_sample(root, Path(result["staging"]), slot)
+    storage_path = f"{release_root}/{result['relpath']}"
+    try:
+        with conn.begin():
+            a = store.lock_attempt(conn, attempt_id)
+            if a is None or a["status"] in FINAL_ATTEMPT_STATUSES:
+                outcome = "duplicate"
+            else:
+                outcome = store.record_accepted(conn, a, result, worker, result.get("wall_s"), storage_path)
+    except IntegrityError as exc:  # the signature is held by another sample: never two of one construction
+        shutil.rmtree(final, ignore_errors=True)
+        with conn.begin():
+            a = store.lock_attempt(conn, attempt_id)
+            if a is not None:
+                store.record_failure(conn, a, "duplicate_signature", f"at record time: {exc.orig}", worker,
+                                     result.get("wall_s"), spec.max_attempts)
+        return "failed:duplicate_signature"
+    if outcome == "quota_full":
+        shutil.rmtree(final, ignore_errors=True)
+        with conn.begin():
+            a = store.lock_attempt(conn, attempt_id)
+            if a is not None:
+                store.record_failure(conn, a, "quota_full", "the level's quota was met already", worker,
+                                     result.get("wall_s"), 0)
+    return outcome
