@@ -247,8 +247,8 @@ def sketch_profile_plate(s: Sampler, part) -> None:
             body = part.chamfer(target=lug, edges=lug.edges("<Y"), distance=s.param("base_chamfer", 0.5, 1.5, "offset", 0.1),
                                 label="edge_chamfer").named("base_bevel")
         elif dress == "fillet":
-            body = part.fillet(target=lug, edges=lug.edges(">Z"), radius=s.param("edge_radius", 0.5, 1.5, "radius", 0.1),
-                               label=s.choice(["edge_fillet", "blend_fillet"])).named("rounded_outline")
+            body = part.fillet(target=lug, edges=lug.edges("<Y"), radius=s.param("base_edge_radius", 0.5, 1.5, "radius", 0.1),
+                               label=s.choice(["edge_fillet", "blend_fillet"])).named("base_rounded")
         face = lug.top_face()  # bounding-box centre (0, (h + rise) / 2)
         pin = (0, (h - rise) / 2)
         pin_d = s.param("pin_diameter", 6, 14, "diameter")
