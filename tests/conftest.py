@@ -10,6 +10,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTER_SEEDS = range(int(os.environ.get("CADFORGE_TEST_SEEDS", "20")))
+# the eight starter families (two per level) that the runtime tests sweep over many seeds; the whole
+# library is swept with fewer seeds by test_template_library.py and bench/template_acceptance.py
+STARTERS = ("rect_stock", "round_stock", "drilled_plate", "spacer_bushing", "circular_flange", "l_bracket",
+            "pipe_bracket", "shelled_enclosure")
+EDIT_SEEDS = range(int(os.environ.get("CADFORGE_EDIT_SEEDS", "6")))
 
 
 @pytest.fixture

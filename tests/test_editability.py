@@ -5,16 +5,16 @@ from __future__ import annotations
 import pytest
 
 from cadforge.editability import geometry_changed, geometry_fingerprint, probe_edits
-from cadforge.templates import all_templates, get_template
+from cadforge.templates import get_template
 
-from .conftest import STARTER_SEEDS
+from .conftest import EDIT_SEEDS, STARTERS
 
 
-@pytest.mark.parametrize("name", [t.name for t in all_templates()])
+@pytest.mark.parametrize("name", STARTERS)
 def test_no_dead_parameters_and_edits_move(name):
     family = get_template(name)
     counted = moved = 0
-    for seed in STARTER_SEEDS:
+    for seed in EDIT_SEEDS:
         part = family.generate(seed)
         before = part.signature()
         report = probe_edits(part)

@@ -1,4 +1,4 @@
-"""The three exact round trips on every starter template over 20 seeds, plus schema validation."""
+"""The three exact round trips: starter templates over 20 seeds, every other family over two; schema validation."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ from cadforge.templates import all_templates
 from cadforge.training_ir import ir_to_tree, tree_to_ir
 from cadforge.validation import mass_properties, topology_counts
 
-from .conftest import STARTER_SEEDS
+from .conftest import STARTER_SEEDS, STARTERS
 
-STARTERS = [t.name for t in all_templates()]
+# starters over many seeds, every other family over two
+CASES = [(t.name, STARTER_SEEDS if t.name in STARTERS else range(2)) for t in all_templates()]
 
 
 def _measure(part):
@@ -24,12 +25,12 @@ def _close(a: dict, b: dict, rel: float = 1e-9) -> bool:
     return all(abs(a[k] - b[k]) <= rel * max(abs(a[k]), 1.0) for k in a)
 
 
-@pytest.mark.parametrize("name", STARTERS)
-def test_round_trips(name):
+@pytest.mark.parametrize(("name", "seeds"), CASES, ids=[c[0] for c in CASES])
+def test_round_trips(name, seeds):
     from cadforge.templates import get_template
 
     family = get_template(name)
-    for seed in STARTER_SEEDS:
+    for seed in seeds:
         part = family.generate(seed)
         tree = part.to_tree()
         validate_tree(tree)

@@ -16,12 +16,12 @@ from cadforge.text_descriptions import (HOLE_OPS, OP_PHRASES, STEP_TEMPLATES, al
                                         deterministic_descriptions, fmt_mm, record_facts, sig, template_paraphrases,
                                         text_numbers, write_text_files)
 
+from .conftest import STARTERS as _STARTERS
 from .test_operations import BASE, CASES, _part
 
 KEYS = ["caption", "short_caption", "summary", "description", "deterministic_caption", "construction_steps"]
 TEXT_KEYS = KEYS[:5]
-STARTERS = {"rect_stock", "round_stock", "drilled_plate", "spacer_bushing", "circular_flange", "l_bracket",
-            "shelled_enclosure", "pipe_bracket"}
+STARTERS = set(_STARTERS)
 SAMPLES = [(t.name, seed) for t in all_templates() for seed in ((0, 1, 2) if t.name in STARTERS else (0,))]
 SAMPLES += [("drilled_plate", seed) for seed in range(3, 8)] + [("circular_flange", seed) for seed in range(3, 6)]
 
