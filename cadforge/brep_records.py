@@ -46,6 +46,8 @@ from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from .tessellation import to_topods
+
 __all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SMOOTH_ANGLE_DEG", "brep_records",
            "load_brep_schema", "validate_brep_records"]
 
@@ -82,23 +84,6 @@ def _num(x: float) -> float:
 def _xyz(v: Any) -> list[float]:
     """Rounds a gp_Pnt/gp_Vec/gp_Dir to ``[x, y, z]``, snapping tiny noise."""
     return [0.0 if abs(c) < _SNAP else _num(c) for c in (v.X(), v.Y(), v.Z())]
-
-
-def _unwrap(shape: Any) -> TopoDS_Shape:
-    """Accepts a TopoDS_Shape, a cadquery Shape or a cadquery Workplane."""
-    if isinstance(shape, TopoDS_Shape):
-        return shape
-    if hasattr(shape, "vals") and hasattr(shape, "val"):  # cq.Workplane
-        items = [v for v in shape.vals() if hasattr(v, "wrapped")]
-        if len(items) == 1:
-            return _unwrap(items[0])
-        from cadquery import Compound  # lazy: only needed for multi-object stacks
-
-        return Compound.makeCompound(items).wrapped
-    wrapped = getattr(shape, "wrapped", None)
-    if isinstance(wrapped, TopoDS_Shape):
-        return wrapped
-    raise TypeError(f"expected a TopoDS_Shape or cadquery shape, got {type(shape).__name__}")
 
 
 def _index_map(shape: TopoDS_Shape, kind: Any) -> TopTools_IndexedMapOfShape:
@@ -292,7 +277,7 @@ def brep_records(shape: Any) -> dict:
         TypeError: If ``shape`` is not a shape.
         ValueError: If a computed value is not finite (e.g. infinite faces).
     """
-    s = _unwrap(shape)
+    s = to_topods(shape)
     face_map = _index_map(s, TopAbs_FACE)
     edge_map = _index_map(s, TopAbs_EDGE)
     vertex_map = _index_map(s, TopAbs_VERTEX)

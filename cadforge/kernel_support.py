@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import cadquery as cq
 from OCP.Bnd import Bnd_Box
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Common, BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
 from OCP.BRepBndLib import BRepBndLib
 
 from .errors import BuildError
@@ -99,16 +100,26 @@ def require_solid(shape, where: str) -> cq.Shape:
     return shape
 
 
+def boolean(op, target: cq.Shape, tools: tuple[cq.Shape, ...]) -> cq.Shape:
+    """Run a boolean sequentially.
+
+    CadQuery's ``cut``/``fuse``/``intersect`` ask OCCT to run in parallel, which starts the
+    OSD thread pool; a process forked after that (the sandbox forks one child per candidate)
+    inherits the pool's locks but not its threads and can hang in the next boolean. Sequential
+    booleans also make the result independent of the core count."""
+    return target._bool_op((target,), tools, op, parallel=False)
+
+
 def fuse(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:
-    return single_solid(target.fuse(*tools).clean())
+    return single_solid(boolean(BRepAlgoAPI_Fuse(), target, tools).clean())
 
 
 def cut(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:
-    return single_solid(target.cut(*tools).clean())
+    return single_solid(boolean(BRepAlgoAPI_Cut(), target, tools).clean())
 
 
 def intersect(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:
-    return single_solid(target.intersect(*tools).clean())
+    return single_solid(boolean(BRepAlgoAPI_Common(), target, tools).clean())
 
 
 def extrude_profile(profile: Profile, distance: float, start: float = 0.0, taper: float = 0.0) -> cq.Shape:

@@ -7,8 +7,8 @@ normals and the id of the face they were drawn from.
 Per face (``TopExp.MapShapes_s`` order): counts are allocated by exact area
 (``BRepGProp``, largest remainder, at least one point per face when possible);
 ``(u, v)`` candidates are drawn area-weighted from the UV nodes of a private,
-deterministically meshed copy of the shape (the caller's shape and any mesh it
-carries are left alone), kept when ``BRepTopAdaptor_FClass2d`` says IN or ON,
+deterministically meshed copy of the shape (:func:`cadforge.tessellation.triangulated_copy`;
+the caller's shape and any mesh it carries are left alone), kept when ``BRepTopAdaptor_FClass2d`` says IN or ON,
 and the exact surface is evaluated there for the point and the normal (flipped
 on ``TopAbs_REVERSED`` faces; nudged off degenerate points such as poles).
 Elementary surfaces are evaluated vectorized in numpy, others through
@@ -23,13 +23,9 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
-from OCP.Bnd import Bnd_Box
 from OCP.BRep import BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Surface
-from OCP.BRepBndLib import BRepBndLib
-from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
 from OCP.BRepGProp import BRepGProp
-from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
 from OCP.GeomAbs import GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Plane, GeomAbs_Sphere, GeomAbs_Torus
@@ -41,10 +37,10 @@ from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedMapOfShape
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 
+from .tessellation import to_topods, triangulated_copy
+
 __all__ = ["PointCloud", "face_map", "sample_surface", "write_pointcloud_npz"]
 
-_LIN_DEFLECTION = 2e-3  # mesh linear deflection, relative to bbox diagonal
-_ANG_DEFLECTION = 0.35  # mesh angular deflection, radians
 _CLASS_TOL = 1e-9  # parametric tolerance of the face classifier
 _MAX_ROUNDS = 12  # candidate rounds per face before falling back
 
@@ -67,13 +63,6 @@ class PointCloud:
         return int(self.points.shape[0])
 
 
-def _topods(shape):
-    """Return the ``TopoDS_Shape`` behind a cadquery Shape/Workplane or OCP shape."""
-    if hasattr(shape, "val") and hasattr(shape, "vals"):  # cq.Workplane
-        shape = shape.val()
-    return getattr(shape, "wrapped", shape)
-
-
 def face_map(shape) -> list:
     """List the faces of a shape in ``TopExp`` indexed-map order.
 
@@ -84,7 +73,7 @@ def face_map(shape) -> list:
         ``TopoDS_Face`` objects; map index ``i`` (1-based) is face id ``i - 1``.
     """
     fmap = TopTools_IndexedMapOfShape()
-    TopExp.MapShapes_s(_topods(shape), TopAbs_FACE, fmap)
+    TopExp.MapShapes_s(to_topods(shape), TopAbs_FACE, fmap)
     return [TopoDS.Face_s(fmap.FindKey(i)) for i in range(1, fmap.Extent() + 1)]
 
 
@@ -123,43 +112,30 @@ def _face_areas(faces: list) -> np.ndarray:
     return areas
 
 
-def _mesh_copy(shape):
-    """Return a triangulated topological copy of ``shape``.
+def _uv_triangles(face, kind):
+    """Return ``(uv_tris (T,3,2), weights (T,))`` of a face's triangulation, or None.
 
-    The deflection is relative to the bbox diagonal, meshing is sequential and
-    starts from a clean copy, so the mesh depends on the geometry alone.
-    """
-    copy = BRepBuilderAPI_Copy(shape, False, False).Shape()
-    BRepTools.Clean_s(copy)
-    box = Bnd_Box()
-    BRepBndLib.Add_s(copy, box, False)
-    diag = 0.0 if box.IsVoid() else math.sqrt(box.SquareExtent())
-    BRepMesh_IncrementalMesh(copy, _LIN_DEFLECTION * (diag or 1.0), False, _ANG_DEFLECTION, False)
-    return copy
-
-
-def _uv_triangles(face):
-    """Return ``(uv_tris (T,3,2), areas (T,))`` of a face's triangulation, or None."""
+    The weights are the triangles' areas up to a factor common to the face: on planes and
+    cylinders (most faces) area in ``(u, v)`` is proportional to area on the surface, so the
+    3D nodes are not read at all; other faces weigh by the triangles' 3D areas."""
     loc = TopLoc_Location()
     tri = BRep_Tool.Triangulation_s(face, loc)
     if tri is None or tri.NbTriangles() == 0 or not tri.HasUVNodes():
         return None
     nn = tri.NbNodes()
-    xyz = np.empty((nn, 3))
-    uv = np.empty((nn, 2))
-    for i in range(1, nn + 1):
-        p = tri.Node(i)
-        xyz[i - 1] = (p.X(), p.Y(), p.Z())
-        q = tri.UVNode(i)
-        uv[i - 1] = (q.X(), q.Y())
+    uv = np.array([tri.UVNode(i).Coord() for i in range(1, nn + 1)], dtype=np.float64).reshape(-1, 2)
     idx = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)]) - 1
-    p0, p1, p2 = xyz[idx[:, 0]], xyz[idx[:, 1]], xyz[idx[:, 2]]
-    areas = 0.5 * np.linalg.norm(np.cross(p1 - p0, p2 - p0), axis=1)
+    u0, u1 = uv[idx[:, 1]] - uv[idx[:, 0]], uv[idx[:, 2]] - uv[idx[:, 0]]
+    uv_areas = 0.5 * np.abs(u0[:, 0] * u1[:, 1] - u0[:, 1] * u1[:, 0])
+    areas = uv_areas
+    if kind not in (GeomAbs_Plane, GeomAbs_Cylinder):
+        xyz = np.array([tri.Node(i).Coord() for i in range(1, nn + 1)], dtype=np.float64).reshape(-1, 3)
+        p0, p1, p2 = xyz[idx[:, 0]], xyz[idx[:, 1]], xyz[idx[:, 2]]
+        areas = 0.5 * np.linalg.norm(np.cross(p1 - p0, p2 - p0), axis=1)
+        if not np.isfinite(areas).all() or areas.sum() <= 0:
+            areas = uv_areas
     if not np.isfinite(areas).all() or areas.sum() <= 0:
-        u0, u1 = uv[idx[:, 1]] - uv[idx[:, 0]], uv[idx[:, 2]] - uv[idx[:, 0]]
-        areas = 0.5 * np.abs(u0[:, 0] * u1[:, 1] - u0[:, 1] * u1[:, 0])
-        if areas.sum() <= 0:
-            return None
+        return None
     return uv[idx], areas
 
 
@@ -269,7 +245,8 @@ def _sample_face(rng, face, count: int):
     lo, hi = np.array([umin, vmin]), np.array([umax, vmax])
     classifier = BRepTopAdaptor_FClass2d(face, _CLASS_TOL)
     perform = classifier.Perform
-    tris = _uv_triangles(face)
+    ev = _FaceEval(face)
+    tris = _uv_triangles(face, ev.kind)
     sources = ([tris] if tris is not None else []) + [np.stack([lo, hi])]
     kept: list[np.ndarray] = []
     need = count
@@ -286,11 +263,10 @@ def _sample_face(rng, face, count: int):
     if need > 0:  # pathological face: recycle accepted points, else mesh nodes
         pool = uv if len(uv) else (tris[0].reshape(-1, 2) if tris else (lo + hi)[None] / 2)
         uv = np.concatenate([uv, pool[np.arange(need) % len(pool)]])
-    ev = _FaceEval(face)
     return ev.normals(uv, (lo + hi) / 2, hi - lo)
 
 
-def sample_surface(shape, point_count: int = 2048, seed: int = 0) -> PointCloud:
+def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None) -> PointCloud:
     """Sample points uniformly over the surface of a B-Rep shape.
 
     Args:
@@ -299,6 +275,8 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0) -> PointCloud:
         point_count: Total number of points ``N``.
         seed: Seed for ``numpy.random.default_rng``; same shape and seed give
             byte-identical output.
+        meshed: The shape's :func:`cadforge.tessellation.triangulated_copy`, when the caller
+            already has one (the pipeline shares it with the views); made here otherwise.
 
     Returns:
         A :class:`PointCloud` ordered by face id, then by sample order.
@@ -308,15 +286,14 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0) -> PointCloud:
     """
     if point_count < 0:
         raise ValueError("point_count must be >= 0")
-    src = _topods(shape)
+    src = to_topods(shape)
     src_faces = face_map(src)
     if not src_faces:
         raise ValueError("shape has no faces")
     counts = _allocate(_face_areas(src_faces), int(point_count))
-    meshed = _mesh_copy(src)
-    faces = face_map(meshed)
+    faces = face_map(triangulated_copy(src) if meshed is None else meshed)
     if len(faces) != len(src_faces):  # copy changed the topology: should not happen
-        raise RuntimeError("face map of the meshed copy differs from the input")
+        raise ValueError("the meshed copy has other faces than the shape")
     rng = np.random.default_rng(seed)
     pts, nrm, ids = [], [], []
     for fid, (face, n) in enumerate(zip(faces, counts)):
@@ -354,7 +331,7 @@ def _write_npz_deterministic(fh, arrays: dict) -> None:
 
 
 def write_pointcloud_npz(
-    path, cloud: PointCloud, normals: bool = True, face_ids: bool = True
+    path, cloud: PointCloud, normals: bool = True, face_ids: bool = True, *, durable: bool = True
 ) -> None:
     """Write a point cloud to a compressed ``.npz`` file atomically.
 
@@ -366,6 +343,8 @@ def write_pointcloud_npz(
         cloud: The cloud to write.
         normals: Include the ``normals`` array.
         face_ids: Include the ``face_ids`` array.
+        durable: fsync the file before moving it into place; the release pipeline passes
+            False because it fsyncs the whole sample folder once, when it commits it.
     """
     path = os.fspath(path)
     arrays = {"points": np.asarray(cloud.points, dtype=np.float32)}
@@ -379,7 +358,8 @@ def write_pointcloud_npz(
         with os.fdopen(fd, "wb") as fh:
             _write_npz_deterministic(fh, arrays)
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable:
+                os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:

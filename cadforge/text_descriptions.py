@@ -174,7 +174,7 @@ def _feature_facts(step: int, node: dict, semantic: dict, values: dict) -> dict:
             "refs": refs, "holes": holes if node["op"] in HOLE_OPS else 0}
 
 
-def record_facts(tree: dict, shape, *, level: int, template: str) -> dict:
+def record_facts(tree: dict, shape, *, level: int, template: str, mass: dict | None = None) -> dict:
     """JSON-ready facts of a validated record (a feature tree and its built solid).
 
     Args:
@@ -182,6 +182,8 @@ def record_facts(tree: dict, shape, *, level: int, template: str) -> dict:
         shape: the built solid (``part.build()``).
         level: the template's complexity level.
         template: the template family name.
+        mass: the solid's ``volume`` and ``area`` when the caller has them already
+            (:func:`cadforge.validation.check_solid` computes both); computed here otherwise.
 
     Returns:
         A dict in a fixed key order: identity; bbox (0.1 mm) and its sides sorted as length/width/height; volume and
@@ -197,7 +199,8 @@ def record_facts(tree: dict, shape, *, level: int, template: str) -> dict:
         values[p["name"]] = _value({"expr": p["expr"]} if p.get("expr") else p["value"], values, None)
     semantic = {p["name"]: p["semantic_type"] for p in tree["parameters"]}
     features = [_feature_facts(i + 1, n, semantic, values) for i, n in enumerate(tree["features"])]
-    bb, mass = shape.BoundingBox(), mass_properties(shape)
+    bb = shape.BoundingBox()
+    mass = mass if mass is not None else mass_properties(shape)
     box = {"x": float(fmt_mm(bb.xlen)), "y": float(fmt_mm(bb.ylen)), "z": float(fmt_mm(bb.zlen))}
     size = sorted(box.values(), reverse=True)
     ops = dict(Counter(f["op"] for f in features))  # first-use order

@@ -36,11 +36,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from OCP.BRep import BRep_Builder, BRep_Tool
+from OCP.BRep import BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepBndLib import BRepBndLib
-from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
-from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.Bnd import Bnd_Box
 from OCP.GCPnts import GCPnts_QuasiUniformDeflection
 from OCP.GeomAbs import GeomAbs_Line
@@ -48,10 +46,12 @@ from OCP.HLRAlgo import HLRAlgo_Projector
 from OCP.HLRBRep import HLRBRep_Algo, HLRBRep_HLRToShape, HLRBRep_PolyAlgo, HLRBRep_PolyHLRToShape
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_VERTEX
 from OCP.TopExp import TopExp_Explorer
-from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape
+from OCP.TopoDS import TopoDS, TopoDS_Shape
 from OCP.TopLoc import TopLoc_Location
 from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt, gp_Trsf, gp_Vec
 from PIL import Image, ImageDraw
+
+from .tessellation import geometric_box, mesh_in_place, to_topods, triangulated_copy
 
 __all__ = ["VIEW_NAMES", "view_directions", "bounding_sphere", "project_visible_edges",
            "render_views"]
@@ -71,8 +71,7 @@ _DIRECTIONS: dict[str, tuple[Vec3, Vec3]] = {
 #: The eight view file names, in canonical order.
 VIEW_NAMES = tuple(_DIRECTIONS)
 
-MESH_REL_DEFLECTION = 0.003  # mesh chordal error / sphere radius (~0.7 px at 512 px)
-MESH_ANG_DEFLECTION = 0.4  # mesh angular deflection, radians
+PNG_COMPRESS_LEVEL = 3  # zlib level: 1.8x faster than 6 on line drawings, files ~1.5x larger (~4 KB)
 CURVE_REL_DEFLECTION = 0.001  # exact algorithm: curve chordal error / sphere radius
 
 
@@ -85,35 +84,6 @@ def view_directions() -> dict[str, tuple[Vec3, Vec3]]:
         the isometric views), ``up`` appears pointing up in the image.
     """
     return {name: _DIRECTIONS[name] for name in VIEW_NAMES}
-
-
-def _to_topods(shape: Any) -> TopoDS_Shape:
-    """Convert a CadQuery Shape/Workplane or a TopoDS_Shape to a TopoDS_Shape."""
-    if callable(getattr(shape, "vals", None)):  # cq.Workplane: compound of its shapes
-        items = [getattr(v, "wrapped", None) for v in shape.vals()]
-        shape, builder = TopoDS_Compound(), BRep_Builder()
-        builder.MakeCompound(shape)
-        for item in items:
-            if isinstance(item, TopoDS_Shape):
-                builder.Add(shape, item)
-    elif hasattr(shape, "wrapped"):  # cq.Shape
-        shape = shape.wrapped
-    if not isinstance(shape, TopoDS_Shape) or shape.IsNull():
-        raise ValueError("expected a non-null shape")
-    return shape
-
-
-def _box(shape: TopoDS_Shape, use_triangulation: bool) -> Bnd_Box:
-    """Bounding box without tolerance gap (from geometry or mesh nodes only)."""
-    box = Bnd_Box()
-    BRepBndLib.Add_s(shape, box, use_triangulation)
-    box.SetGap(0.0)
-    return box
-
-
-def _mesh(shape: TopoDS_Shape, deflection: float) -> None:
-    """Triangulate ``shape`` in place (sequential, hence deterministic)."""
-    BRepMesh_IncrementalMesh(shape, deflection, False, MESH_ANG_DEFLECTION, False)
 
 
 def _tight_box(meshed: TopoDS_Shape) -> np.ndarray:
@@ -137,9 +107,9 @@ def _tight_box(meshed: TopoDS_Shape) -> np.ndarray:
     while explorer.More():
         face = TopoDS.Face_s(explorer.Current())
         explorer.Next()
-        outer, inner = _box(face, False), None
+        outer, inner = geometric_box(face), None
         if BRep_Tool.Triangulation_s(face, TopLoc_Location()) is not None:
-            inner = _box(face, True)
+            inner = geometric_box(face, True)
             inner = None if inner.IsVoid() else np.array(inner.Get())
         if not outer.IsVoid():
             faces.append((face, np.array(outer.Get()), inner))
@@ -167,17 +137,13 @@ def _sphere_of(box: np.ndarray) -> tuple[np.ndarray, float]:
     return 0.5 * (box[:3] + box[3:]), radius
 
 
-def _prepare(shape: Any) -> tuple[TopoDS_Shape, np.ndarray, float]:
-    """Copy and mesh a shape; return (meshed copy, sphere centre, sphere radius).
+def _prepare(shape: Any, meshed: TopoDS_Shape | None = None) -> tuple[TopoDS_Shape, np.ndarray, float]:
+    """Mesh a copy of a shape; return (meshed copy, sphere centre, sphere radius).
 
-    The copy leaves the caller's shape untouched and the result independent of
-    any triangulation it already carries."""
-    topo = _to_topods(shape)
-    rough = _box(topo, False)
-    if rough.IsVoid():
-        raise ValueError("shape has an empty bounding box")
-    work = BRepBuilderAPI_Copy(topo, True, False).Shape()
-    _mesh(work, MESH_REL_DEFLECTION * _sphere_of(np.array(rough.Get()))[1])
+    ``meshed`` is an already triangulated copy (:func:`cadforge.tessellation.triangulated_copy`
+    of ``shape``), shared with other exports; without it one is made here. Either way the
+    caller's shape is untouched and the result independent of any triangulation it carries."""
+    work = triangulated_copy(shape) if meshed is None else to_topods(meshed)
     centre, radius = _sphere_of(_tight_box(work))
     return work, centre, radius
 
@@ -279,12 +245,13 @@ def _chain(pieces: list[list[tuple[float, float]]], tol: float) -> list[np.ndarr
 class _HLR:
     """Hidden-line removal prepared once for a shape, queried per view."""
 
-    def __init__(self, shape: Any, exact: bool, deflection: float | None) -> None:
-        work, self.centre, self.radius = _prepare(shape)
+    def __init__(self, shape: Any, exact: bool, deflection: float | None,
+                 meshed: TopoDS_Shape | None = None) -> None:
+        work, self.centre, self.radius = _prepare(shape, meshed)
         self.exact = exact
         self.deflection = deflection if deflection else CURVE_REL_DEFLECTION * self.radius
         if deflection and not exact:
-            _mesh(work, deflection)  # refines only if finer than the default mesh
+            mesh_in_place(work, deflection)  # refines only if finer than the default mesh
         # Centre the copy at the origin: PolyAlgo ignores the projector origin.
         move = gp_Trsf()
         move.SetTranslation(gp_Vec(*(-float(v) for v in self.centre)))
@@ -352,7 +319,7 @@ def _write_png_atomic(image: Image.Image, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            image.save(fh, format="PNG", compress_level=6)
+            image.save(fh, format="PNG", compress_level=PNG_COMPRESS_LEVEL)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -360,7 +327,7 @@ def _write_png_atomic(image: Image.Image, path: Path) -> None:
 
 
 def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin: float = 0.06,
-                 line_width: int = 2, *, exact: bool = False) -> list[Path]:
+                 line_width: int = 2, *, exact: bool = False, meshed: TopoDS_Shape | None = None) -> list[Path]:
     """Render the eight canonical line-drawing views of a shape as PNGs.
 
     Args:
@@ -371,6 +338,8 @@ def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin
             ``scale = size * (1 - 2 * margin) / (2 * radius)``.
         line_width: Line width in pixels.
         exact: Use the exact ``HLRBRep_Algo`` instead of ``HLRBRep_PolyAlgo``.
+        meshed: The shape's :func:`cadforge.tessellation.triangulated_copy`, when the caller
+            already has one (the pipeline shares it with the point sampler).
 
     Returns:
         Paths of the PNGs in :data:`VIEW_NAMES` order: 8-bit grayscale (mode ``L``),
@@ -382,7 +351,7 @@ def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin
     if size < 1 or not 0.0 <= margin < 0.5 or line_width < 1:
         raise ValueError("invalid size, margin or line_width")
     (out := Path(out_dir)).mkdir(parents=True, exist_ok=True)
-    hlr = _HLR(shape, exact, None)
+    hlr = _HLR(shape, exact, None, meshed)
     scale = size * (1.0 - 2.0 * margin) / (2.0 * hlr.radius)
     if exact:
         hlr.deflection = 0.25 / scale  # curve chordal error of ~1/4 pixel

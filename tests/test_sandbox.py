@@ -333,3 +333,23 @@ def test_runner_restarts_dead_server(runner):
     out = runner.run("math:sqrt", 4.0)
     assert out.status == "ok" and out.value == 2.0
     assert runner._proc.pid != old_pid
+
+
+def test_fork_after_in_process_booleans_does_not_hang():
+    """A parent that ran booleans itself (a test process, a Celery worker) forks children that must not
+    hang in their own booleans: OCCT's parallel boolean mode leaves a thread pool whose locks fork copies
+    without its threads, so cadforge runs every boolean sequentially."""
+    from cadforge.templates import generate
+
+    names = ("circular_flange", "drilled_plate")
+    for name in names:
+        generate(name, 1).build()
+
+    def build_all():
+        for name in names:
+            generate(name, 2).build()
+        return "built"
+
+    for _ in range(3):
+        outcome = run_isolated(build_all, limits=Limits(wall_seconds=30))
+        assert outcome.status == "ok" and outcome.value == "built", (outcome.status, outcome.message)

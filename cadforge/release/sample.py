@@ -96,7 +96,7 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
     from ..step_io import read_step, write_step
     from ..templates import get_template
     from ..training_ir import tokenize_ir
-    from ..validation import check_solid, mass_properties
+    from ..validation import check_solid
     from .spec import ReleaseSpec
 
     spec = ReleaseSpec.model_validate_json(spec_json)
@@ -142,7 +142,7 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
         raise SampleFailure("step_error", f"{type(exc).__name__}: {exc}") from None
     lap("step")
     try:
-        _exports(out, part, tree, program, ir, reread, spec, c, family, timings)
+        _exports(out, tree, program, ir, reread, recheck, spec, c, family, timings)
     except SampleFailure:
         raise
     except Exception as exc:
@@ -150,7 +150,7 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
     clock = time.perf_counter()
     bb = reread.BoundingBox()
     size = [bb.xlen, bb.ylen, bb.zlen]
-    measures = {**mass_properties(reread), "faces": reread_faces, "edges": len(reread.Edges()),
+    measures = {"volume": recheck["volume"], "area": recheck["area"], "faces": reread_faces, "edges": len(reread.Edges()),
                 "vertices": len(reread.Vertices()), "bbox_size": size}
     counts = construction_counts(tree)
     counts.update({"faces": measures["faces"], "edges": measures["edges"], "vertices": measures["vertices"],
@@ -191,10 +191,12 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
             "timings": metadata["timings"]}
 
 
-def _exports(out: Path, part, tree: dict, program: str, ir: str, solid, spec, c: dict, family, timings) -> None:
+def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, spec, c: dict, family,
+             timings: dict) -> None:
     from ..brep_records import brep_records
     from ..feature_tree import dumps_tree
     from ..pointcloud import sample_surface, write_pointcloud_npz
+    from ..tessellation import triangulated_copy
     from ..views import render_views
 
     clock = time.perf_counter()
@@ -210,16 +212,19 @@ def _exports(out: Path, part, tree: dict, program: str, ir: str, solid, spec, c:
     write_text(out / "training_ir.txt", ir)
     lap("code")
     # Sample the re-read STEP solid, so face_ids index the STEP file's faces in TopExp order.
-    cloud = sample_surface(solid, point_count=spec.point_count, seed=c["seed"])
-    write_pointcloud_npz(out / "point_cloud.npz", cloud)
+    # One triangulation serves the point sampler and the views; the commit fsyncs every file.
+    meshed = triangulated_copy(solid)
+    lap("mesh")
+    cloud = sample_surface(solid, point_count=spec.point_count, seed=c["seed"], meshed=meshed)
+    write_pointcloud_npz(out / "point_cloud.npz", cloud, durable=False)
     lap("pointcloud")
-    render_views(solid, out / "images" / "canonical", size=spec.image_size)
+    render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed)
     lap("views")
     write_text(out / "brep.json", json.dumps(brep_records(solid), indent=1) + "\n")
     lap("brep")
     from ..text_descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
 
-    facts = record_facts(tree, solid, level=c["level"], template=family.name)
+    facts = record_facts(tree, solid, level=c["level"], template=family.name, mass=mass)
     write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c["seed"])])
     lap("text")
 
