@@ -7,10 +7,42 @@ from dataclasses import dataclass
 
 import cadquery as cq
 from OCP.Bnd import Bnd_Box
-from OCP.BRepAlgoAPI import BRepAlgoAPI_Common, BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
 from OCP.BRepBndLib import BRepBndLib
 
 from .errors import BuildError
+
+
+def run_booleans_sequentially() -> None:
+    """Make every CadQuery boolean run sequentially (idempotent; applied when this module loads).
+
+    CadQuery asks OCCT to run booleans in parallel (``Shape._bool_op`` and the builders of its
+    free functions, also inside ``Solid.sweep`` and others), which starts OCCT's thread pool. A
+    process forked after that (the sandbox forks one child per candidate, from test processes and
+    Celery workers that built parts themselves) inherits the pool's locks but not its threads,
+    and hangs in its next boolean. Sequential booleans also make results independent of the
+    core count.
+    """
+    from cadquery.occ_impl import shapes
+
+    bool_op = shapes.Shape._bool_op
+    if getattr(bool_op, "sequential", False):
+        return
+
+    def sequential_bool_op(self, args, tools, op, parallel=False):
+        return bool_op(self, args, tools, op, parallel=False)
+
+    sequential_bool_op.sequential = True
+    shapes.Shape._bool_op = sequential_bool_op
+    set_options = getattr(shapes, "_set_builder_options", None)
+    if set_options is not None:
+        def sequential_builder_options(builder, tol):
+            set_options(builder, tol)
+            builder.SetRunParallel(False)
+
+        shapes._set_builder_options = sequential_builder_options
+
+
+run_booleans_sequentially()
 
 
 @dataclass(frozen=True)
@@ -100,26 +132,16 @@ def require_solid(shape, where: str) -> cq.Shape:
     return shape
 
 
-def boolean(op, target: cq.Shape, tools: tuple[cq.Shape, ...]) -> cq.Shape:
-    """Run a boolean sequentially.
-
-    CadQuery's ``cut``/``fuse``/``intersect`` ask OCCT to run in parallel, which starts the
-    OSD thread pool; a process forked after that (the sandbox forks one child per candidate)
-    inherits the pool's locks but not its threads and can hang in the next boolean. Sequential
-    booleans also make the result independent of the core count."""
-    return target._bool_op((target,), tools, op, parallel=False)
-
-
 def fuse(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:
-    return single_solid(boolean(BRepAlgoAPI_Fuse(), target, tools).clean())
+    return single_solid(target.fuse(*tools).clean())
 
 
 def cut(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:
-    return single_solid(boolean(BRepAlgoAPI_Cut(), target, tools).clean())
+    return single_solid(target.cut(*tools).clean())
 
 
 def intersect(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:
-    return single_solid(boolean(BRepAlgoAPI_Common(), target, tools).clean())
+    return single_solid(target.intersect(*tools).clean())
 
 
 def extrude_profile(profile: Profile, distance: float, start: float = 0.0, taper: float = 0.0) -> cq.Shape:

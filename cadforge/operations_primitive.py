@@ -11,10 +11,9 @@ from __future__ import annotations
 import math
 
 import cadquery as cq
-from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
 
 from .errors import BuildError
-from .kernel_support import AXES, boolean
+from .kernel_support import AXES
 from .operations import LENGTH, POINT3, Arg, Choice, Count, operation
 
 ORIGIN = (0, 0, 0)
@@ -118,8 +117,7 @@ def tube(outer_radius, inner_radius, height, axis, origin):
     _positive("tube", inner_radius=inner_radius, height=height)
     if inner_radius >= outer_radius:
         raise BuildError("tube: inner_radius must be smaller than outer_radius")
-    solid = boolean(BRepAlgoAPI_Cut(), cq.Solid.makeCylinder(outer_radius, height),
-                    (cq.Solid.makeCylinder(inner_radius, height),))
+    solid = cq.Solid.makeCylinder(outer_radius, height).cut(cq.Solid.makeCylinder(inner_radius, height))
     return _along(axis, solid.Solids()[0], origin)
 
 

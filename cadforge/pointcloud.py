@@ -24,14 +24,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from OCP.BRep import BRep_Tool
-from OCP.BRepAdaptor import BRepAdaptor_Surface
+from OCP.BRepAdaptor import BRepAdaptor_Curve2d, BRepAdaptor_Surface
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
-from OCP.GeomAbs import GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Plane, GeomAbs_Sphere, GeomAbs_Torus
+from OCP.GeomAbs import (GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Line, GeomAbs_Plane, GeomAbs_Sphere,
+                         GeomAbs_Torus)
 from OCP.GProp import GProp_GProps
-from OCP.TopAbs import TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
-from OCP.TopExp import TopExp
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
+from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedMapOfShape
@@ -112,12 +113,34 @@ def _face_areas(faces: list) -> np.ndarray:
     return areas
 
 
+def _curved_boundary_nodes(face, tri, loc) -> np.ndarray | None:
+    """1-based triangulation nodes on edges whose curve in ``(u, v)`` is not a straight line.
+
+    Straight boundaries are matched exactly by the triangulation, so a triangle with no node on
+    a curved boundary lies inside the trimmed face; only candidates in the other triangles need
+    the face classifier. None when an edge has no polygon on the triangulation (check all)."""
+    nodes: list[int] = []
+    explorer = TopExp_Explorer(face, TopAbs_EDGE)
+    while explorer.More():
+        edge = TopoDS.Edge_s(explorer.Current())
+        explorer.Next()
+        if BRepAdaptor_Curve2d(edge, face).GetType() == GeomAbs_Line:
+            continue
+        poly = BRep_Tool.PolygonOnTriangulation_s(edge, tri, loc)
+        if poly is None:
+            return None
+        ids = poly.Nodes()
+        nodes.extend(ids.Value(i) for i in range(ids.Lower(), ids.Upper() + 1))
+    return np.unique(np.asarray(nodes, dtype=np.int64))
+
+
 def _uv_triangles(face, kind):
-    """Return ``(uv_tris (T,3,2), weights (T,))`` of a face's triangulation, or None.
+    """Return ``(uv_tris (T,3,2), weights (T,), check (T,) bool)`` of a face's triangulation, or None.
 
     The weights are the triangles' areas up to a factor common to the face: on planes and
     cylinders (most faces) area in ``(u, v)`` is proportional to area on the surface, so the
-    3D nodes are not read at all; other faces weigh by the triangles' 3D areas."""
+    3D nodes are not read at all; other faces weigh by the triangles' 3D areas. ``check`` marks
+    the triangles that touch a curved boundary (see :func:`_curved_boundary_nodes`)."""
     loc = TopLoc_Location()
     tri = BRep_Tool.Triangulation_s(face, loc)
     if tri is None or tri.NbTriangles() == 0 or not tri.HasUVNodes():
@@ -131,27 +154,42 @@ def _uv_triangles(face, kind):
     if kind not in (GeomAbs_Plane, GeomAbs_Cylinder):
         xyz = np.array([tri.Node(i).Coord() for i in range(1, nn + 1)], dtype=np.float64).reshape(-1, 3)
         p0, p1, p2 = xyz[idx[:, 0]], xyz[idx[:, 1]], xyz[idx[:, 2]]
-        areas = 0.5 * np.linalg.norm(np.cross(p1 - p0, p2 - p0), axis=1)
+        areas = 0.5 * np.linalg.norm(_cross(p1 - p0, p2 - p0), axis=1)
         if not np.isfinite(areas).all() or areas.sum() <= 0:
             areas = uv_areas
     if not np.isfinite(areas).all() or areas.sum() <= 0:
         return None
-    return uv[idx], areas
+    curved = _curved_boundary_nodes(face, tri, loc)
+    if curved is None:
+        check = np.ones(len(idx), dtype=bool)
+    else:
+        on_curve = np.zeros(nn, dtype=bool)
+        on_curve[curved[(curved >= 1) & (curved <= nn)] - 1] = True
+        check = on_curve[idx].any(axis=1)
+    return uv[idx], areas, check
 
 
-def _candidates(rng, tris, count: int) -> np.ndarray:
-    """Draw ``count`` area-weighted uniform ``(u, v)`` from triangles or a UV box."""
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of ``(N, 3)`` arrays (``np.cross`` is slow on small inputs)."""
+    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+
+
+def _candidates(rng, tris, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Draw ``count`` area-weighted uniform ``(u, v)`` from triangles or a UV box.
+
+    Returns the candidates and which of them the face classifier must check."""
     r = rng.random((count, 3))
-    if isinstance(tris, tuple):  # (uv triangles, areas)
-        uvt, areas = tris
+    if isinstance(tris, tuple):  # (uv triangles, areas, check)
+        uvt, areas, check = tris
         cum = np.cumsum(areas)
         k = np.minimum(np.searchsorted(cum, r[:, 0] * cum[-1], side="right"), len(cum) - 1)
         s = np.sqrt(r[:, 1:2])
         a, b = 1.0 - s, s * (1.0 - r[:, 2:3])
         t = uvt[k]
-        return a * t[:, 0] + b * t[:, 1] + (1.0 - a - b) * t[:, 2]
+        return a * t[:, 0] + b * t[:, 1] + (1.0 - a - b) * t[:, 2], check[k]
     lo, hi = tris  # UV-box fallback: array [[umin, vmin], [umax, vmax]]
-    return lo + r[:, :2] * (hi - lo)
+    return lo + r[:, :2] * (hi - lo), np.ones(count, dtype=bool)
 
 
 _ANALYTIC = {
@@ -206,7 +244,7 @@ class _FaceEval:
     def eval(self, uv: np.ndarray):
         if self.kind in _ANALYTIC:
             pts, du, dv = _analytic_eval(self.adaptor, self.kind, uv)
-            return pts, np.cross(du, dv)
+            return pts, _cross(np.broadcast_to(du, pts.shape), np.broadcast_to(dv, pts.shape))
         pts = np.empty((len(uv), 3))
         nrm = np.empty((len(uv), 3))
         p, du, dv, d1 = self._p, self._du, self._dv, self.adaptor.D1
@@ -225,7 +263,7 @@ class _FaceEval:
         pts, nrm = self.eval(uv)
         nrm = np.array(nrm, dtype=np.float64)
         length = np.linalg.norm(nrm, axis=1)
-        floor = 1e-9 * max(float(np.median(length)) if len(length) else 0.0, 1e-300)
+        floor = 1e-9 * max(float(length.max()) if len(length) else 0.0, 1e-300)
         for step in (1e-7, 1e-5, 1e-3, 1e-2, None):
             bad = ~(length > floor)
             if not bad.any():
@@ -254,9 +292,10 @@ def _sample_face(rng, face, count: int):
         for _ in range(_MAX_ROUNDS):
             if need <= 0:
                 break
-            cand = _candidates(rng, src, max(8, int(need * 1.2) + 4))
-            ok = [perform(gp_Pnt2d(u, v)) in (TopAbs_IN, TopAbs_ON) for u, v in cand.tolist()]
-            good = cand[np.asarray(ok, dtype=bool)][:need]
+            cand, check = _candidates(rng, src, max(8, int(need * 1.2) + 4))
+            ok = ~check
+            ok[check] = [perform(gp_Pnt2d(u, v)) in (TopAbs_IN, TopAbs_ON) for u, v in cand[check].tolist()]
+            good = cand[ok][:need]
             kept.append(good)
             need -= len(good)
     uv = np.concatenate(kept) if kept else np.empty((0, 2))
@@ -331,7 +370,7 @@ def _write_npz_deterministic(fh, arrays: dict) -> None:
 
 
 def write_pointcloud_npz(
-    path, cloud: PointCloud, normals: bool = True, face_ids: bool = True, *, durable: bool = True
+    path, cloud: PointCloud, normals: bool = True, face_ids: bool = True, *, atomic: bool = True
 ) -> None:
     """Write a point cloud to a compressed ``.npz`` file atomically.
 
@@ -343,8 +382,9 @@ def write_pointcloud_npz(
         cloud: The cloud to write.
         normals: Include the ``normals`` array.
         face_ids: Include the ``face_ids`` array.
-        durable: fsync the file before moving it into place; the release pipeline passes
-            False because it fsyncs the whole sample folder once, when it commits it.
+        atomic: Write a fsynced temporary file and rename it into place. The release
+            pipeline passes False: it writes into a staging folder that it fsyncs and renames
+            as a whole when it commits the sample.
     """
     path = os.fspath(path)
     arrays = {"points": np.asarray(cloud.points, dtype=np.float32)}
@@ -352,14 +392,17 @@ def write_pointcloud_npz(
         arrays["normals"] = np.asarray(cloud.normals, dtype=np.float32)
     if face_ids:
         arrays["face_ids"] = np.asarray(cloud.face_ids, dtype=np.int32)
+    if not atomic:
+        with open(path, "wb") as fh:
+            _write_npz_deterministic(fh, arrays)
+        return
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
     try:
         with os.fdopen(fd, "wb") as fh:
             _write_npz_deterministic(fh, arrays)
             fh.flush()
-            if durable:
-                os.fsync(fh.fileno())
+            os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     except BaseException:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import zlib
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -71,7 +72,6 @@ _DIRECTIONS: dict[str, tuple[Vec3, Vec3]] = {
 #: The eight view file names, in canonical order.
 VIEW_NAMES = tuple(_DIRECTIONS)
 
-PNG_COMPRESS_LEVEL = 3  # zlib level: 1.8x faster than 6 on line drawings, files ~1.5x larger (~4 KB)
 CURVE_REL_DEFLECTION = 0.001  # exact algorithm: curve chordal error / sphere radius
 
 
@@ -314,12 +314,16 @@ def project_visible_edges(shape: Any, direction: Vec3, up: Vec3, *, exact: bool 
     return [poly + offset for poly in hlr.visible(direction, up)]
 
 
-def _write_png_atomic(image: Image.Image, path: Path) -> None:
-    """Write a PNG without metadata via a temporary file and ``os.replace``."""
+def _write_png(image: Image.Image, path: Path, atomic: bool) -> None:
+    """Write a PNG without metadata; when ``atomic``, via a temporary file and ``os.replace``."""
+    save = dict(format="PNG", compress_level=6, compress_type=zlib.Z_RLE)  # RLE: fastest and smallest here
+    if not atomic:
+        image.save(path, **save)
+        return
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            image.save(fh, format="PNG", compress_level=PNG_COMPRESS_LEVEL)
+            image.save(fh, **save)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -327,7 +331,8 @@ def _write_png_atomic(image: Image.Image, path: Path) -> None:
 
 
 def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin: float = 0.06,
-                 line_width: int = 2, *, exact: bool = False, meshed: TopoDS_Shape | None = None) -> list[Path]:
+                 line_width: int = 2, *, exact: bool = False, meshed: TopoDS_Shape | None = None,
+                 atomic: bool = True) -> list[Path]:
     """Render the eight canonical line-drawing views of a shape as PNGs.
 
     Args:
@@ -340,6 +345,8 @@ def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin
         exact: Use the exact ``HLRBRep_Algo`` instead of ``HLRBRep_PolyAlgo``.
         meshed: The shape's :func:`cadforge.tessellation.triangulated_copy`, when the caller
             already has one (the pipeline shares it with the point sampler).
+        atomic: Write each PNG to a temporary file and rename it into place. The release
+            pipeline passes False: its staging folder is renamed into place as a whole.
 
     Returns:
         Paths of the PNGs in :data:`VIEW_NAMES` order: 8-bit grayscale (mode ``L``),
@@ -364,5 +371,5 @@ def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin
             pix = np.column_stack([half + poly[:, 0] * scale, half - poly[:, 1] * scale])
             draw.line([tuple(p) for p in pix.tolist()], fill=0, width=line_width, joint="curve")
         paths.append(out / name)
-        _write_png_atomic(image, paths[-1])
+        _write_png(image, paths[-1], atomic)
     return paths

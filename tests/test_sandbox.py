@@ -338,10 +338,11 @@ def test_runner_restarts_dead_server(runner):
 def test_fork_after_in_process_booleans_does_not_hang():
     """A parent that ran booleans itself (a test process, a Celery worker) forks children that must not
     hang in their own booleans: OCCT's parallel boolean mode leaves a thread pool whose locks fork copies
-    without its threads, so cadforge runs every boolean sequentially."""
+    without its threads, so cadforge runs every boolean sequentially (kernel_support), CadQuery's own
+    booleans (inside sweep, for one) included."""
     from cadforge.templates import generate
 
-    names = ("circular_flange", "drilled_plate")
+    names = ("circular_flange", "drilled_plate", "pipe_bracket")  # holes, bolt circles, a swept tube
     for name in names:
         generate(name, 1).build()
 

@@ -216,11 +216,11 @@ def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, sp
     meshed = triangulated_copy(solid)
     lap("mesh")
     cloud = sample_surface(solid, point_count=spec.point_count, seed=c["seed"], meshed=meshed)
-    write_pointcloud_npz(out / "point_cloud.npz", cloud, durable=False)
+    write_pointcloud_npz(out / "point_cloud.npz", cloud, atomic=False)
     lap("pointcloud")
-    render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed)
+    render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed, atomic=False)
     lap("views")
-    write_text(out / "brep.json", json.dumps(brep_records(solid), indent=1) + "\n")
+    write_text(out / "brep.json", json.dumps(brep_records(solid), separators=(",", ":")) + "\n")  # compact: C encoder
     lap("brep")
     from ..text_descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
 
