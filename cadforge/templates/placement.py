@@ -1,0 +1,30 @@
+"""Placement helpers shared by the template families: scaled expressions, polar points, corners.
+
+Coordinates stay expressions of declared parameters, with tidy constants, so a program never
+carries a dimension as a bare literal.
+"""
+
+from __future__ import annotations
+
+import math
+
+CORNERS = [(1, 1), (-1, 1), (-1, -1), (1, -1)]
+"""Quadrant signs of a rectangle's corners, counter-clockwise from +X+Y."""
+
+
+def scaled(expr, k: float):
+    """``expr * k`` with a tidy constant (0 gives the literal 0, +-1 the bare expression)."""
+    k = round(k, 6)
+    if k == 0:
+        return 0
+    if k == 1:
+        return expr
+    if k == -1:
+        return -expr
+    return expr * k if k > 0 else -(expr * -k)
+
+
+def polar(radius, angle_deg: float):
+    """A point ``radius`` away from the origin at a fixed angle (coordinates as expressions)."""
+    a = math.radians(angle_deg)
+    return (scaled(radius, math.cos(a)), scaled(radius, math.sin(a)))
