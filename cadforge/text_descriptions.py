@@ -208,7 +208,7 @@ def record_facts(tree: dict, shape, *, level: int, template: str, mass: dict | N
                  if d["arg"] == "diameter"}
     return {
         "facts_version": FACTS_VERSION, "name": tree["part"]["name"], "category": tree["part"]["category"],
-        "template": template, "template_description": "" if re.search(r"[0-9]", desc) else desc, "level": level,
+        "template": template, "template_description": "" if text_numbers(desc) or re.search(r"[0-9]", desc) else desc, "level": level,
         "units": tree["part"]["units"], "seed": tree["part"]["seed"], "bbox": box,
         "bbox_min": [float(fmt_mm(v)) for v in (bb.xmin, bb.ymin, bb.zmin)],
         "bbox_max": [float(fmt_mm(v)) for v in (bb.xmax, bb.ymax, bb.zmax)],

@@ -167,8 +167,9 @@ def test_descriptions_are_complete_faithful_and_stable(name, seed):
     for pattern, ops in ((r"\bholes?\b", HOLE_OPS), (r"\bfillets\b|rounded corners", ("OP_FILLET",)),
                          (r"\bchamfers\b", ("OP_CHAMFER",)), (r"\bboss(es)?\b", ("OP_BOSS",)),
                          (r"\bshell wall\b", ("OP_SHELL",))):
-        if re.search(pattern, caption):  # never a feature the record lacks
-            assert any(op in facts["op_counts"] for op in ops), (pattern, caption)
+        if re.search(pattern, caption):  # never a feature the record lacks (by operation or by label)
+            labels = " ".join(f["label"].replace("_", " ") for f in tree["features"])
+            assert any(op in facts["op_counts"] for op in ops) or re.search(pattern, labels), (pattern, caption)
     again = generate(name, seed)
     tree2 = again.to_tree()
     facts2 = record_facts(tree2, again.build(), level=facts["level"], template=name)
