@@ -15,9 +15,11 @@ import pytest
 
 from cadforge.release import layout
 from cadforge.release import packager as packager_mod
+from cadforge.release import parquet_tables
 from cadforge.release.croissant import check_croissant_structure
-from cadforge.release.packager import (SPLITS, assign_splits, package_release, parquet_schema, split_counts,
-                                       update_quality_report)
+from cadforge.release.layout import SPLITS
+from cadforge.release.packager import assign_splits, package_release, split_counts, update_quality_report
+from cadforge.release.parquet_tables import parquet_schema
 from cadforge.release.planner import Planner
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.verify import verify_release
@@ -303,7 +305,7 @@ def test_template_disjoint_release(fixture_release, tmp_path):
 def test_parquet_columns_rows_and_row_groups(fixture_release, tmp_path, monkeypatch):
     import pyarrow.parquet as pq
 
-    monkeypatch.setattr(packager_mod, "ROW_GROUP_SIZE", 3)
+    monkeypatch.setattr(parquet_tables, "ROW_GROUP_SIZE", 3)
     root = _copy(fixture_release, tmp_path / "release")
     summary = _package(fixture_release, root)
     manifest = json.loads((root / "dataset_manifest.json").read_text())

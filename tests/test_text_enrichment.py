@@ -21,12 +21,11 @@ from pathlib import Path
 import pytest
 
 from cadforge.text_descriptions import template_paraphrases, text_numbers
-from cadforge.text_enrichment import (JOURNAL_FILE, LLM_FILE, PROMPT_TEMPLATE_VERSION, REPORT_KEY, ChatClient,
-                                      EnrichError, PermanentError, SampleRecord, TransientError, chat_endpoint,
-                                      enrich_command, enrich_record, enrich_release, enrich_settings,
-                                      strip_ir_ranges)
+from cadforge.text_enrichment import JOURNAL_FILE, LLM_FILE, REPORT_KEY, enrich_command, enrich_release
 from cadforge.text_faithfulness import (MalformedAnswer, RecordIndex, check_answer, check_text, mismatch_types,
                                         normalize_text, parse_answer, scan_numbers)
+from cadforge.text_llm_client import (PROMPT_TEMPLATE_VERSION, ChatClient, EnrichError, PermanentError, SampleRecord,
+                                     TransientError, chat_endpoint, enrich_record, enrich_settings, strip_ir_ranges)
 
 from .llm_peer import ScriptedPeer, good_answer, record_of
 
@@ -96,7 +95,7 @@ def test_deterministic_text_passes_the_checker(release):
 
 
 def _messages(rec):
-    from cadforge.text_enrichment import build_messages
+    from cadforge.text_llm_client import build_messages
 
     return build_messages(rec)
 

@@ -75,7 +75,9 @@ _DATA_TYPES = {"string": "sc:Text", "int32": "sc:Integer", "int64": "sc:Integer"
 
 def croissant_metadata(spec: ReleaseSpec, manifest: dict, parquet_files: dict) -> dict:
     """The Croissant document. ``parquet_files[split]`` holds ``path`` and ``sha256`` of each file."""
-    from .packager import DATA_LICENSE_URL, PARQUET_COLUMN_DOCS, SPLITS, parquet_schema
+    from .dataset_card import DATA_LICENSE_URL
+    from .layout import SPLITS
+    from .parquet_tables import PARQUET_COLUMN_DOCS, parquet_schema
 
     counts = manifest["counts"]
     versions = manifest["versions"]

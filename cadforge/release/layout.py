@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from ..views import VIEW_NAMES
 
 SAMPLE_PREFIX = "cf"
@@ -19,6 +22,20 @@ CONTENT_HASH_FILES = {"program": "program.py", "tree": "feature_tree.json", "ir"
                       "step": "model.step", "pointcloud": "point_cloud.npz"}
 """Per-sample hashes that the dataset manifest carries (metadata.json holds timings, so not it)."""
 
+MODALITIES: dict[str, tuple[str, ...]] = {
+    "code": ("program.py", "feature_tree.json", "training_ir.txt"),
+    "step": ("model.step",),
+    "pointcloud": ("point_cloud.npz",),
+    "images": tuple(p for p in SAMPLE_FILES if p.startswith("images/")),
+    "brep": ("brep.json",),
+    "text": ("text/descriptions.json", "text/llm_descriptions.jsonl"),
+    "metadata": ("metadata.json",),
+}
+"""The sample files by modality (every file of ``SAMPLE_FILES`` plus ``metadata.json``)."""
+
+SPLITS = ("train", "val", "test")
+"""The splits of a release, in order (``splits/<split>.txt``, ``parquet/<split>.parquet``)."""
+
 
 def sample_id(index: int) -> str:
     """``cf_0000012`` for slot 12."""
@@ -28,3 +45,8 @@ def sample_id(index: int) -> str:
 def sample_relpath(index: int) -> str:
     """``shard_0000/cf_0000012``: shards of 1,000 samples, as in the real dataset."""
     return f"shard_{index // 1000:04d}/{sample_id(index)}"
+
+
+def _tmp_path(path: Path) -> Path:
+    """The temporary name beside ``path`` that a packaged file is written under before ``os.replace``."""
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}")

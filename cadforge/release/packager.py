@@ -23,15 +23,18 @@ quality report, card and Croissant file (``metadata.json`` holds timings, so nei
 nor its timings reach those files).
 
 Memory is bounded: Parquet rows are buffered per split and flushed in row groups of
-:data:`ROW_GROUP_SIZE`; only per-sample hashes (for duplicate counts) and small counters are kept
-for the whole release. Sample folders are read by a small thread pool, in slot order.
+:data:`~cadforge.release.parquet_tables.ROW_GROUP_SIZE`; only per-sample hashes (for duplicate
+counts) and small counters are kept for the whole release. Sample folders are read by a small
+thread pool, in slot order.
+
+The Parquet tables are written by :mod:`cadforge.release.parquet_tables`, the dataset card is
+rendered by :mod:`cadforge.release.dataset_card` and the Croissant file by :mod:`cadforge.release.croissant`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
-import hashlib
 import json
 import os
 import random
@@ -41,32 +44,19 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
-from .layout import CONTENT_HASH_FILES, SAMPLE_FILES
+from .dataset_card import dataset_card
+from .layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS, _tmp_path
+from .parquet_tables import _SplitWriters
 from .planner import derive_seed
 from .sample import sha256_file
 from .spec import ReleaseSpec
 
-SPLITS = ("train", "val", "test")
-ROW_GROUP_SIZE = 256
 MANIFEST_HASHES = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
 DUPLICATE_HASHES = ("program", "tree", "ir", "signature", "solid")
 FAILED_EXPORT_REASONS = ("export_error", "step_error")
 MAX_EXAMPLES = 5
-DATA_LICENSE = "CC-BY-4.0"
-DATA_LICENSE_URL = "https://creativecommons.org/licenses/by/4.0/"
 RELEASE_SCHEMAS = ("feature_tree", "brep", "metadata", "dataset_manifest", "quality_report", "scheduler_report")
 """Schemas copied into ``<release>/schema/`` (``<name>.schema.json``)."""
-
-MODALITIES: dict[str, tuple[str, ...]] = {
-    "code": ("program.py", "feature_tree.json", "training_ir.txt"),
-    "step": ("model.step",),
-    "pointcloud": ("point_cloud.npz",),
-    "images": tuple(p for p in SAMPLE_FILES if p.startswith("images/")),
-    "brep": ("brep.json",),
-    "text": ("text/descriptions.json", "text/llm_descriptions.jsonl"),
-    "metadata": ("metadata.json",),
-}
-"""The sample files by modality (every file of ``SAMPLE_FILES`` plus ``metadata.json``)."""
 
 MANIFEST_FILE = "dataset_manifest.json"
 QUALITY_FILE = "quality_report.json"
@@ -79,10 +69,6 @@ _DESCRIPTION_KEYS = ("description", "summary")
 
 
 # atomic, deterministic writing ------------------------------------------------------------------
-def _tmp_path(path: Path) -> Path:
-    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
-
-
 @contextlib.contextmanager
 def atomic_open(path: Path, mode: str = "w") -> Iterator[Any]:
     """Open a temporary file beside ``path``; on success fsync it and move it onto ``path``."""
@@ -313,98 +299,6 @@ def _ordered_map(fn, items: list, workers: int, chunk: int = 64) -> Iterator:
             pending = batch
         for fut in pending or []:
             yield fut.result()
-
-
-# parquet --------------------------------------------------------------------------------------
-def parquet_schema():
-    import pyarrow as pa
-
-    i32, i64, f64, s = pa.int32(), pa.int64(), pa.float64(), pa.string()
-    return pa.schema([
-        ("sample_id", s), ("relpath", s), ("split", s), ("slot", i64), ("level", i32), ("template", s),
-        ("category", s), ("seed", i64), ("attempt", i32), ("num_features", i32), ("num_operations", i32),
-        ("operations", s), ("op_counts", s), ("tree_nodes", i32), ("history_depth", i32),
-        ("dependency_edges", i32), ("num_parameters", i32), ("faces", i32), ("edges", i32), ("vertices", i32),
-        ("volume", f64), ("area", f64), ("bbox_x", f64), ("bbox_y", f64), ("bbox_z", f64),
-        ("aspect_ratio", f64), ("program_lines", i32), ("ir_tokens", i32), ("program", s),
-        ("feature_tree", s), ("training_ir", s), ("caption", s), ("description", s),
-        ("construction_steps", s), ("llm_caption", s), ("llm_description", s), ("llm_source", s),
-        ("signature", s), ("solid_hash", s),
-    ])
-
-
-PARQUET_COLUMN_DOCS = {
-    "sample_id": "sample id (cf_<slot:07d>)", "relpath": "sample folder relative to the release root",
-    "split": "train, val or test", "slot": "slot number (1-based)", "level": "complexity level 1-4",
-    "template": "template family", "category": "part category", "seed": "the template seed",
-    "attempt": "attempt number that was accepted", "num_features": "features (non-construction nodes)",
-    "num_operations": "operations in the feature tree (all nodes)",
-    "operations": "OP_ tokens in construction order, space-separated",
-    "op_counts": "JSON object: OP_ token -> count", "tree_nodes": "feature tree nodes",
-    "history_depth": "longest dependency chain", "dependency_edges": "dependency edges",
-    "num_parameters": "declared parameters", "faces": "B-Rep faces", "edges": "B-Rep edges",
-    "vertices": "B-Rep vertices", "volume": "solid volume (mm^3)", "area": "surface area (mm^2)",
-    "bbox_x": "bounding box size X (mm)", "bbox_y": "bounding box size Y (mm)", "bbox_z": "bounding box size Z (mm)",
-    "aspect_ratio": "largest / smallest bounding box side", "program_lines": "program lines",
-    "ir_tokens": "training IR tokens", "program": "program.py text", "feature_tree": "feature_tree.json text",
-    "training_ir": "training_ir.txt text", "caption": "deterministic caption (text/descriptions.json)",
-    "description": "deterministic description (text/descriptions.json)",
-    "construction_steps": "JSON list of construction step sentences",
-    "llm_caption": "caption of the first row of text/llm_descriptions.jsonl",
-    "llm_description": "description of the first row of text/llm_descriptions.jsonl",
-    "llm_source": "source of that row (template paraphrase or an LLM)",
-    "signature": "construction signature (sha256)", "solid_hash": "quantized solid signature (sha256)",
-}
-
-
-class _SplitWriters:
-    """One ParquetWriter per split, fed row by row, flushed every ROW_GROUP_SIZE rows."""
-
-    def __init__(self, folder: Path, row_group_size: int | None = None):
-        import pyarrow.parquet as pq
-
-        self.schema = parquet_schema()
-        self.size = row_group_size or ROW_GROUP_SIZE
-        self.paths = {name: folder / f"{name}.parquet" for name in SPLITS}
-        folder.mkdir(parents=True, exist_ok=True)
-        self.tmps = {name: _tmp_path(p) for name, p in self.paths.items()}
-        self.writers = {name: pq.ParquetWriter(str(self.tmps[name]), self.schema, compression="zstd",
-                                               compression_level=3, write_statistics=True)
-                        for name in SPLITS}
-        self.buffers: dict[str, list[dict]] = {name: [] for name in SPLITS}
-        self.rows = dict.fromkeys(SPLITS, 0)
-        self.row_groups = dict.fromkeys(SPLITS, 0)
-
-    def add(self, split: str, record: dict) -> None:
-        self.buffers[split].append(record)
-        if len(self.buffers[split]) >= self.size:
-            self._flush(split)
-
-    def _flush(self, split: str) -> None:
-        import pyarrow as pa
-
-        rows = self.buffers[split]
-        if rows:
-            table = pa.Table.from_pylist(rows, schema=self.schema)
-            self.writers[split].write_table(table, row_group_size=self.size)
-            self.rows[split] += len(rows)
-            self.row_groups[split] += 1
-            self.buffers[split] = []
-
-    def close(self) -> None:
-        for name in SPLITS:
-            self._flush(name)
-            self.writers[name].close()
-            with open(self.tmps[name], "rb") as fh:
-                os.fsync(fh.fileno())
-            os.replace(self.tmps[name], self.paths[name])
-
-    def abort(self) -> None:
-        for name in SPLITS:
-            with contextlib.suppress(Exception):
-                self.writers[name].close()
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(self.tmps[name])
 
 
 # reports --------------------------------------------------------------------------------------
@@ -681,135 +575,3 @@ def update_quality_report(root: Path, key: str, value: Any) -> dict:
     root = Path(root)
     _write_quality(root, {key: value}, replace_keys={key})
     return _load_json(root / QUALITY_FILE)
-
-
-# the dataset card -----------------------------------------------------------------------------
-def dataset_card(spec: ReleaseSpec, manifest: dict, quality: dict, parquet_files: dict) -> str:
-    """README.md of the release (Hugging Face style front matter, then the card)."""
-    counts = manifest["counts"]
-    n = counts["samples"]
-    size = ("n<1K" if n < 1_000 else "1K<n<10K" if n < 10_000 else "10K<n<100K" if n < 100_000
-            else "100K<n<1M" if n < 1_000_000 else "1M<n<10M")
-    lines = [
-        "---",
-        f"license: {DATA_LICENSE.lower()}",
-        f"pretty_name: {spec.name}",
-        "size_categories:",
-        f"- {size}",
-        "tags:",
-        "- cad",
-        "- b-rep",
-        "- step",
-        "- code-generation",
-        "- point-cloud",
-        "configs:",
-        "- config_name: default",
-        "  data_files:",
-        *(f"  - split: {s}\n    path: parquet/{s}.parquet" for s in SPLITS),
-        "---",
-        "",
-        f"# {spec.name}",
-        "",
-        f"A code-native CAD dataset generated by cadforge {manifest['versions'].get('cadforge', '?')} on "
-        f"OpenCASCADE (CadQuery {manifest['versions'].get('cadquery', '?')}, OCP "
-        f"{manifest['versions'].get('ocp', '?')}). Each of its {n:,} samples is a parametric modeling program "
-        "with its feature tree, training IR, exact B-Rep solid (STEP), per-face/per-edge B-Rep records, a "
-        "surface point cloud, eight canonical line-drawing views and text descriptions. The release is a "
-        "deterministic function of its spec and the library versions below: the same spec regenerates the "
-        "same samples.",
-        "",
-        "## Spec",
-        "",
-        "```json",
-        json.dumps(manifest["spec"], indent=2),
-        "```",
-        "",
-        "Versions: " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()) + ".",
-        "",
-        "## Counts",
-        "",
-        "| level | target | samples |",
-        "| --- | ---: | ---: |",
-        *(f"| {lvl} | {counts['targets'].get(lvl, 0):,} | {counts['per_level'].get(lvl, 0):,} |"
-          for lvl in counts["per_level"]),
-        f"| all | {spec.samples:,} | {n:,} |",
-        "",
-        "| split | samples | parquet rows |",
-        "| --- | ---: | ---: |",
-        *(f"| {s} | {counts['per_split'][s]:,} | {parquet_files[s]['rows']:,} |" for s in SPLITS),
-        "",
-        f"Template families: {len(manifest['template_catalog'])} allowed, {len(counts['per_template'])} used.",
-        "",
-        "| family | category | level | samples |",
-        "| --- | --- | ---: | ---: |",
-        *(f"| {t['name']} | {t['category']} | L{t['level']} | {counts['per_template'].get(t['name'], 0):,} |"
-          for t in manifest["template_catalog"]),
-        "",
-        "## Layout",
-        "",
-        "```",
-        "dataset_manifest.json      spec, versions, template_catalog, counts, every sample with hashes",
-        "quality_report.json        completeness per modality, duplicates, coverage, warnings",
-        "scheduler_report.json      targets vs accepted, attempts, failures by reason",
-        "splits/{train,val,test}.txt  sample folders (relative paths), one per line",
-        "parquet/{train,val,test}.parquet  one row per sample: ids, counts, program, tree, IR, captions",
-        "schema/*.schema.json       JSON Schemas of the JSON files",
-        "vocab/op_tokens.txt, feature_labels.txt, ir_tokens.txt",
-        "croissant.json             Croissant 1.0 metadata",
-        "shard_NNNN/cf_NNNNNNN/     one folder per sample (1,000 per shard)",
-        "```",
-        "",
-        "Files of a sample folder:",
-        "",
-        "| file | content |",
-        "| --- | --- |",
-        "| `metadata.json` | ids, level, template, parameters, operations, counts, measures, validation, "
-        "sha256 and size of every other file |",
-        "| `program.py` | the parametric program (leaves a module-level `part`) |",
-        "| `feature_tree.json` | the construction history (schema `schema/feature_tree.schema.json`) |",
-        "| `training_ir.txt` | the line-based training IR |",
-        "| `model.step` | the solid, AP214 STEP |",
-        f"| `point_cloud.npz` | `points` ({spec.point_count} x 3), `normals`, `face_ids` (STEP face order) |",
-        "| `brep.json` | per-face, per-edge and per-vertex records with adjacency (schema `schema/brep.schema.json`) |",
-        "| `text/descriptions.json` | deterministic caption, short caption, summary, description, construction steps |",
-        "| `text/llm_descriptions.jsonl` | paraphrased captions/descriptions/prompts, one JSON object per line |",
-        f"| `images/canonical/*.png` | eight canonical views ({spec.image_size} px): "
-        + ", ".join(f"`{p.rsplit('/', 1)[1]}`" for p in MODALITIES["images"]) + " |",
-        "",
-        "## Splits",
-        "",
-        ("Whole template families are assigned to splits (a seeded family order, each family to the split with "
-         "the largest remaining quota), so no family spans two splits; the ratios hold up to one family's size."
-         if spec.template_disjoint_splits else
-         "Samples are shuffled with a seed derived from the release seed and cut at the spec's percentages "
-         "(largest-remainder rounding); the sizes are exact."),
-        "",
-        "## Quality",
-        "",
-        *(f"- {m}: {c['complete']:,} of {n:,} complete" for m, c in quality["completeness"].items()),
-        f"- exact duplicates by construction signature: {quality['duplicates']['signature']['duplicates']}, "
-        f"by solid: {quality['duplicates']['solid']['duplicates']}",
-        f"- operation tokens used: {quality['operation_coverage']['used']} of "
-        f"{quality['operation_coverage']['vocabulary']}; feature labels used: "
-        f"{quality['feature_label_coverage']['used']} of {quality['feature_label_coverage']['vocabulary']}",
-        *(f"- warning: {w}" for w in quality["warnings"]),
-        "",
-        "## License",
-        "",
-        f"The samples are synthetic outputs of cadforge's templates and hold no third-party data. They are "
-        f"offered under {DATA_LICENSE} ({DATA_LICENSE_URL}) unless the publisher of this release states otherwise; "
-        "the cadforge generator itself is Apache-2.0.",
-        "",
-        "## Verify",
-        "",
-        "```",
-        "cadforge verify <this folder>",
-        "```",
-        "",
-        "re-reads every sample and checks every sha256 against `metadata.json`, the JSON Schemas, that no "
-        "partial or unlisted sample folder exists, that the splits are disjoint and cover the manifest, that "
-        "no construction signature repeats, and that the Parquet row counts and per-level counts match.",
-        "",
-    ]
-    return "\n".join(lines)
-

@@ -402,7 +402,7 @@ def _check_splits(root: Path, entries: list[dict], rep: _Report) -> dict[str, se
 def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) -> None:
     import pyarrow.parquet as pq
 
-    from .packager import parquet_schema
+    from .parquet_tables import parquet_schema
 
     expected = parquet_schema().names
     for split in SPLITS:
