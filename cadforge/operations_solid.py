@@ -60,14 +60,19 @@ def sweep(sketch: Profile, path, transition):
            args=[Arg("path", FeatureRef("path")), Arg("radius", LENGTH),
                  Arg("inner_radius", OPTIONAL_LENGTH, None, "bore radius (None: solid rod)")])
 def sweep_tube(path: cq.Wire, radius, inner_radius):
-    """A round tube (or rod) along a path."""
+    """A round tube (or rod) along a path, mitred where a polyline path turns.
+
+    Mitred ("right") corners keep every face a plane or a cylinder. Rounded corners would be
+    surfaces of revolution, and OCCT's STEP round trip returns such a face with the complement
+    of its angle (a 90 degree elbow comes back as 270 degrees), so half of such parts failed the
+    STEP reload check."""
     if radius <= 0 or (inner_radius is not None and not 0 < inner_radius < radius):
         raise BuildError("sweep_tube: need 0 < inner_radius < radius")
     start = path.startPoint()
     tangent = path.tangentAt(0)
     outer = cq.Wire.makeCircle(radius, start, tangent)
     inners = [cq.Wire.makeCircle(inner_radius, start, tangent)] if inner_radius else []
-    return single_solid(cq.Solid.sweep(outer, inners, path, True, False, None, "round"))
+    return single_solid(cq.Solid.sweep(outer, inners, path, True, False, None, "right"))
 
 
 # booleans -----------------------------------------------------------------------------------

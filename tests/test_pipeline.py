@@ -160,7 +160,7 @@ def test_sandbox_contains_crash_hang_and_memory(tmp_path):
     assert reasons[(2, 0)] == "crash"
     assert reasons[(3, 0)] == "timeout"
     assert reasons[(4, 0)] == "oom"
-    assert all(reasons[(s, 1)] == "accepted" for s in (2, 3, 4))
+    assert all(reasons[(s, 1)] == "accepted" for s in (2, 3, 4)), reasons
     report = json.loads((out / "scheduler_report.json").read_text())
     assert report["failures"]["crash"]["count"] == 1
     assert verify_release(out)["ok"]

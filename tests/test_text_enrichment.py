@@ -35,12 +35,15 @@ FAST = {"backoff_initial": 0.01, "backoff_max": 0.05, "timeout": 5.0}
 
 @pytest.fixture(scope="module")
 def release(tmp_path_factory) -> Path:
-    """A small packaged release (6 samples of 6 templates, small images and clouds), made once."""
+    """A small packaged release (6 samples of 6 templates, small images and clouds), made once.
+
+    One in six samples is level 1 (primitive stock, never a hole), so a hole-free record is always there."""
     from cadforge.release.embedded import generate_release
     from cadforge.release.spec import ReleaseSpec
 
     out = tmp_path_factory.mktemp("enrich") / "release"
-    summary = generate_release(out, ReleaseSpec(samples=6, seed=3, image_size=64, point_count=128), workers=2,
+    summary = generate_release(out, ReleaseSpec(samples=6, seed=3, image_size=64, point_count=128,
+                                                       quotas=(17, 17, 49, 17)), workers=2,
                                progress=False)
     assert summary.complete
     return out

@@ -451,7 +451,7 @@ def swept_handle(s: Sampler, part) -> None:
     else:
         profile = part.sketch_slot(plane="XY", length=s.param("grip_length", 4, 10, "length"),
                                    width=s.param("grip_width", 6, 9, "width"), angle=90).named("grip_profile")
-    grip = part.sweep(sketch=profile, path=path, transition=s.choice(["round", "right", "transformed"] if arched else ["round", "right"]),
+    grip = part.sweep(sketch=profile, path=path, transition=s.choice(["round", "right", "transformed"]) if arched else "right",
                       label="swept_profile_body").named("grip")
     foot_h = s.param("foot_height", 8, 16, "height")
     if s.chance(0.6):
