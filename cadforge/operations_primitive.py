@@ -13,7 +13,6 @@ import math
 import cadquery as cq
 
 from .errors import BuildError
-from .kernel_support import AXES
 from .operations import LENGTH, POINT3, Arg, Choice, Count, operation
 
 ORIGIN = (0, 0, 0)
