@@ -24,7 +24,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from cadforge.release.embedded import generate_release
-from cadforge.release.execution import execute_candidate
+from cadforge.release.execution import execute_candidate, preload_pipeline
 from cadforge.release.planner import Planner
 from cadforge.release.spec import ReleaseSpec
 from cadforge.sandbox import run_isolated
@@ -55,6 +55,9 @@ def main() -> None:
     ap.add_argument("--skip-release", action="store_true")
     args = ap.parse_args()
     spec = ReleaseSpec(samples=args.samples, seed=args.seed)
+    preload_pipeline()  # as every worker does before it forks candidates
+    # isolation overhead first, in the state a worker forks from (no in-process kernel work yet)
+    isolation = [run_isolated(_noop).wall_s for _ in range(100)]
     planner = Planner(spec)
     candidates = [planner.candidate(slot, 0) for slot in planner.slots]
     tmp = Path(tempfile.mkdtemp(prefix="cadforge-bench-"))
@@ -83,7 +86,7 @@ def main() -> None:
             print(f"  {stage:<11} {secs / max(ok, 1) * 1000:7.1f} ms  {100 * secs / total_stage:5.1f}%")
         print(f"  (in-child total {total_stage / max(ok, 1) * 1000:.1f} ms; rest is fork, IPC and cleanup)")
         # isolation overhead
-        runs = [run_isolated(_noop).wall_s for _ in range(100)]
+        runs = isolation
         print(f"isolation overhead, fork sandbox: median {statistics.median(runs) * 1000:.1f} ms, "
               f"mean {statistics.mean(runs) * 1000:.1f} ms per candidate")
         fresh = []

@@ -30,7 +30,7 @@ from typing import Any, Callable, Sequence
 OUTPUT_TAIL_BYTES = 64 * 1024
 _CHUNK, _HDR, _PAGE_MB = 1 << 20, 8, os.sysconf("SC_PAGE_SIZE") / 2**20
 _OOM_RE = re.compile(r"Standard_OutOfMemory|bad_alloc|out of memory|OutOfMemory", re.I)
-_OOM_FALLBACK = pickle.dumps(("err", "MemoryError", "out of memory (while reporting)", "", True))
+_OOM_FALLBACK = pickle.dumps(("err", "MemoryError", "out of memory (while reporting)", "", True, None))
 _OOM_FALLBACK = len(_OOM_FALLBACK).to_bytes(_HDR, "little") + _OOM_FALLBACK  # pre-built
 _prctl = getattr(ctypes.CDLL(None), "prctl", None)  # Linux; None elsewhere
 
@@ -122,12 +122,13 @@ def _child(fn, args, kwargs, limits, res_w, out_w, parent_pid) -> None:
                 osd.OSD_ThreadPool.DefaultPool_s().SetNbDefaultThreadsToLaunch(1)
         try:
             try:
-                body = pickle.dumps(("ok", fn(*args, **kwargs)), pickle.HIGHEST_PROTOCOL)
+                value = fn(*args, **kwargs)
+                body = pickle.dumps(("ok", value, _peak_rss_mb()), pickle.HIGHEST_PROTOCOL)
             except BaseException as exc:  # noqa: BLE001 - report everything, even SystemExit
                 name, msg = type(exc).__qualname__, str(exc)
                 tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
                 oom = isinstance(exc, MemoryError) or bool(_OOM_RE.search(f"{name} {msg}"))
-                body = pickle.dumps(("err", name, msg, tb, oom))
+                body = pickle.dumps(("err", name, msg, tb, oom, _peak_rss_mb()))
             view = memoryview(len(body).to_bytes(_HDR, "little") + body)
         except MemoryError:
             view = memoryview(_OOM_FALLBACK)
@@ -138,6 +139,29 @@ def _child(fn, args, kwargs, limits, res_w, out_w, parent_pid) -> None:
         os._exit(0)
     except BaseException:  # noqa: BLE001 - never unwind into the caller's code
         os._exit(70)
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+_UNREAPED: list[int] = []  # children that delivered their result and were left to exit on their own
+_MAX_UNREAPED = 16
+
+
+def _reap_finished() -> None:
+    """Collect children left to exit; block on the oldest only when too many are pending."""
+    for pid in list(_UNREAPED):
+        with suppress(ChildProcessError):
+            if os.waitpid(pid, os.WNOHANG)[0] == 0 and len(_UNREAPED) <= _MAX_UNREAPED:
+                continue
+            if len(_UNREAPED) > _MAX_UNREAPED:
+                os.waitpid(pid, 0)
+        _UNREAPED.remove(pid)
+
+
+def _result_complete(buf: bytearray) -> bool:
+    return len(buf) >= _HDR and int.from_bytes(buf[:_HDR], "little") == len(buf) - _HDR
 
 
 def _kill_group(pid: int) -> None:
@@ -167,6 +191,7 @@ def run_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
     """
     with suppress(Exception):  # else buffered parent output is written again by the child
         sys.stdout.flush(), sys.stderr.flush()
+    _reap_finished()
     start, fds = time.perf_counter(), []
     try:
         for _ in range(2 if capture_output else 1):
@@ -203,7 +228,7 @@ def _pump(fd: int, buf: bytearray, tail: bool, budget: int) -> bool:  # False at
 def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
     """Pump the child's pipes until it exits or a limit hits; always reap it."""
     bufs = {fd: bytearray() for fd in (res_r, out_r) if fd is not None}
-    reaped, status, rusage, killed_for, poller = False, 0, None, None, select.poll()
+    reaped, early, status, rusage, killed_for, poller = False, False, 0, None, None, select.poll()
     max_result = float("inf") if limits.max_result_mb is None else limits.max_result_mb << 20
     try:
         with suppress(OSError):
@@ -231,11 +256,17 @@ def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
                 if not _pump(fd, bufs[fd], fd == out_r, 1 << 30 if reaped else 16):
                     poller.unregister(fd)
                     open_fds.discard(fd)
+            if not reaped and out_r is None and _result_complete(bufs[res_r]):
+                # The child has nothing left to do but exit. Tearing down its address space
+                # takes tens of ms; it is reaped later (_reap_finished) instead of waited for.
+                _kill_group(pid)  # strays first: they must not outlive the candidate
+                _UNREAPED.append(pid)
+                reaped = early = True
     finally:
         if not reaped:  # limit hit, or KeyboardInterrupt/another error in the parent
             _kill_group(pid)
             _, status, rusage = os.wait4(pid, 0)
-    base = {"wall_s": time.perf_counter() - start, "max_rss_mb": rusage.ru_maxrss / 1024,
+    base = {"wall_s": time.perf_counter() - start, "max_rss_mb": None if early else rusage.ru_maxrss / 1024,
             "output": bytes(bufs.get(out_r, b""))[-OUTPUT_TAIL_BYTES:].decode(errors="replace")}
     if killed_for == "wall":
         return Outcome("timeout", message=f"exceeded {limits.wall_seconds:.1f} s wall clock",
@@ -268,9 +299,11 @@ def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
     except Exception as exc:  # noqa: BLE001 - e.g. a class the parent cannot import
         return Outcome("error", error_type=type(exc).__name__,
                        message=f"could not unpickle result: {exc}", **base)
+    if base["max_rss_mb"] is None:
+        base["max_rss_mb"] = msg[-1]  # the child's own peak
     if msg[0] == "ok":
         return Outcome("ok", value=msg[1], **base)
-    _, name, text, tb, oom = msg
+    name, text, tb, oom = msg[1:5]
     return Outcome("oom" if oom else "error", error_type=name, message=text, traceback=tb, **base)
 
 

@@ -45,7 +45,7 @@ from typing import Any
 
 import httpx
 
-from .release.sample import sha256_file
+from .release.sample import fsync_path, sha256_file
 from .text_faithfulness import CHECKER_VERSION, MISMATCH_TYPES
 from .text_llm_client import (PROMPT_TEMPLATE_SHA256, PROMPT_TEMPLATE_VERSION, ChatClient, EnrichError,
                               EnrichResult, EnrichSettings, PermanentError, SampleRecord, TransientError,
@@ -58,14 +58,6 @@ REPORT_KEY = "text_enrichment"
 
 
 # writing a sample -------------------------------------------------------------------------------
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _write_synced(path: Path, data: bytes) -> None:
     with open(path, "wb") as fh:
         fh.write(data)
@@ -153,11 +145,11 @@ def commit_sample(root: Path, folder: Path, jsonl: bytes, metadata: bytes, excha
         (stage / "text").mkdir(parents=True, exist_ok=True)
         _write_synced(stage / LLM_FILE, jsonl)
         _write_synced(stage / "metadata.json", metadata)
-        _fsync_dir(stage / "text")
-        _fsync_dir(stage)
+        fsync_path(stage / "text")
+        fsync_path(stage)
         if not exchange_paths(stage, folder):
             raise OSError(errno.ENOTSUP, "the filesystem refused RENAME_EXCHANGE", str(folder))
-        _fsync_dir(folder.parent)
+        fsync_path(folder.parent)
         shutil.rmtree(stage, ignore_errors=True)  # the old folder
         return
     stage.mkdir(parents=True)
@@ -165,7 +157,7 @@ def commit_sample(root: Path, folder: Path, jsonl: bytes, metadata: bytes, excha
         tmp = stage / rel.replace("/", "__")
         _write_synced(tmp, data)
         os.replace(tmp, folder / rel)
-        _fsync_dir((folder / rel).parent)
+        fsync_path((folder / rel).parent)
     shutil.rmtree(stage, ignore_errors=True)
 
 

@@ -14,12 +14,13 @@ import json
 import multiprocessing
 import queue
 import shutil
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .execution import commit_sample, execute_candidate
+from .execution import commit_sample, execute_candidate, preload_pipeline
 from .layout import STAGING_DIR, STATE_FILE, sample_relpath
 from .planner import Planner
 from .sample import produce_sample, sha256_file
@@ -95,6 +96,7 @@ def _worker_init() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the scheduler handles Ctrl-C
+    preload_pipeline()
 
 
 def generate_release(out: Path, spec: ReleaseSpec, workers: int = 1, progress: bool = True,
@@ -145,6 +147,7 @@ def _run(out, spec, spec_json, planner, state, workers, progress, producer) -> N
     in_flight: dict[int, dict] = {}
     depth = max(2, workers * 2)
     display = _Progress(spec, planner, state) if progress else None
+    preload_pipeline()  # the pool's workers inherit it
     pool = ctx.Pool(processes=workers, initializer=_worker_init, maxtasksperchild=200)
     try:
         while todo or in_flight:
@@ -197,12 +200,14 @@ class _Progress:
     """A live rich progress bar: accepted per level, rate, ETA and failures."""
 
     def __init__(self, spec: ReleaseSpec, planner: Planner, state: ReleaseState):
+        from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
         self.state, self.planner = state, planner
         self.progress = Progress(TextColumn("[bold]generate"), BarColumn(), MofNCompleteColumn(),
                                  TextColumn("{task.fields[levels]}"), TextColumn("{task.fields[rate]}"),
-                                 TextColumn("[red]{task.fields[failures]}"), TimeElapsedColumn(), TimeRemainingColumn())
+                                 TextColumn("[red]{task.fields[failures]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+                                 console=Console() if sys.stdout.isatty() else Console(width=160))  # logs: one full line
         self.started = time.time()
         self.base = sum(state.accepted_per_level().values())
         self.task = self.progress.add_task("generate", total=spec.samples, levels="", rate="", failures="")

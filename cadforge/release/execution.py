@@ -10,7 +10,7 @@ from typing import Any
 
 from ..sandbox import Limits, run_isolated
 from .layout import STAGING_DIR, sample_id, sample_relpath
-from .sample import fsync_tree, produce_sample
+from .sample import fsync_path, fsync_tree, produce_sample
 from .spec import ReleaseSpec
 
 _SANDBOX_REASONS = {"timeout": "timeout", "crash": "crash", "oom": "oom", "error": "exec_error"}
@@ -21,6 +21,22 @@ def _mapped_mb() -> int:
     with open("/proc/self/statm") as fh:
         pages = int(fh.read().split()[0])
     return pages * os.sysconf("SC_PAGE_SIZE") // (1024 * 1024)
+
+
+def preload_pipeline() -> None:
+    """Import the kernel and every module the per-sample pipeline uses, and register the families.
+
+    Call it once in every process that forks candidates (pool workers, Celery workers), before
+    the first fork: a child then finds everything imported, where importing the export modules
+    itself cost each candidate ~80 ms.
+    """
+    import cadquery  # noqa: F401
+
+    from .. import (brep_records, feature_tree, pointcloud, signature, step_io, tessellation,  # noqa: F401
+                    text_descriptions, training_ir, validation, views)
+    from ..templates import all_templates
+
+    all_templates()
 
 
 def limits_for(spec: ReleaseSpec) -> Limits:
@@ -71,9 +87,5 @@ def commit_sample(root: Path, staging: Path, slot: int) -> Path:
     if final.exists():  # left by an earlier run that died before recording it and was not adopted
         shutil.rmtree(final)
     os.rename(staging, final)
-    fd = os.open(final.parent, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+    fsync_path(final.parent)
     return final

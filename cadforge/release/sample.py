@@ -229,7 +229,8 @@ def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, sp
     lap("text")
 
 
-def _fsync_path(path: str) -> None:
+def fsync_path(path: str | os.PathLike) -> None:
+    """fsync one file or folder."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -249,6 +250,6 @@ def fsync_tree(root: Path) -> None:
     walk = list(os.walk(root))
     files = [os.path.join(folder, name) for folder, _dirs, names in walk for name in names]
     with ThreadPoolExecutor(max_workers=min(8, max(1, len(files)))) as pool:
-        list(pool.map(_fsync_path, files))
+        list(pool.map(fsync_path, files))
     for folder, _dirs, _names in reversed(walk):  # deepest first
-        _fsync_path(folder)
+        fsync_path(folder)

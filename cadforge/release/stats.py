@@ -652,7 +652,7 @@ def stats_command(root: Path, plot: Path | None = None, as_json: bool = False) -
         for p in paths:
             err.print(f"wrote {p}")
     else:
-        console = Console()
+        console = Console() if sys.stdout.isatty() else Console(width=140)  # a log or a pipe: no cramped cells
         print_stats(stats, console)
         if wrote:
             console.print(f"[dim]{wrote}[/dim]")

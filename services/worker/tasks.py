@@ -22,7 +22,7 @@ from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy import text
 from sqlalchemy.exc import IntegrityError
 
-from cadforge.release.execution import commit_sample, execute_candidate, staging_path
+from cadforge.release.execution import commit_sample, execute_candidate, preload_pipeline, staging_path
 from cadforge.release.layout import sample_relpath
 from cadforge.release.spec import ReleaseSpec
 from services.common import store
@@ -39,14 +39,7 @@ log = logging.getLogger("cadforge.worker")
 
 def preload() -> None:
     """Import the kernel and every pipeline module once, before the pool forks."""
-    import cadquery  # noqa: F401
-    import OCP  # noqa: F401
-
-    from cadforge import brep_records, pointcloud, step_io, text_descriptions, training_ir, validation, views  # noqa: F401
-    from cadforge.release import sample  # noqa: F401
-    from cadforge.templates import all_templates
-
-    all_templates()
+    preload_pipeline()
 
 
 if os.environ.get("CADFORGE_WORKER_PRELOAD", "1") != "0":
