@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import socket
+from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
@@ -23,12 +24,16 @@ def _mapped_mb() -> int:
     return pages * os.sysconf("SC_PAGE_SIZE") // (1024 * 1024)
 
 
-def preload_pipeline() -> None:
-    """Import the kernel and every module the per-sample pipeline uses, and register the families.
+def preload_pipeline(warm: bool = True) -> None:
+    """Import the kernel and every pipeline module, register the families, and warm them up.
 
     Call it once in every process that forks candidates (pool workers, Celery workers), before
-    the first fork: a child then finds everything imported, where importing the export modules
-    itself cost each candidate ~80 ms.
+    the first fork. Each child then inherits what a first run initializes lazily: modules
+    imported inside functions, OCCT's STEP and mesher set-up, PIL's PNG plugin, regex caches.
+    Measured per candidate: importing the export modules in each child cost ~80 ms, and a cold
+    child spent ~25 ms more in the point cloud and ~10 ms more in the views than a warm one.
+    The warm-up runs one small candidate in-process into a temporary folder (~0.5 s, once);
+    it never raises and leaves no file behind.
     """
     import cadquery  # noqa: F401
 
@@ -37,6 +42,18 @@ def preload_pipeline() -> None:
     from ..templates import all_templates
 
     all_templates()
+    global _WARM
+    if warm and not _WARM:
+        _WARM = True
+        import tempfile
+
+        spec = ReleaseSpec(samples=1, seed=0)
+        candidate = {"slot": 1, "attempt": 0, "level": 3, "template": "circular_flange", "seed": 0}
+        with tempfile.TemporaryDirectory(prefix="cadforge-warm-") as tmp, suppress(Exception):
+            produce_sample(candidate, spec.canonical_json(), str(Path(tmp) / "sample"))
+
+
+_WARM = False
 
 
 def limits_for(spec: ReleaseSpec) -> Limits:
