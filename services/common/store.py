@@ -132,6 +132,12 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
                  {"id": attempt["id"], "w": worker, "wall": wall_s})
     conn.execute(text("UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s"),
                  {"r": attempt["release_id"], "s": attempt["slot"]})
+    # The sample that meets the last quota hands the release to the packager at once; when two
+    # final samples commit concurrently neither may see the other, and the scheduler's hand-off
+    # (the same condition) catches it on its next tick.
+    conn.execute(text("UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
+                      "WHERE id = :r AND status = 'running' AND (SELECT sum(accepted) = sum(target) FROM quotas "
+                      "WHERE release_id = :r)"), {"r": attempt["release_id"]})
     return "accepted"
 
 

@@ -194,6 +194,8 @@ def test_reconciler_adopts_verified_folders_and_removes_others(database, engine,
         conn.execute(text("UPDATE attempts SET status = 'running' WHERE id = :id"), {"id": clean["id"]})
         conn.execute(text("UPDATE slots SET status = 'active' WHERE release_id = :r AND slot = :s"),
                      {"r": rid, "s": clean["slot"]})
+        # the last accepted sample had handed the release to the packager; unrecorded, it is running again
+        conn.execute(text("UPDATE releases SET status = 'running', quotas_met_at = NULL WHERE id = :r"), {"r": rid})
     assert process_attempt(clean["id"], "test-worker", settings) == "adopted"
     with engine.connect() as conn:
         assert conn.execute(text("SELECT sum(accepted) FROM quotas WHERE release_id = :r"), {"r": rid}).scalar_one() == 4
