@@ -64,6 +64,20 @@ def _start(argv, env, log: Path) -> subprocess.Popen:
                             start_new_session=True)
 
 
+def _cpu_seconds(pgid: int) -> float:
+    """CPU seconds (user + system) used so far by the live processes of one process group."""
+    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid:  # field 5 of stat: pgrp
+                total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+    return total
+
+
 def _stop(procs) -> None:
     for p in procs:
         if p.poll() is None:
@@ -110,6 +124,7 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
                 break
             time.sleep(0.1)
         assert status == "packaging", status
+        scheduler_cpu = _cpu_seconds(procs[-1].pid)
         with engine.connect() as conn:
             seconds = conn.execute(text("SELECT extract(epoch FROM quotas_met_at - created_at) FROM releases "
                                         "WHERE id = :r"), {"r": rid}).scalar_one()
@@ -131,7 +146,7 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
                  "queue_wait_ms": 1000 * statistics.median(float(q) for _, _, q in rows),
                  "task_ms": 1000 * statistics.mean(float(t) for t, _, _ in rows),
                  "candidate_ms": 1000 * statistics.mean(float(w) for _, w, _ in rows),
-                 "first_start_s": float(first), "handoff_s": float(tail)}
+                 "first_start_s": float(first), "handoff_s": float(tail), "scheduler_cpu_s": scheduler_cpu}
         return float(seconds), hashes, stats
     finally:
         _stop(procs)
@@ -190,6 +205,7 @@ def main() -> None:
                    "candidate_ms_distributed": round(stats["candidate_ms"], 1),
                    "task_ms": round(stats["task_ms"], 1), "queue_wait_median_ms": round(stats["queue_wait_ms"], 1),
                    "first_task_start_s": round(stats["first_start_s"], 2), "handoff_s": round(stats["handoff_s"], 2),
+                   "scheduler_cpu_s": round(stats["scheduler_cpu_s"], 2),
                    "same_sample_hashes": same}
             figures["runs"][k] = run
             print(f"K={k}: embedded {run['embedded_s']:.1f} s ({run['embedded_per_s']:.2f}/s), distributed "
@@ -197,7 +213,7 @@ def main() -> None:
                   f"per task: worker-side {run['overhead_worker_ms']:.0f} ms, end to end "
                   f"{run['overhead_end_to_end_ms']:.0f} ms; sandboxed candidate {run['candidate_ms_embedded']:.0f} ms embedded, "
                   f"{run['candidate_ms_distributed']:.0f} ms distributed; queue wait median {run['queue_wait_median_ms']:.0f} ms; "
-                  f"same sample hashes as embedded: {same}", flush=True)
+                  f"scheduler CPU {run['scheduler_cpu_s']:.1f} s; same sample hashes as embedded: {same}", flush=True)
         if len(counts) >= 2:
             a, b = counts[0], counts[1]
             figures["speedup"] = {
