@@ -96,7 +96,7 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
 
     queue = f"cadforge-bench-{uuid.uuid4().hex[:8]}"
     env = {**os.environ, "PYTHONPATH": str(ROOT), "CADFORGE_DATABASE_URL": url, "CADFORGE_BROKER_URL": broker,
-           "CADFORGE_QUEUE": queue, "CADFORGE_STORAGE": str(tmp / "storage"), "CADFORGE_POLL_S": "0.25",
+           "CADFORGE_QUEUE": queue, "CADFORGE_STORAGE": str(tmp / "storage"), "CADFORGE_POLL_S": "0.5",
            "CADFORGE_QUEUE_DEPTH": str(2 * workers), "CADFORGE_LOG_LEVEL": os.environ.get("BENCH_LOG_LEVEL", "WARNING"),
            "CADFORGE_HEARTBEAT_DIR": str(tmp / "heartbeat")}
     logs = tmp / "logs"

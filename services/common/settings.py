@@ -50,7 +50,7 @@ class SchedulerSettings(CommonSettings):
     """``cadforge scheduler``: plans, claims signatures and keeps the queue at a bounded depth."""
 
     queue_depth: int = Field(64, ge=1, le=100_000, description="queued (not yet started) tasks at most")
-    poll_s: float = Field(0.25, gt=0, le=60, description="tick interval (a tick is a few indexed queries)")
+    poll_s: float = Field(0.5, gt=0, le=60, description="idle tick interval (a tick that dispatched runs again at once)")
     lost_grace_s: float = Field(10.0, gt=0, description="a queued task absent from an empty broker list "
                                                         "for this long is re-published")
     requeue_after_s: float = Field(1800.0, gt=0, description="re-publish a task queued this long regardless")
