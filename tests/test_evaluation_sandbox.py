@@ -213,7 +213,8 @@ def test_sandbox_view_of_the_host(tmp_path):
     """What the server itself sees: minimal read-only tree, no network, cleared env."""
     assert "/tmp" not in readonly_paths() and "/home" not in readonly_paths()
     probe = """import os, json
-seen = {'root': sorted(os.listdir('/')), 'env': sorted(os.environ), 'uid': os.getuid(), 'pid': os.getpid()}
+seen = {'root': sorted(os.listdir('/')), 'env': sorted(os.environ), 'uid': os.getuid(), 'pid': os.getpid(),
+        'tmp': sorted(os.listdir('/tmp')) if os.path.isdir('/tmp') else []}
 try:
     import socket; socket.create_connection(('1.1.1.1', 53), timeout=2); seen['net'] = 'open'
 except OSError as e:
@@ -225,9 +226,14 @@ raise ValueError(json.dumps(seen))
     value = reply["value"]
     assert value["failure_class"] == "exec_error"
     seen = json.loads(value["message"])
+    # a top-level folder outside the base set exists only to hold a read-only bind (a checkout or venv
+    # under /tmp, say), and holds nothing else of the host's
+    bound = [p.split("/")[1:3] for p in readonly_paths()]
+    needed = {parts[0] for parts in bound}
     assert set(seen["root"]) <= {"usr", "bin", "lib", "lib64", "sbin", "etc", "proc", "dev", "scratch", "root", "work",
-                                 "opt", "home", "srv"}
-    assert "tmp" not in seen["root"] and "run" not in seen["root"] and "var" not in seen["root"]
+                                 "opt", "home", "srv"} | needed
+    assert not {"tmp", "run", "var"} & (set(seen["root"]) - needed)
+    assert set(seen["tmp"]) == {parts[1] for parts in bound if parts[0] == "tmp" and len(parts) > 1}
     assert "CADFORGE_CANARY_SECRET" not in seen["env"] and set(seen["env"]) <= {
         "PATH", "HOME", "TMPDIR", "LANG", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
         "PYTHONDONTWRITEBYTECODE", "PYTHONHASHSEED", "LC_CTYPE", "PWD"}
