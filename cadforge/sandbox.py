@@ -152,12 +152,12 @@ _MAX_UNREAPED = 16
 def _reap_finished() -> None:
     """Collect children left to exit; block on the oldest only when too many are pending."""
     for pid in list(_UNREAPED):
-        with suppress(ChildProcessError):
-            if os.waitpid(pid, os.WNOHANG)[0] == 0 and len(_UNREAPED) <= _MAX_UNREAPED:
-                continue
-            if len(_UNREAPED) > _MAX_UNREAPED:
-                os.waitpid(pid, 0)
-        _UNREAPED.remove(pid)
+        try:
+            done = os.waitpid(pid, 0 if len(_UNREAPED) > _MAX_UNREAPED else os.WNOHANG)[0] != 0
+        except ChildProcessError:  # reaped elsewhere
+            done = True
+        if done:
+            _UNREAPED.remove(pid)
 
 
 def _result_complete(buf: bytearray) -> bool:
@@ -291,7 +291,7 @@ def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
             status, msg = "crash", f"killed by {name}"
         return Outcome(status, message=msg, signal=sig, **base)
     payload = bufs[res_r]
-    if len(payload) < _HDR or int.from_bytes(payload[:_HDR], "little") != len(payload) - _HDR:
+    if not _result_complete(payload):
         code = os.waitstatus_to_exitcode(status)
         return Outcome("crash", message=f"exited with code {code} without a result", **base)
     try:

@@ -96,7 +96,6 @@ def _worker_init() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the scheduler handles Ctrl-C
-    preload_pipeline()
 
 
 def generate_release(out: Path, spec: ReleaseSpec, workers: int = 1, progress: bool = True,
@@ -147,7 +146,7 @@ def _run(out, spec, spec_json, planner, state, workers, progress, producer) -> N
     in_flight: dict[int, dict] = {}
     depth = max(2, workers * 2)
     display = _Progress(spec, planner, state) if progress else None
-    preload_pipeline()  # the pool's workers inherit it
+    preload_pipeline()  # once, here: the pool's workers (forked, also when replaced) inherit it
     pool = ctx.Pool(processes=workers, initializer=_worker_init, maxtasksperchild=200)
     try:
         while todo or in_flight:

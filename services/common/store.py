@@ -134,11 +134,17 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
                  {"r": attempt["release_id"], "s": attempt["slot"]})
     # The sample that meets the last quota hands the release to the packager at once; when two
     # final samples commit concurrently neither may see the other, and the scheduler's hand-off
-    # (the same condition) catches it on its next tick.
-    conn.execute(text("UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
-                      "WHERE id = :r AND status = 'running' AND (SELECT sum(accepted) = sum(target) FROM quotas "
-                      "WHERE release_id = :r)"), {"r": attempt["release_id"]})
+    # (the same call) catches it on its next tick.
+    hand_off_if_quotas_met(conn, attempt["release_id"])
     return "accepted"
+
+
+def hand_off_if_quotas_met(conn: Connection, release_id: int) -> bool:
+    """running -> packaging when every level's quota is met; True when this call moved it."""
+    return conn.execute(text(
+        "UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
+        "WHERE id = :r AND status = 'running' AND (SELECT sum(accepted) = sum(target) AND sum(target) > 0 "
+        "FROM quotas WHERE release_id = :r) RETURNING id"), {"r": release_id}).first() is not None
 
 
 def record_failure(conn: Connection, attempt: dict, reason: str, message: str, worker: str | None,

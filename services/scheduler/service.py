@@ -294,16 +294,9 @@ class Scheduler:
     def handoff(self, release_id: int) -> str | None:
         """running -> packaging when every quota is met; -> incomplete when no slot can still be filled."""
         with self.engine.begin() as conn:
-            accepted, target = conn.execute(text("SELECT coalesce(sum(accepted), 0), coalesce(sum(target), 0) "
-                                                 "FROM quotas WHERE release_id = :r"), {"r": release_id}).one()
-            if target and accepted == target:
-                row = conn.execute(text("UPDATE releases SET status = 'packaging', quotas_met_at = now(), "
-                                        "updated_at = now() WHERE id = :r AND status = 'running' RETURNING id"),
-                                   {"r": release_id}).first()
-                if row:
-                    log.info("release %s: quotas met, handed to the packager", release_id)
-                    return "packaging"
-                return None
+            if store.hand_off_if_quotas_met(conn, release_id):
+                log.info("release %s: quotas met, handed to the packager", release_id)
+                return "packaging"
             open_, exhausted = conn.execute(text(
                 "SELECT count(*) FILTER (WHERE status IN ('pending', 'active')), count(*) FILTER (WHERE status = 'exhausted') "
                 "FROM slots WHERE release_id = :r"), {"r": release_id}).one()
