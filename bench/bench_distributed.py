@@ -1,17 +1,23 @@
 """Benchmark: the same N samples generated embedded (``cadforge generate``'s pool) and distributed
 (scheduler + Celery workers over Redis, state in PostgreSQL) at the same worker count.
 
-Usage: python bench/bench_distributed.py [--samples 60] [--workers 1,2] [--seed 0]
+Usage: python bench/bench_distributed.py [--samples 60] [--workers 1,2] [--seed 0] [--repeat 1]
            [--pg postgresql+psycopg://postgres@127.0.0.1:5432/postgres] [--redis redis://127.0.0.1:6379/15]
 
 Prints, per worker count K:
   * embedded: wall time of generate_release (no packaging) and samples/s;
   * distributed: release creation -> quotas met (K already-running workers of concurrency 1, one
     scheduler), samples/s, and the throughput ratio distributed / embedded;
-  * orchestration overhead per task: worker-side (task time minus the sandboxed candidate's own
-    wall time: lock, DB rows, fsync + rename) and end to end ((T_dist - T_emb) * K / N);
-  * queue latency (dispatched -> started) and whether the sample hashes equal the embedded run's;
-and the 1 -> 2 worker speed-up of both. The last line is the figures as JSON.
+  * orchestration overhead per task: worker-side (median time from one task's start to the same
+    worker's next start, minus the sandboxed candidate's own wall time: Celery hand-over, locks and
+    DB rows, and whatever of the commit is not hidden behind the next candidate) and end to end
+    ((T_dist - T_emb) * K / N);
+  * queue latency (dispatched -> started), scheduler CPU, host CPU use, and whether the sample
+    hashes equal the embedded run's;
+and the 1 -> 2 worker speed-up of both. With ``--repeat R`` each K runs R embedded/distributed
+pairs back to back and the medians are reported (this VM's throughput varies by +-15% between
+runs). The environment of the bench reaches the workers: ``CADFORGE_COMMIT_DELAY_S=0`` measures
+them committing inside the task. The last line is the figures as JSON.
 """
 
 from __future__ import annotations
@@ -78,6 +84,12 @@ def _cpu_seconds(pgid: int) -> float:
     return total
 
 
+def _host_cpu() -> tuple[int, int]:
+    """(busy, total) jiffies of all CPUs so far, from /proc/stat (idle and iowait count as not busy)."""
+    fields = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    return sum(fields) - fields[3] - fields[4], sum(fields)
+
+
 def _stop(procs) -> None:
     for p in procs:
         if p.poll() is None:
@@ -115,6 +127,8 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
             assert time.time() < deadline + 60, "the scheduler did not start"
             time.sleep(0.1)
         engine = engine_for(url)
+        scheduler_cpu_idle = _cpu_seconds(procs[-1].pid)
+        cpu_before = _host_cpu()
         with engine.begin() as conn:
             rid = store.create_release(conn, spec)
         while True:
@@ -124,7 +138,8 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
                 break
             time.sleep(0.1)
         assert status == "packaging", status
-        scheduler_cpu = _cpu_seconds(procs[-1].pid)
+        scheduler_cpu = _cpu_seconds(procs[-1].pid) - scheduler_cpu_idle
+        busy, total = (b - a for a, b in zip(cpu_before, _host_cpu()))
         with engine.connect() as conn:
             seconds = conn.execute(text("SELECT extract(epoch FROM quotas_met_at - created_at) FROM releases "
                                         "WHERE id = :r"), {"r": rid}).scalar_one()
@@ -132,6 +147,10 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
                 "SELECT extract(epoch FROM finished_at - started_at) AS task, wall_s, "
                 "extract(epoch FROM started_at - dispatched_at) AS wait FROM attempts "
                 "WHERE release_id = :r AND status = 'accepted'"), {"r": rid}).all()
+            cycles = [float(g) for (g,) in conn.execute(text(
+                "SELECT extract(epoch FROM lead(started_at) OVER (PARTITION BY worker ORDER BY started_at) - started_at) "
+                "  - wall_s FROM attempts WHERE release_id = :r AND started_at IS NOT NULL AND wall_s IS NOT NULL"),
+                {"r": rid}) if g is not None]
             first, tail = conn.execute(text(
                 "SELECT extract(epoch FROM min(a.started_at) - r.created_at), "
                 "extract(epoch FROM r.quotas_met_at - max(a.finished_at)) FROM attempts a JOIN releases r "
@@ -142,11 +161,12 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
                                          "WHERE release_id = :r ORDER BY slot, attempt"), {"r": rid}).all()
             if failures:
                 print("  distributed failures:", [tuple(f) for f in failures], flush=True)
-        stats = {"worker_overhead_ms": 1000 * statistics.mean(float(t) - float(w) for t, w, _ in rows),
+        stats = {"cycle_overhead_ms": 1000 * statistics.median(cycles) if cycles else 0.0,
                  "queue_wait_ms": 1000 * statistics.median(float(q) for _, _, q in rows),
                  "task_ms": 1000 * statistics.mean(float(t) for t, _, _ in rows),
                  "candidate_ms": 1000 * statistics.mean(float(w) for _, w, _ in rows),
-                 "first_start_s": float(first), "handoff_s": float(tail), "scheduler_cpu_s": scheduler_cpu}
+                 "first_start_s": float(first), "handoff_s": float(tail), "scheduler_cpu_s": scheduler_cpu,
+                 "host_busy": busy / total if total else 0.0}
         return float(seconds), hashes, stats
     finally:
         _stop(procs)
@@ -162,11 +182,47 @@ def _purge(broker: str, queue: str) -> None:
     client.zrem("_kombu.binding_deadlines", queue)
 
 
+def one_pair(spec: ReleaseSpec, k: int, url: str, broker: str, tmp: Path) -> dict:
+    """One embedded run, then one distributed run, of the same spec at K workers; prints and returns the figures."""
+    samples = spec.samples
+    t_emb, h_emb = embedded(spec, k, tmp / "embedded")
+    emb_candidate_ms = h_emb.pop(-1)["candidate_ms"]
+    t_dist, h_dist, stats = distributed(spec, k, url, broker, tmp / "distributed")
+    same = h_emb == h_dist
+    if not same:
+        for slot in sorted(set(h_emb) | set(h_dist)):
+            a, b = h_emb.get(slot, {}), h_dist.get(slot, {})
+            if a != b:
+                print(f"  slot {slot}: embedded attempt {a.get('attempt')} {a.get('template')}, distributed "
+                      f"attempt {b.get('attempt')} {b.get('template')}; differing: "
+                      f"{sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))}", flush=True)
+    run = {"embedded_s": round(t_emb, 2), "embedded_per_s": round(samples / t_emb, 3),
+           "distributed_s": round(t_dist, 2), "distributed_per_s": round(samples / t_dist, 3),
+           "ratio": round(t_emb / t_dist, 3),
+           "cycle_overhead_ms": round(stats["cycle_overhead_ms"], 1),
+           "overhead_end_to_end_ms": round((t_dist - t_emb) * k / samples * 1000, 1),
+           "candidate_ms_embedded": round(emb_candidate_ms, 1),
+           "candidate_ms_distributed": round(stats["candidate_ms"], 1),
+           "task_ms": round(stats["task_ms"], 1), "queue_wait_median_ms": round(stats["queue_wait_ms"], 1),
+           "first_task_start_s": round(stats["first_start_s"], 2), "handoff_s": round(stats["handoff_s"], 2),
+           "scheduler_cpu_s": round(stats["scheduler_cpu_s"], 2), "host_cpu_busy": round(stats["host_busy"], 3),
+           "same_sample_hashes": same}
+    print(f"K={k}: embedded {run['embedded_s']:.1f} s ({run['embedded_per_s']:.2f}/s), distributed "
+          f"{run['distributed_s']:.1f} s ({run['distributed_per_s']:.2f}/s), ratio {run['ratio']:.3f}; overhead "
+          f"per task: worker-side {run['cycle_overhead_ms']:.0f} ms, end to end {run['overhead_end_to_end_ms']:.0f} ms; "
+          f"sandboxed candidate {run['candidate_ms_embedded']:.0f} ms embedded, {run['candidate_ms_distributed']:.0f} ms "
+          f"distributed; first task started after {run['first_task_start_s']:.2f} s; queue wait median "
+          f"{run['queue_wait_median_ms']:.0f} ms; scheduler CPU during the run {run['scheduler_cpu_s']:.2f} s; host CPU "
+          f"busy {100 * run['host_cpu_busy']:.0f}%; same sample hashes as embedded: {same}", flush=True)
+    return run
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=60)
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=1, help="embedded/distributed pairs per worker count (medians)")
     ap.add_argument("--pg", default="postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
     ap.add_argument("--redis", default="redis://127.0.0.1:6379/15")
     args = ap.parse_args()
@@ -185,41 +241,21 @@ def main() -> None:
     figures: dict = {"samples": args.samples, "cpus": os.cpu_count(), "load_avg_before": os.getloadavg()[0], "runs": {}}
     try:
         for k in counts:
-            t_emb, h_emb = embedded(spec, k, tmp / f"embedded-{k}")
-            emb_candidate_ms = h_emb.pop(-1)["candidate_ms"]
-            t_dist, h_dist, stats = distributed(spec, k, url, args.redis, tmp / f"distributed-{k}")
-            same = h_emb == h_dist
-            if not same:
-                for slot in sorted(set(h_emb) | set(h_dist)):
-                    a, b = h_emb.get(slot, {}), h_dist.get(slot, {})
-                    if a != b:
-                        print(f"  slot {slot}: embedded attempt {a.get('attempt')} {a.get('template')}, distributed "
-                              f"attempt {b.get('attempt')} {b.get('template')}; differing: "
-                              f"{sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))}", flush=True)
-            run = {"embedded_s": round(t_emb, 2), "embedded_per_s": round(args.samples / t_emb, 3),
-                   "distributed_s": round(t_dist, 2), "distributed_per_s": round(args.samples / t_dist, 3),
-                   "ratio": round(t_emb / t_dist, 3),
-                   "overhead_worker_ms": round(stats["worker_overhead_ms"], 1),
-                   "overhead_end_to_end_ms": round((t_dist - t_emb) * k / args.samples * 1000, 1),
-                   "candidate_ms_embedded": round(emb_candidate_ms, 1),
-                   "candidate_ms_distributed": round(stats["candidate_ms"], 1),
-                   "task_ms": round(stats["task_ms"], 1), "queue_wait_median_ms": round(stats["queue_wait_ms"], 1),
-                   "first_task_start_s": round(stats["first_start_s"], 2), "handoff_s": round(stats["handoff_s"], 2),
-                   "scheduler_cpu_s": round(stats["scheduler_cpu_s"], 2),
-                   "same_sample_hashes": same}
-            figures["runs"][k] = run
-            print(f"K={k}: embedded {run['embedded_s']:.1f} s ({run['embedded_per_s']:.2f}/s), distributed "
-                  f"{run['distributed_s']:.1f} s ({run['distributed_per_s']:.2f}/s), ratio {run['ratio']:.3f}; overhead "
-                  f"per task: worker-side {run['overhead_worker_ms']:.0f} ms, end to end "
-                  f"{run['overhead_end_to_end_ms']:.0f} ms; sandboxed candidate {run['candidate_ms_embedded']:.0f} ms embedded, "
-                  f"{run['candidate_ms_distributed']:.0f} ms distributed; queue wait median {run['queue_wait_median_ms']:.0f} ms; "
-                  f"scheduler CPU {run['scheduler_cpu_s']:.1f} s; same sample hashes as embedded: {same}", flush=True)
+            runs = [one_pair(spec, k, url, args.redis, tmp / f"k{k}-r{r}") for r in range(args.repeat)]
+            med = {key: round(statistics.median(r[key] for r in runs), 3) for key in (
+                "embedded_s", "distributed_s", "ratio", "embedded_per_s", "distributed_per_s", "cycle_overhead_ms",
+                "overhead_end_to_end_ms")}
+            figures["runs"][k] = {"median": med, "repeats": runs}
+            if args.repeat > 1:
+                print(f"K={k}, median of {args.repeat}: embedded {med['embedded_per_s']:.2f}/s, distributed "
+                      f"{med['distributed_per_s']:.2f}/s, ratio {med['ratio']:.3f} (runs: "
+                      f"{', '.join(str(r['ratio']) for r in runs)}); overhead per task {med['cycle_overhead_ms']:.0f} ms "
+                      f"worker-side, {med['overhead_end_to_end_ms']:.0f} ms end to end", flush=True)
         if len(counts) >= 2:
-            a, b = counts[0], counts[1]
-            figures["speedup"] = {
-                "embedded": round(figures["runs"][a]["embedded_s"] / figures["runs"][b]["embedded_s"], 3),
-                "distributed": round(figures["runs"][a]["distributed_s"] / figures["runs"][b]["distributed_s"], 3)}
-            print(f"{a} -> {b} workers speed-up: embedded {figures['speedup']['embedded']:.2f}x, "
+            a, b = (figures["runs"][c]["median"] for c in counts[:2])
+            figures["speedup"] = {"embedded": round(a["embedded_s"] / b["embedded_s"], 3),
+                                  "distributed": round(a["distributed_s"] / b["distributed_s"], 3)}
+            print(f"{counts[0]} -> {counts[1]} workers speed-up: embedded {figures['speedup']['embedded']:.2f}x, "
                   f"distributed {figures['speedup']['distributed']:.2f}x")
         figures["load_avg_after"] = os.getloadavg()[0]
         print(json.dumps(figures))

@@ -189,6 +189,53 @@ def run_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
         Outcome: Child failures never raise (a ``KeyboardInterrupt`` in the parent
         kills and reaps the child, then propagates).
     """
+    return start_isolated(fn, *args, limits=limits, capture_output=capture_output, **kwargs).wait()
+
+
+class IsolatedChild:
+    """A candidate child started by :func:`start_isolated`; :meth:`wait` supervises it to its outcome.
+
+    Between the two the parent may do other work (the child's wall-clock limit runs from the
+    fork); it must call :meth:`wait` (or :meth:`kill`) exactly once.
+    """
+
+    def __init__(self, pid: int, res_r: int, out_r: int | None, limits: Limits, start: float, fds: list[int],
+                 mem0: list[float]):
+        self.pid, self._res_r, self._out_r, self._limits = pid, res_r, out_r, limits
+        self._start, self._fds, self._mem0, self._done = start, fds, mem0, False
+
+    def wait(self) -> Outcome:
+        if self._done:
+            raise RuntimeError(f"child {self.pid} was waited for or killed already")
+        self._done = True
+        try:
+            return _supervise(self.pid, self._res_r, self._out_r, self._limits, self._start, self._fds, self._mem0)
+        finally:
+            self._close()
+
+    def kill(self) -> None:
+        """Kill and reap the child without an outcome (the parent gave up on it); no-op once waited for."""
+        if self._done:
+            return
+        self._done = True
+        try:
+            _kill_group(self.pid)
+            with suppress(ChildProcessError):
+                os.waitpid(self.pid, 0)
+        finally:
+            self._close()
+
+    def _close(self) -> None:
+        while self._fds:
+            os.close(self._fds.pop())
+
+
+def start_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
+                   capture_output: bool = False, **kwargs: Any) -> IsolatedChild:
+    """Fork the child of :func:`run_isolated` and return at once; its :meth:`IsolatedChild.wait` gives the outcome.
+
+    The caller must be single-threaded at this call (no other thread may run while it forks).
+    """
     with suppress(Exception):  # else buffered parent output is written again by the child
         sys.stdout.flush(), sys.stderr.flush()
     _reap_finished()
@@ -200,15 +247,16 @@ def run_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
         with open("/proc/self/statm") as fh:  # MiB: size, resident, shared (file-backed)
             mem0, parent_pid = [int(x) * _PAGE_MB for x in fh.read().split()[:3]], os.getpid()
         pid = os.fork()
-        if pid == 0:  # the read ends stay open in the child; that is harmless
-            _child(fn, args, kwargs, limits, res_w, out_w, parent_pid)
-        for fd in {res_w, out_w} - {None}:
-            os.close(fd)
-            fds.remove(fd)
-        return _supervise(pid, res_r, out_r, limits, start, fds, mem0)
-    finally:
+    except BaseException:
         for fd in fds:
             os.close(fd)
+        raise
+    if pid == 0:  # the read ends stay open in the child; that is harmless
+        _child(fn, args, kwargs, limits, res_w, out_w, parent_pid)
+    for fd in {res_w, out_w} - {None}:
+        os.close(fd)
+        fds.remove(fd)
+    return IsolatedChild(pid, res_r, out_r, limits, start, fds, mem0)
 
 
 def _pump(fd: int, buf: bytearray, tail: bool, budget: int) -> bool:  # False at EOF

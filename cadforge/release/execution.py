@@ -9,7 +9,7 @@ from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
-from ..sandbox import Limits, run_isolated
+from ..sandbox import Limits, start_isolated
 from .layout import STAGING_DIR, sample_id, sample_relpath
 from .sample import fsync_path, fsync_tree, produce_sample
 from .spec import ReleaseSpec
@@ -76,21 +76,42 @@ def execute_candidate(candidate: dict, spec_json: str, root: str, producer=produ
     Returns the producer's summary plus ``wall_s``, ``worker`` and ``staging``; a failed attempt's
     staging folder is removed.
     """
+    return start_candidate(candidate, spec_json, root, producer).result()
+
+
+class RunningCandidate:
+    """A candidate whose child is running (:func:`start_candidate`); :meth:`result` waits for its summary."""
+
+    def __init__(self, child, staging: Path):
+        self.child, self.staging = child, staging
+
+    def result(self) -> dict[str, Any]:
+        outcome = self.child.wait()
+        if outcome.status == "ok" and isinstance(outcome.value, dict):
+            result = dict(outcome.value)
+        else:
+            reason = _SANDBOX_REASONS.get(outcome.status, "crash")
+            detail = f"{outcome.error_type}: {outcome.message}" if outcome.error_type else outcome.message
+            result = {"status": "failed", "reason": reason, "message": detail[:2000]}
+        if result.get("status") != "ok":
+            shutil.rmtree(self.staging, ignore_errors=True)
+        result.update(wall_s=outcome.wall_s, worker=f"{socket.gethostname()}:{os.getpid()}", staging=str(self.staging))
+        return result
+
+    def abandon(self) -> None:
+        """Kill the child and remove its staging folder (the caller will not wait for it)."""
+        self.child.kill()
+        shutil.rmtree(self.staging, ignore_errors=True)
+
+
+def start_candidate(candidate: dict, spec_json: str, root: str, producer=produce_sample) -> RunningCandidate:
+    """Fork the candidate's child and return at once, so the caller can work while it runs."""
     spec = ReleaseSpec.model_validate_json(spec_json)
     staging = staging_path(Path(root), candidate["slot"], candidate["attempt"])
     shutil.rmtree(staging, ignore_errors=True)
     staging.parent.mkdir(parents=True, exist_ok=True)
-    outcome = run_isolated(producer, candidate, spec_json, str(staging), limits=limits_for(spec))
-    if outcome.status == "ok" and isinstance(outcome.value, dict):
-        result = dict(outcome.value)
-    else:
-        reason = _SANDBOX_REASONS.get(outcome.status, "crash")
-        detail = f"{outcome.error_type}: {outcome.message}" if outcome.error_type else outcome.message
-        result = {"status": "failed", "reason": reason, "message": detail[:2000]}
-    if result.get("status") != "ok":
-        shutil.rmtree(staging, ignore_errors=True)
-    result.update(wall_s=outcome.wall_s, worker=f"{socket.gethostname()}:{os.getpid()}", staging=str(staging))
-    return result
+    return RunningCandidate(start_isolated(producer, candidate, spec_json, str(staging), limits=limits_for(spec)),
+                            staging)
 
 
 def commit_sample(root: Path, staging: Path, slot: int) -> Path:

@@ -66,6 +66,8 @@ class WorkerSettings(CommonSettings):
     visibility_timeout_s: float = Field(900.0, gt=0, description="Redis re-delivers an unacknowledged task after this")
     max_tasks_per_child: int = Field(200, ge=1)
     max_deliveries: int = Field(3, ge=1, le=100, description="deliveries of one attempt before it counts as a crash")
+    commit_delay_s: float = Field(0.05, ge=0, le=10, description="an accepted sample waits this long at most for the "
+                                  "worker's next candidate, committed while that runs; 0: commit inside the task")
 
     @model_validator(mode="after")
     def _limits_ordered(self):

@@ -18,6 +18,7 @@ from sqlalchemy import Connection, Engine, text
 from cadforge.release.planner import Planner, level_targets, planner_for
 from cadforge.release.spec import ReleaseSpec
 
+from .db import notify_release
 from .models import FINAL_ATTEMPT_STATUSES
 
 
@@ -40,6 +41,7 @@ def create_release(conn: Connection, spec: ReleaseSpec) -> int:
     targets = level_targets(spec.samples, spec.quotas)
     conn.execute(text("INSERT INTO quotas (release_id, level, target) VALUES (:r, :l, :t)"),
                  [{"r": rid, "l": lvl, "t": n} for lvl, n in targets.items()])
+    notify_release(conn, rid)
     return int(rid)
 
 
@@ -70,6 +72,7 @@ def cancel_release(conn: Connection, release_id: int) -> str | None:
                        {"id": release_id}).first()
     if row is None:
         return None
+    notify_release(conn, release_id)
     conn.execute(text("UPDATE attempts SET status = 'cancelled', outcome = 'cancelled', finished_at = now() "
                       "WHERE release_id = :id AND status = 'queued'"), {"id": release_id})
     return row[0]
@@ -83,14 +86,6 @@ def lock_attempt(conn: Connection, attempt_id: int) -> dict[str, Any] | None:
         "       r.spec_json, r.root "
         "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
         "JOIN releases r ON r.id = a.release_id WHERE a.id = :id FOR UPDATE OF a, s"), {"id": attempt_id}).mappings().first()
-    return dict(row) if row else None
-
-
-def read_attempt(conn: Connection, attempt_id: int) -> dict[str, Any] | None:
-    row = conn.execute(text(
-        "SELECT a.*, s.status AS slot_status, r.status AS release_status, r.spec_json, r.root "
-        "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
-        "JOIN releases r ON r.id = a.release_id WHERE a.id = :id"), {"id": attempt_id}).mappings().first()
     return dict(row) if row else None
 
 
@@ -231,5 +226,5 @@ def planner_of(release: dict) -> Planner:
 
 
 __all__ = ["FINAL_ATTEMPT_STATUSES", "ReleaseNotFound", "attempt_rows", "cancel_release", "candidate_of",
-           "create_release", "get_release", "lock_attempt", "read_attempt", "record_accepted", "record_failure",
+           "create_release", "get_release", "lock_attempt", "record_accepted", "record_failure",
            "record_lost_delivery", "release_dir", "sample_rows", "spec_of", "start_release", "targets_of"]

@@ -34,7 +34,7 @@ from cadforge.release.planner import planner_for
 from cadforge.templates import get_template
 from services.common import store
 from services.common.broker import TASK_NAME, make_celery, queue_length, redis_client, task_id, waiting_attempt_ids
-from services.common.db import DISPATCH_LOCK, engine_for, try_xact_slot_lock
+from services.common.db import DISPATCH_LOCK, Listener, engine_for, try_xact_slot_lock
 from services.common.reconcile import reconcile_release
 from services.common.settings import SchedulerSettings
 from services.health import beat
@@ -53,6 +53,7 @@ class Scheduler:
         self.engine = engine_for(self.settings.database_url)
         self.celery = celery_app or make_celery(self.settings)
         self.redis = redis_client(self.settings.broker_url)
+        self.listener = Listener(self.settings.database_url)  # a new release wakes the idle loop at once
         self.name = f"{socket.gethostname()}:{os.getpid()}"
         self._reconciled: dict[int, float] = {}
         self._missing: dict[int, float] = {}
@@ -72,7 +73,7 @@ class Scheduler:
 
     # the loop -----------------------------------------------------------------------------------
     def run(self) -> None:
-        """Tick every ``poll_s`` until SIGTERM/SIGINT (or ``stop`` is set)."""
+        """Tick every ``poll_s``, or at once when a release is created or cancelled, until SIGTERM/SIGINT (or ``stop``)."""
         self.warm()
         for sig in (signal.SIGTERM, signal.SIGINT):
             if threading.current_thread() is threading.main_thread():
@@ -86,8 +87,9 @@ class Scheduler:
             except Exception:  # a dead broker or database: log, wait, try again
                 log.exception("scheduler tick failed")
                 busy = False
-            if not busy:
-                self.stop.wait(max(0.0, self.settings.poll_s - (time.monotonic() - started)))
+            if not busy and not self.stop.is_set():
+                self.listener.wait(max(0.0, self.settings.poll_s - (time.monotonic() - started)))
+        self.listener.close()
         log.info("scheduler %s stopped: %s", self.name, self.stats)
 
     def tick(self) -> bool:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import shutil
 import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -240,3 +241,41 @@ def process_attempt_poison(attempt_id, settings):
     from services.worker.tasks import process_attempt
 
     return process_attempt(attempt_id, "test-worker", settings)
+
+
+def test_deferred_commit_overlaps_the_next_candidate_and_holds_the_slot(database, engine, planned):
+    """A deferred sample is recorded while the next candidate runs; until then its slot is locked
+    (a duplicate delivery is ``busy``) and its attempt is running; the timer records the last one."""
+    from services.common.reconcile import orphans
+    from services.worker.deferred_commit import DeferredCommit
+    from services.worker.tasks import process_attempt
+
+    rid, attempts, _, storage = planned
+    settings = WorkerSettings(database_url=database, storage=storage)
+    first, second, third = attempts[:3]
+    deferred = DeferredCommit(delay_s=60)  # only a fork or a flush finishes the work here
+
+    def status(a):
+        with engine.connect() as conn:
+            return conn.execute(text("SELECT status FROM attempts WHERE id = :id"), {"id": a["id"]}).scalar_one()
+
+    assert process_attempt(first["id"], "test-worker", settings, deferred) == "committing"
+    assert deferred.pending and status(first) == "running"
+    assert process_attempt(first["id"], "test-worker", settings, deferred) == "busy"  # the lock goes with the work
+    assert process_attempt(second["id"], "test-worker", settings, deferred) == "committing"
+    assert status(first) == "accepted" and status(second) == "running"  # recorded after the second one forked
+    deferred.flush()
+    assert not deferred.pending and status(second) == "accepted"
+
+    quick = DeferredCommit(delay_s=0.05)
+    assert process_attempt(third["id"], "test-worker", settings, quick) == "committing"
+    deadline = time.monotonic() + 10
+    while status(third) != "accepted":
+        assert time.monotonic() < deadline, "the timer did not record the sample"
+        time.sleep(0.05)
+    assert threading.active_count() < 10
+    with engine.connect() as conn:
+        release = store.get_release(conn, rid)
+        held = conn.execute(text("SELECT count(*) FROM pg_locks WHERE locktype = 'advisory'")).scalar_one()
+    assert held == 0
+    assert orphans(engine, release, storage) == {"partial": [], "unrecorded": [], "missing": []}
