@@ -121,6 +121,10 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
             shutil.rmtree(staging_path(root, a["slot"], a["attempt"]), ignore_errors=True)
             result = {"status": "failed", "reason": "timeout", "wall_s": settings.soft_time_limit_s,
                       "message": f"exceeded the worker's soft time limit of {settings.soft_time_limit_s:g} s"}
+        except BaseException:
+            if running is not None:
+                running.abandon()  # never leave a child behind (a no-op once it was waited for)
+            raise
         if result.get("status") == "ok":
             if deferred is None:
                 return _accept(conn, attempt_id, a["slot"], root, final, result, worker, a["root"], spec)
