@@ -51,8 +51,10 @@ def slot_lock(engine: Engine, release_id: int, slot: int) -> Iterator[Connection
     a lost task).
     """
     with _session_lock(engine, "SELECT pg_try_advisory_lock(:r, :s)", {"r": int(release_id), "s": int(slot)}) as conn:
-        if conn is not None:
-            conn.commit()
+        if not conn:
+            yield None
+            return
+        conn.commit()
         yield conn
 
 

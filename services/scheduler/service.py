@@ -5,7 +5,7 @@ Each tick, for every running release (in id order):
 1. a pending release gets its slots (levels from the deterministic :class:`Planner`);
 2. lost tasks are recovered: a *running* attempt whose slot lock is free lost its worker (kill -9,
    node loss) and is queued again; a *queued* attempt that is missing from an empty broker list
-   (a Redis restart drops the list) is published again;
+   (a Redis restart drops the list) is published again (the broker is read at most once a second);
 3. new candidates are planned for pending slots while fewer than ``queue_depth`` tasks are
    queued: ``planner.candidate(slot, attempt)``, its construction signature computed and claimed
    (a signature held by another slot is a ``duplicate_signature`` failure and the slot moves to
@@ -41,6 +41,9 @@ from services.health import beat
 
 log = logging.getLogger("cadforge.scheduler")
 
+RECOVER_QUEUED_EVERY_S = 1.0
+"""How often a busy scheduler reads the broker for lost messages (each read scans the queue)."""
+
 
 def signature_of(template: str, seed: int) -> str:
     """The construction signature of a candidate, before any kernel work (as the embedded scheduler does)."""
@@ -57,6 +60,7 @@ class Scheduler:
         self.name = f"{socket.gethostname()}:{os.getpid()}"
         self._reconciled: dict[int, float] = {}
         self._missing: dict[int, float] = {}
+        self._queued_checked = 0.0
         self.stop = threading.Event()
         self.stats = {"dispatched": 0, "republished": 0, "recovered": 0, "ticks": 0}
 
@@ -108,7 +112,9 @@ class Scheduler:
         if not releases:
             return False
         self.recover_running()
-        self.recover_queued()
+        if time.monotonic() - self._queued_checked >= RECOVER_QUEUED_EVERY_S:  # a lost message waits lost_grace_s anyway
+            self._queued_checked = time.monotonic()
+            self.recover_queued()
         published = self.publish_undispatched()
         dispatched = self.dispatch([r for r in releases if r["status"] == "running"])
         now = time.monotonic()

@@ -276,6 +276,29 @@ def test_deferred_commit_overlaps_the_next_candidate_and_holds_the_slot(database
     assert threading.active_count() < 10
     with engine.connect() as conn:
         release = store.get_release(conn, rid)
-        held = conn.execute(text("SELECT count(*) FROM pg_locks WHERE locktype = 'advisory'")).scalar_one()
+        held = conn.execute(text("SELECT count(*) FROM pg_locks WHERE locktype = 'advisory' "
+                                 "AND database = (SELECT oid FROM pg_database WHERE datname = current_database())")).scalar_one()
     assert held == 0
     assert orphans(engine, release, storage) == {"partial": [], "unrecorded": [], "missing": []}
+
+
+def test_slot_locks_are_exclusive_and_released(engine, planned):
+    from services.common.db import attempt_slot_lock, slot_lock
+
+    rid, attempts, _, _ = planned
+    a = attempts[0]
+    with slot_lock(engine, rid, a["slot"]) as conn:
+        assert conn is not None
+        with slot_lock(engine, rid, a["slot"]) as other, attempt_slot_lock(engine, a["id"]) as by_attempt:
+            assert other is None and by_attempt is False
+        with attempt_slot_lock(engine, 10**9) as missing:
+            assert missing is None
+    with attempt_slot_lock(engine, a["id"]) as conn:
+        assert conn not in (None, False)
+        with slot_lock(engine, rid, a["slot"]) as other:
+            assert other is None
+    with slot_lock(engine, rid, a["slot"]) as conn, engine.connect() as probe:
+        assert conn is not None
+        held = probe.execute(text("SELECT count(*) FROM pg_locks WHERE locktype = 'advisory' "
+                                 "AND database = (SELECT oid FROM pg_database WHERE datname = current_database())")).scalar_one()
+        assert held == 1
