@@ -76,9 +76,21 @@ class Scheduler:
                 pass
 
     # the loop -----------------------------------------------------------------------------------
+    def connect(self) -> None:
+        """Open the database, broker and LISTEN connections before the first release (best effort)."""
+        try:
+            with self.engine.connect():
+                pass
+            with self.celery.producer_or_acquire() as producer:
+                producer.connection.ensure_connection(max_retries=1)
+            self.listener.wait(0)
+        except Exception as exc:  # noqa: BLE001 - the loop retries and logs a dead database or broker
+            log.warning("scheduler start: %s", exc)
+
     def run(self) -> None:
         """Tick every ``poll_s``, or at once when a release is created or cancelled, until SIGTERM/SIGINT (or ``stop``)."""
         self.warm()
+        self.connect()
         for sig in (signal.SIGTERM, signal.SIGINT):
             if threading.current_thread() is threading.main_thread():
                 signal.signal(sig, lambda *_: self.stop.set())

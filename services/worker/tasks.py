@@ -57,6 +57,15 @@ DEFERRED = DeferredCommit(_settings.commit_delay_s)
 """This worker process's sample waiting to be committed (one per pool child: forked empty)."""
 
 
+@signals.worker_process_init.connect
+def _connect_on_start(**_kwargs) -> None:  # a pool child's first task then finds its database connection open
+    try:
+        with engine_for(_settings.database_url).connect():
+            pass
+    except Exception as exc:  # noqa: BLE001 - the first task reports a dead database
+        log.warning("worker start: %s", exc)
+
+
 @signals.worker_process_shutdown.connect
 def _flush_on_exit(**_kwargs) -> None:  # a pool child retiring (max tasks per child) or shutting down
     DEFERRED.flush()
