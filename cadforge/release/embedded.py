@@ -14,12 +14,12 @@ import json
 import multiprocessing
 import queue
 import shutil
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from ..console import stdout_console
 from .execution import commit_sample, execute_candidate, preload_pipeline
 from .layout import STAGING_DIR, STATE_FILE, sample_relpath
 from .planner import Planner
@@ -199,14 +199,13 @@ class _Progress:
     """A live rich progress bar: accepted per level, rate, ETA and failures."""
 
     def __init__(self, spec: ReleaseSpec, planner: Planner, state: ReleaseState):
-        from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
         self.state, self.planner = state, planner
         self.progress = Progress(TextColumn("[bold]generate"), BarColumn(), MofNCompleteColumn(),
                                  TextColumn("{task.fields[levels]}"), TextColumn("{task.fields[rate]}"),
                                  TextColumn("[red]{task.fields[failures]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-                                 console=Console() if sys.stdout.isatty() else Console(width=160))  # logs: one full line
+                                 console=stdout_console())
         self.started = time.time()
         self.base = sum(state.accepted_per_level().values())
         self.task = self.progress.add_task("generate", total=spec.samples, levels="", rate="", failures="")

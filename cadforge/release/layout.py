@@ -47,6 +47,6 @@ def sample_relpath(index: int) -> str:
     return f"shard_{index // 1000:04d}/{sample_id(index)}"
 
 
-def _tmp_path(path: Path) -> Path:
+def temp_path_beside(path: Path) -> Path:
     """The temporary name beside ``path`` that a packaged file is written under before ``os.replace``."""
     return path.with_name(f".{path.name}.tmp-{os.getpid()}")

@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from .dataset_card import dataset_card
-from .layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS, _tmp_path
+from .layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS, temp_path_beside
 from .parquet_tables import _SplitWriters
 from .planner import derive_seed
 from .sample import sha256_file
@@ -73,7 +73,7 @@ _DESCRIPTION_KEYS = ("description", "summary")
 def atomic_open(path: Path, mode: str = "w") -> Iterator[Any]:
     """Open a temporary file beside ``path``; on success fsync it and move it onto ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp_path(path)
+    tmp = temp_path_beside(path)
     kwargs = {"encoding": "utf-8", "newline": "\n"} if "b" not in mode else {}
     try:
         with open(tmp, mode, **kwargs) as fh:

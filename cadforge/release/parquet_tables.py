@@ -12,7 +12,7 @@ import contextlib
 import os
 from pathlib import Path
 
-from .layout import SPLITS, _tmp_path
+from .layout import SPLITS, temp_path_beside
 
 ROW_GROUP_SIZE = 256
 
@@ -68,7 +68,7 @@ class _SplitWriters:
         self.size = row_group_size or ROW_GROUP_SIZE
         self.paths = {name: folder / f"{name}.parquet" for name in SPLITS}
         folder.mkdir(parents=True, exist_ok=True)
-        self.tmps = {name: _tmp_path(p) for name, p in self.paths.items()}
+        self.tmps = {name: temp_path_beside(p) for name, p in self.paths.items()}
         self.writers = {name: pq.ParquetWriter(str(self.tmps[name]), self.schema, compression="zstd",
                                                compression_level=3, write_statistics=True)
                         for name in SPLITS}

@@ -494,34 +494,9 @@ def write_stats(root: Path, stats: dict) -> dict:
     Uses the packager's :func:`update_quality_report` (lock + temp file + ``os.replace``; other
     keys are kept). Returns the merged report.
     """
-    root = Path(root)
-    try:
-        from .packager import update_quality_report
-    except ImportError:  # pragma: no cover - only without the packager
-        update_quality_report = None
-    if update_quality_report is not None:
-        return update_quality_report(root, STATS_KEY, stats)
-    return _merge_report(root, STATS_KEY, stats)  # pragma: no cover
+    from .packager import update_quality_report
 
-
-def _merge_report(root: Path, key: str, value: Any) -> dict:  # pragma: no cover - fallback
-    import os
-
-    path = root / QUALITY_FILE
-    try:
-        current = json.loads(path.read_text(encoding="utf-8"))
-        current = current if isinstance(current, dict) else {}
-    except (OSError, ValueError):
-        current = {}
-    current[key] = value
-    text = json.dumps(current, indent=2, sort_keys=True, ensure_ascii=False, allow_nan=False) + "\n"
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    return current
+    return update_quality_report(Path(root), STATS_KEY, stats)
 
 
 # plotting ---------------------------------------------------------------------------------------
@@ -529,7 +504,9 @@ def _save(fig, path: Path) -> None:
     """Save a figure as PNG with fixed metadata (no Software tag), atomically."""
     import os
 
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    from .layout import temp_path_beside
+
+    tmp = temp_path_beside(path)
     try:
         fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
         os.replace(tmp, path)
@@ -629,6 +606,8 @@ def stats_command(root: Path, plot: Path | None = None, as_json: bool = False) -
     """
     from rich.console import Console
 
+    from ..console import stdout_console
+
     root = Path(root)
     err = Console(stderr=True)
     if not (root / MANIFEST_FILE).is_file():
@@ -652,7 +631,7 @@ def stats_command(root: Path, plot: Path | None = None, as_json: bool = False) -
         for p in paths:
             err.print(f"wrote {p}")
     else:
-        console = Console() if sys.stdout.isatty() else Console(width=140)  # a log or a pipe: no cramped cells
+        console = stdout_console(log_width=140)
         print_stats(stats, console)
         if wrote:
             console.print(f"[dim]{wrote}[/dim]")

@@ -109,13 +109,9 @@ class Listener:
 
         Without a connection (the database is down) it sleeps the timeout and tries again next time.
         """
-        import psycopg
-
         started = time.monotonic()
         try:
-            if self._conn is None or self._conn.closed:
-                self._conn = psycopg.connect(self.conninfo, autocommit=True, connect_timeout=5)
-                self._conn.execute(f'LISTEN "{self.channel}"')
+            self.open()
             got = any(True for _ in self._conn.notifies(timeout=timeout, stop_after=1))
             while got and any(True for _ in self._conn.notifies(timeout=0, stop_after=1)):
                 pass  # drain a burst: one wake-up serves them all
@@ -125,6 +121,14 @@ class Listener:
             self.close()
             time.sleep(max(0.0, timeout - (time.monotonic() - started)))
             return False
+
+    def open(self) -> None:
+        """Connect and ``LISTEN`` unless connected already (raises when the database is unreachable)."""
+        import psycopg
+
+        if self._conn is None or self._conn.closed:
+            self._conn = psycopg.connect(self.conninfo, autocommit=True, connect_timeout=5)
+            self._conn.execute(f'LISTEN "{self.channel}"')
 
     def close(self) -> None:
         conn, self._conn = self._conn, None

@@ -99,13 +99,14 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
                     storage_path: str) -> str:
     """Record a committed sample: sample row + quota + attempt + slot, conditioned on the attempt still live.
 
-    Returns ``"accepted"``, ``"duplicate"`` (the slot is done already, nothing changed) or
-    ``"quota_full"`` (the level's quota is met; nothing recorded: the caller removes the folder).
+    ``attempt`` is the row of :func:`lock_attempt` in this transaction (its slot row is locked, so
+    its ``slot_status`` is current). Returns ``"accepted"``, ``"duplicate"`` (the slot is done
+    already, nothing changed) or ``"quota_full"`` (the level's quota is met; nothing recorded: the
+    caller removes the folder).
     """
-    live = conn.execute(text("SELECT status FROM slots WHERE release_id = :r AND slot = :s FOR UPDATE"),
-                        {"r": attempt["release_id"], "s": attempt["slot"]}).scalar()
-    if live == "done" or conn.execute(text("SELECT 1 FROM samples WHERE release_id = :r AND slot = :s"),
-                                      {"r": attempt["release_id"], "s": attempt["slot"]}).first():
+    if attempt["slot_status"] == "done" or conn.execute(
+            text("SELECT 1 FROM samples WHERE release_id = :r AND slot = :s"),
+            {"r": attempt["release_id"], "s": attempt["slot"]}).first():
         return "duplicate"
     bumped = conn.execute(text("UPDATE quotas SET accepted = accepted + 1 "
                                "WHERE release_id = :r AND level = :l AND accepted < target RETURNING accepted"),

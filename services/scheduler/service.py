@@ -83,7 +83,7 @@ class Scheduler:
                 pass
             with self.celery.producer_or_acquire() as producer:
                 producer.connection.ensure_connection(max_retries=1)
-            self.listener.wait(0)
+            self.listener.open()
         except Exception as exc:  # noqa: BLE001 - the loop retries and logs a dead database or broker
             log.warning("scheduler start: %s", exc)
 

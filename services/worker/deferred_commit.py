@@ -66,16 +66,16 @@ class DeferredCommit:
             previous, self._work = self._work, work
             self._deposited = time.monotonic()
             self._wake.notify_all()
-        if previous is not None or self.delay_s == 0 or self._timer is None:
-            self.flush(previous)
+        _run(previous)  # never in a worker: each fork takes what is waiting before the next defer
+        if self.delay_s == 0 or self._timer is None:
+            self.flush()
 
-    def flush(self, previous: Work | None = None) -> None:
-        """Run ``previous`` and the waiting work now (worker process shutdown, tests)."""
+    def flush(self) -> None:
+        """Run the waiting work now (worker process shutdown, tests)."""
         with self._lock:
             self._stop_timer()
             with self._wake:
                 work, self._work = self._work, None
-            _run(previous)
             _run(work)
 
     def _timer_main(self) -> None:

@@ -126,8 +126,9 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
             result = running.result()
         except SoftTimeLimitExceeded:
             if running is not None:
-                running.abandon()
-            shutil.rmtree(staging_path(root, a["slot"], a["attempt"]), ignore_errors=True)
+                running.abandon()  # kills the child and removes its staging folder
+            else:
+                shutil.rmtree(staging_path(root, a["slot"], a["attempt"]), ignore_errors=True)
             result = {"status": "failed", "reason": "timeout", "wall_s": settings.soft_time_limit_s,
                       "message": f"exceeded the worker's soft time limit of {settings.soft_time_limit_s:g} s"}
         except BaseException:
