@@ -78,10 +78,14 @@ def test_kill_workers_duplicate_delivery_and_redis_restart(stack_factory, engine
                                          {"ids": killed + [running, done]}).all())
             republished = conn.execute(text("SELECT count(*) FROM attempts WHERE release_id = :r AND dispatches > 1"),
                                        {"r": rid}).scalar_one()
-        # the killed attempts were recovered (re-queued after their worker died) and then accepted
+            adopted = set(conn.execute(text("SELECT attempt_id FROM samples WHERE release_id = :r AND worker = 'reconciler'"),
+                                       {"r": rid}).scalars().all())
+        # the killed attempts were recovered (re-queued after their worker died) and then accepted: run
+        # again by a second delivery, or, when the kill fell between a deferred commit's rename and its
+        # record, adopted by the reconciler (its folder verified) before a second delivery started
         assert killed and set(killed) <= set(lost), (killed, lost)
         assert all(statuses[a] == "accepted" for a in killed + [running, done]), statuses
-        assert all(deliveries[a] >= 2 for a in killed), deliveries
+        assert all(deliveries[a] >= 2 or (a in adopted and deliveries[a] == 1) for a in killed), (deliveries, adopted)
         assert deliveries[done] == 1  # the duplicate of a finished attempt did nothing
         assert republished >= len(killed)
         logs = "".join(p.read_text(errors="replace") for p in stack.logs.glob("w*.log"))
