@@ -15,14 +15,21 @@ import contextlib
 import itertools
 import json
 import os
+import re
 import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_write", "fsync_path", "temp_name", "write_bytes", "write_json", "write_text"]
+__all__ = ["atomic_write", "clean_text", "fsync_path", "temp_name", "write_bytes", "write_json", "write_text"]
 
 _COUNTER = itertools.count()
+_SURROGATES = re.compile("[\ud800-\udfff]")
+
+
+def clean_text(text: str) -> str:
+    """``text`` with every lone surrogate (which UTF-8 cannot encode) replaced by U+FFFD."""
+    return _SURROGATES.sub("\ufffd", text)
 
 
 def fsync_path(path: str | os.PathLike) -> None:
@@ -77,7 +84,7 @@ def write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> 
 
 def write_text(path: str | os.PathLike, text: str, *, fsync: bool = True) -> None:
     """Write ``text`` as UTF-8 to ``path`` durably; lone surrogates become U+FFFD."""
-    write_bytes(path, text.encode("utf-8", errors="replace"), fsync=fsync)
+    write_bytes(path, clean_text(text).encode("utf-8"), fsync=fsync)
 
 
 def write_json(path: str | os.PathLike, obj: Any, *, indent: int | None = 2, sort_keys: bool = False,
