@@ -2,21 +2,29 @@
 
 :class:`SandboxServer` starts :mod:`cadforge.evaluation.server` inside ``bwrap``:
 
-* every namespace unshared (``--unshare-all``): no network but a loopback of its own, its own
-  pid namespace (it sees only itself), IPC, UTS and, where the kernel allows, user namespace
-  (nested ones then disabled);
+* its own network (a loopback of its own), pid namespace (it sees only itself), IPC and UTS;
+* **never root**: started by root (as CI and most containers run), the sandbox gets no user
+  namespace (one would map its root to the host's root, to which ``/proc/sys`` is writable) and
+  the server drops, first thing, to a uid and gid of its own that no host file or process has
+  (:func:`sandbox_uid`), so file permissions and ``RLIMIT_NPROC`` (which caps threads too)
+  bind; started by anyone else, it runs in a user namespace of its own as that user, nested
+  ones disabled;
 * a read-only view of only what Python needs: ``/usr`` (and its ``/lib``/``/bin`` links), the
   Python installation, the virtual environment and the cadforge package. Nothing else of the
   host exists inside (no ``/home``, ``/root``, ``/tmp``, ``/run``, ``/var``, repository or
-  release); the root, ``/dev`` and ``/proc/sys`` are read-only;
-* one writable folder, ``/scratch``: a private tmpfs capped at ``scratch_mb``;
+  release); the root, ``/dev``, ``/proc/sys`` and the other global entries of ``/proc``
+  (:data:`PROC_READONLY`) are read-only; the rest of ``/proc`` is the sandbox's own;
+* one writable folder, ``/scratch``: a private tmpfs capped at ``scratch_mb``, emptied after
+  every request (a server that cannot empty it is replaced), so no prediction sees another's;
 * a cleared environment (``PATH``, ``HOME``, ``TMPDIR`` and thread counts only), every
-  capability dropped, a new session (no terminal injection), killed with its parent.
+  capability dropped (root's start keeps only ``CAP_SETUID``/``CAP_SETGID`` until the server's
+  drop, which clears them), a new session (no terminal injection), killed with its parent.
 
 Inside, every prediction runs in a forked child with rlimits (address space, CPU, file size,
 open files) and a wall-clock kill; the program text itself in a grandchild that also has a
 process limit and the seccomp filter of :mod:`cadforge.evaluation.seccomp`. Requests and
-replies are JSON lines on pipes; the evaluator validates every reply and never unpickles.
+replies are JSON lines on pipes; the evaluator validates every reply, replaces lone surrogates
+in its strings (:func:`clean_reply`) and never unpickles.
 ``isolation="none"`` (``--unsafe-no-sandbox``) runs the same server without bubblewrap.
 """
 
@@ -35,8 +43,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["SandboxConfig", "SandboxServer", "SandboxUnavailable", "bwrap_argv", "probe_sandbox",
-           "readonly_paths"]
+from ..fileio import clean_text
+
+__all__ = ["PROC_READONLY", "SandboxConfig", "SandboxServer", "SandboxUnavailable", "bwrap_argv", "clean_reply",
+           "probe_sandbox", "readonly_paths", "sandbox_uid"]
 
 REPLY_STATUSES = ("ok", "error", "timeout", "crash", "oom")
 MAX_REPLY_BYTES = 64 << 20
@@ -96,24 +106,79 @@ def readonly_paths(extra: tuple[str, ...] = ()) -> list[str]:
     return sorted(out)
 
 
+PROC_READONLY = ("/proc/sys", "/proc/sysrq-trigger", "/proc/irq", "/proc/bus", "/proc/fs", "/proc/acpi",
+                 "/proc/scsi", "/proc/driver")
+"""Global (not per-process) entries of ``/proc`` bound read-only over the sandbox's own ``/proc``."""
+_NAMESPACES = ("--unshare-ipc", "--unshare-pid", "--unshare-net", "--unshare-uts", "--unshare-cgroup-try")
+_UID_BASE = 0x6CF00000  # sandbox uids: far above any uid a system or directory service hands out
+_UID_NEXT = [0]
+
+
+def sandbox_uid() -> int:
+    """A fresh uid (used as the gid too) for one sandbox server started by root.
+
+    Unique to this evaluator process and server start, so that no host file, process or other
+    server shares it: ``RLIMIT_NPROC`` then counts exactly the server's own tasks.
+    """
+    _UID_NEXT[0] += 1
+    return _UID_BASE + ((os.getpid() & 0xFFFFF) << 8) + (_UID_NEXT[0] & 0xFF)
+
+
 def bwrap_argv(config: SandboxConfig, userns: bool = True) -> list[str]:
-    """The bubblewrap command line (without the command to run inside)."""
+    """The bubblewrap command line (without the command to run inside).
+
+    ``userns=False`` is root's form: no user namespace, only ``CAP_SETUID``/``CAP_SETGID`` kept
+    so that the server can drop to :func:`sandbox_uid` (``--drop-uid``); ``/scratch`` is then
+    world-writable (everything inside runs as that one uid).
+    """
     exe = config.bwrap or shutil.which("bwrap") or "bwrap"
-    argv = [exe, "--unshare-all"]
+    argv = [exe, *_NAMESPACES]
     if userns:
-        argv += ["--unshare-user", "--disable-userns"]
-    argv += ["--die-with-parent", "--new-session", "--clearenv", "--cap-drop", "ALL",
-             "--hostname", "cadforge-sandbox"]
+        argv += ["--unshare-user", "--disable-userns", "--cap-drop", "ALL"]
+    else:
+        argv += ["--cap-drop", "ALL", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID"]
+    argv += ["--die-with-parent", "--new-session", "--clearenv", "--hostname", "cadforge-sandbox"]
     for link in ("/lib", "/lib64", "/bin", "/sbin"):
         if os.path.islink(link):
             argv += ["--symlink", os.readlink(link), link]
-    for path in readonly_paths(config.extra_ro_binds):
+    binds = readonly_paths(config.extra_ro_binds)
+    for folder in _ancestors(binds):  # readable by the sandbox uid (bwrap would make them 0700)
+        argv += ["--perms", "0755", "--dir", folder]
+    for path in binds:
         argv += ["--ro-bind", path, path]
-    argv += ["--proc", "/proc", "--dev", "/dev", "--size", str(int(config.scratch_mb) << 20), "--tmpfs", SCRATCH,
-             "--remount-ro", "/dev", "--remount-ro", "/", "--chdir", SCRATCH]
+    argv += ["--proc", "/proc"]
+    for path in PROC_READONLY:
+        if os.path.exists(path):
+            argv += ["--ro-bind", path, path]
+    argv += ["--dev", "/dev", "--perms", "0700" if userns else "0777", "--size", str(int(config.scratch_mb) << 20),
+             "--tmpfs", SCRATCH, "--remount-ro", "/dev", "--remount-ro", "/", "--chdir", SCRATCH]
     for key, value in _env(SCRATCH).items():
         argv += ["--setenv", key, value]
     return argv + ["--"]
+
+
+def _ancestors(paths: list[str]) -> list[str]:
+    """The folders above ``paths`` that bubblewrap would create, outermost first."""
+    out: set[str] = set()
+    for path in paths:
+        parent = Path(path).parent
+        while str(parent) != "/" and not os.path.islink(f"/{parent.parts[1]}"):
+            out.add(str(parent))
+            parent = parent.parent
+    return sorted(out, key=lambda p: (p.count("/"), p))
+
+
+def clean_reply(value: object, depth: int = 0) -> object:
+    """A reply with every string's lone surrogates replaced (U+FFFD); nesting past 64 is cut."""
+    if isinstance(value, str):
+        return clean_text(value)
+    if depth > 64:
+        return None
+    if isinstance(value, dict):
+        return {clean_text(str(k)): clean_reply(v, depth + 1) for k, v in value.items()}
+    if isinstance(value, list):
+        return [clean_reply(v, depth + 1) for v in value]
+    return value
 
 
 def _env(scratch: str) -> dict[str, str]:
@@ -126,36 +191,48 @@ _PROBES: dict[tuple, dict] = {}
 _PROBE_LOCK = threading.Lock()
 
 
+def _as_root() -> bool:
+    return os.geteuid() == 0
+
+
 def probe_sandbox(config: SandboxConfig = SandboxConfig()) -> dict:
-    """Check that bubblewrap runs Python here: ``{"ok", "reason", "userns", "bwrap", "version"}``."""
+    """Check that bubblewrap runs Python here, unprivileged inside:
+    ``{"ok", "reason", "userns", "bwrap", "version"}``.
+
+    Started by root, the check also drops to a sandbox uid inside, as the server will.
+    """
     exe = config.bwrap or shutil.which("bwrap")
-    key = (exe, config.extra_ro_binds, config.scratch_mb)
+    key = (exe, config.extra_ro_binds, config.scratch_mb, _as_root())
     with _PROBE_LOCK:
         if key in _PROBES:
             return _PROBES[key]
         result = {"ok": False, "reason": "bubblewrap (bwrap) not found on PATH", "userns": None, "bwrap": exe,
                   "version": None}
         if exe:
-            try:
-                version = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
-                result["version"] = version.stdout.strip() or None
-            except (OSError, subprocess.SubprocessError):
-                pass
-            code = "import cadforge; print('sandbox-ok')"
-            for userns in (True, False):
-                argv = bwrap_argv(SandboxConfig(bwrap=exe, extra_ro_binds=config.extra_ro_binds), userns)
-                try:
-                    run = subprocess.run(argv + [sys.executable, "-I", "-B", "-c", code], capture_output=True,
-                                         text=True, timeout=120, stdin=subprocess.DEVNULL, env=_env(SCRATCH))
-                except (OSError, subprocess.SubprocessError) as exc:
-                    result["reason"] = f"bwrap failed to start: {exc}"
-                    continue
-                if run.returncode == 0 and "sandbox-ok" in run.stdout:
-                    result.update(ok=True, reason=None, userns=userns)
-                    break
-                result["reason"] = f"bwrap exited {run.returncode}: {run.stderr.strip()[-300:]}"
+            result.update(_probe_run(exe, config))
         _PROBES[key] = result
         return result
+
+
+def _probe_run(exe: str, config: SandboxConfig) -> dict:
+    result: dict = {}
+    try:
+        version = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
+        result["version"] = version.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        pass
+    userns = not _as_root()
+    code = ("import os, cadforge; from cadforge.evaluation.server import drop_privileges; "
+            f"drop_privileges({sandbox_uid()}) if os.getuid() == 0 else None; print('sandbox-ok', os.getuid())")
+    argv = bwrap_argv(SandboxConfig(bwrap=exe, extra_ro_binds=config.extra_ro_binds), userns)
+    try:
+        run = subprocess.run(argv + [sys.executable, "-I", "-B", "-c", code], capture_output=True, text=True,
+                             timeout=120, stdin=subprocess.DEVNULL, env=_env(SCRATCH))
+    except (OSError, subprocess.SubprocessError) as exc:
+        return {**result, "reason": f"bwrap failed to start: {exc}"}
+    if run.returncode == 0 and "sandbox-ok" in run.stdout and " 0\n" not in run.stdout:
+        return {**result, "ok": True, "reason": None, "userns": userns}
+    return {**result, "reason": f"bwrap exited {run.returncode}: {run.stderr.strip()[-300:]}"}
 
 
 @dataclass
@@ -198,6 +275,8 @@ class SandboxServer:
         # bwrap's own environment must hold nothing either: the sandbox's pid 1 is a copy of bwrap,
         # and its /proc/1/environ is readable inside.
         argv = bwrap_argv(self.config, probe["userns"]) + py + ["--scratch", SCRATCH, "--own-pid-namespace"]
+        if not probe["userns"]:
+            argv += ["--drop-uid", str(sandbox_uid())]
         return argv, None, _env(SCRATCH)
 
     def start(self) -> dict:
@@ -305,7 +384,7 @@ class SandboxServer:
         proc.buf = bytearray(rest)
         try:
             return json.loads(line)
-        except (ValueError, RecursionError):
+        except (ValueError, RecursionError, MemoryError):
             return "malformed reply"
 
     def request(self, kind: str, payload: dict, timeout_s: float | None = None) -> dict:
@@ -329,7 +408,9 @@ class SandboxServer:
             except (OSError, ValueError) as exc:
                 reply = f"pipe error {exc!r}"
             if isinstance(reply, dict) and reply.get("id") == rid and reply.get("status") in REPLY_STATUSES:
-                return reply
+                if reply.get("restart"):  # it could not empty its scratch: the next request gets a new one
+                    self._kill()
+                return clean_reply(reply)
             status = "timeout" if reply == "timeout" else "crash"
             self._kill()
             return {"id": rid, "status": status, "value": None, "error_type": "SandboxServer",

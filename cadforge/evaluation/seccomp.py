@@ -11,6 +11,12 @@ sandbox runs as root, where ``RLIMIT_NPROC`` is not enforced). Once installed in
 * ``ptrace``, ``process_vm_readv/writev`` (no access to other processes' memory);
 * ``kill``/``tgkill`` aimed at any process other than the caller (and ``tkill``,
   ``rt_(tg)sigqueueinfo``, ``pidfd_send_signal``): it cannot kill the evaluator;
+* ``fcntl`` ``F_SETOWN``/``F_SETOWN_EX``/``F_SETSIG`` and ``ioctl`` ``FIOSETOWN``/``SIOCSPGRP``/
+  ``TIOCSPGRP``/``TIOCSTI``: no signal (``SIGKILL`` included) by way of ``O_ASYNC`` I/O to a process
+  it names;
+* ``prlimit64``, ``setpriority`` and the ``sched_set*`` calls aimed at another process (its
+  supervisor's limits or scheduling), and ``pidfd_open``/``pidfd_getfd``, ``kcmp``,
+  ``process_madvise``/``process_mrelease``, ``migrate_pages``/``move_pages``, ``ioprio_set``;
 * ``setsid``/``setpgid`` and ``prctl(PR_SET_PDEATHSIG)``: it stays in its supervisor's process
   group and dies with it, so a group kill always reaches it;
 * namespace, mount, module, key-ring, BPF, perf, userfaultfd and io_uring calls.
@@ -34,7 +40,7 @@ _PR_SET_NO_NEW_PRIVS, _PR_SET_SECCOMP, _SECCOMP_MODE_FILTER, _PR_SET_PDEATHSIG =
 _LD_W_ABS, _JEQ_K, _JGE_K, _JSET_K, _RET_K = 0x20, 0x15, 0x35, 0x45, 0x06
 _RET_ALLOW, _RET_ERRNO = 0x7FFF0000, 0x00050000
 _CLONE_THREAD = 0x00010000
-_OFF_NR, _OFF_ARCH, _OFF_ARG0 = 0, 4, 16  # struct seccomp_data; low word of args[0] (little endian)
+_OFF_NR, _OFF_ARCH, _OFF_ARG0, _OFF_ARG1 = 0, 4, 16, 24  # struct seccomp_data; low words (little endian)
 
 # name: (x86-64 number, aarch64 number or None where the call does not exist)
 _SYSCALLS = {
@@ -49,14 +55,23 @@ _SYSCALLS = {
     "kexec_load": (246, 104), "init_module": (175, 105), "finit_module": (313, 273),
     "io_uring_setup": (425, 425), "open_tree": (428, 428), "move_mount": (429, 429),
     "fsopen": (430, 430), "mount_setattr": (442, 442), "setpgid": (109, 154), "setsid": (112, 157),
-    "prctl": (157, 167),
+    "prctl": (157, 167), "fcntl": (72, 25), "ioctl": (16, 29), "prlimit64": (302, 261),
+    "setpriority": (141, 140), "sched_setaffinity": (203, 122), "sched_setscheduler": (144, 119),
+    "sched_setparam": (142, 118), "sched_setattr": (314, 274), "ioprio_set": (251, 30), "pidfd_open": (434, 434),
+    "pidfd_getfd": (438, 438), "kcmp": (312, 272), "process_madvise": (440, 440), "process_mrelease": (448, 448),
+    "migrate_pages": (256, 238), "move_pages": (279, 239),
 }
+_F_SETOWN, _F_SETSIG, _F_SETOWN_EX = 8, 10, 15
+_FIOSETOWN, _SIOCSPGRP, _TIOCSPGRP, _TIOCSTI = 0x8901, 0x8902, 0x5410, 0x5412
+_SELF_ARG0 = ("prlimit64", "sched_setaffinity", "sched_setscheduler", "sched_setparam", "sched_setattr")
+"""Calls whose first argument is a pid: allowed for 0 (the caller) and the caller's own pid only."""
 _DENIED = ("execve", "execveat", "fork", "vfork", "socket", "socketpair", "ptrace", "process_vm_readv",
            "process_vm_writev", "tkill", "rt_sigqueueinfo", "rt_tgsigqueueinfo", "pidfd_send_signal",
            "mount", "umount2", "unshare", "setns", "pivot_root", "chroot", "bpf", "perf_event_open",
            "userfaultfd", "keyctl", "add_key", "request_key", "personality", "kexec_load", "init_module",
            "finit_module", "io_uring_setup", "open_tree", "move_mount", "fsopen", "mount_setattr", "setpgid",
-           "setsid")
+           "setsid", "ioprio_set", "pidfd_open", "pidfd_getfd", "kcmp", "process_madvise", "process_mrelease",
+           "migrate_pages", "move_pages")
 _ARCHES = {"x86_64": (0xC000003E, 0), "amd64": (0xC000003E, 0), "aarch64": (0xC00000B7, 1),
            "arm64": (0xC00000B7, 1)}
 
@@ -117,19 +132,44 @@ def build_program(pid: int) -> bytes:
             a.op(_JEQ_K, nr[name], "deny", 0)
     a.op(_JEQ_K, nr["clone3"], "enosys", 0)
     a.op(_JEQ_K, nr["clone"], "clone", 0)
-    a.op(_JEQ_K, nr["kill"], "signal", 0)
-    a.op(_JEQ_K, nr["tgkill"], "signal", 0)
+    a.op(_JEQ_K, nr["kill"], "self0", 0)  # kill(pid)/tgkill(tgid): only this process
+    a.op(_JEQ_K, nr["tgkill"], "self0", 0)
     a.op(_JEQ_K, nr["prctl"], "prctl", 0)
+    a.op(_JEQ_K, nr["fcntl"], "fcntl", 0)
+    a.op(_JEQ_K, nr["ioctl"], "ioctl", 0)
+    a.op(_JEQ_K, nr["setpriority"], "setpriority", 0)
+    for name in _SELF_ARG0:
+        a.op(_JEQ_K, nr[name], "self_or_zero", 0)
     a.op(_RET_K, _RET_ALLOW)
     a.label("clone")
     a.op(_LD_W_ABS, _OFF_ARG0)
     a.op(_JSET_K, _CLONE_THREAD, "allow", "deny")
-    a.label("signal")  # kill(pid)/tgkill(tgid): only this process
+    a.label("self_or_zero")
     a.op(_LD_W_ABS, _OFF_ARG0)
+    a.op(_JEQ_K, 0, "allow", "self")
+    a.label("self0")
+    a.op(_LD_W_ABS, _OFF_ARG0)
+    a.label("self")  # the accumulator holds a pid
+    a.op(_JEQ_K, pid, "allow", "deny")
+    a.label("setpriority")  # setpriority(which, who): PRIO_PROCESS of itself only
+    a.op(_LD_W_ABS, _OFF_ARG0)
+    a.op(_JEQ_K, 0, 0, "deny")
+    a.op(_LD_W_ABS, _OFF_ARG1)
+    a.op(_JEQ_K, 0, "allow", 0)
     a.op(_JEQ_K, pid, "allow", "deny")
     a.label("prctl")
     a.op(_LD_W_ABS, _OFF_ARG0)
     a.op(_JEQ_K, _PR_SET_PDEATHSIG, "deny", "allow")
+    a.label("fcntl")
+    a.op(_LD_W_ABS, _OFF_ARG1)
+    for cmd in (_F_SETOWN, _F_SETSIG, _F_SETOWN_EX):
+        a.op(_JEQ_K, cmd, "deny", 0)
+    a.op(_RET_K, _RET_ALLOW)
+    a.label("ioctl")
+    a.op(_LD_W_ABS, _OFF_ARG1)
+    for cmd in (_FIOSETOWN, _SIOCSPGRP, _TIOCSPGRP, _TIOCSTI):
+        a.op(_JEQ_K, cmd, "deny", 0)
+    a.op(_RET_K, _RET_ALLOW)
     a.label("enosys")
     a.op(_RET_K, _RET_ERRNO | errno.ENOSYS)
     a.label("deny")

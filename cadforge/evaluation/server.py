@@ -6,6 +6,9 @@ requests on its stdin with JSON-line replies on its stdout. Each request runs in
 forked child (:func:`cadforge.sandbox.run_isolated`: rlimits, wall-clock kill), so a
 prediction that crashes the kernel costs that prediction only.
 
+Started by root, the server first drops to the sandbox uid it is given (``--drop-uid``), which
+clears every capability. After each request it empties ``/scratch`` completely (whatever the
+prediction left there, anywhere in it), and asks to be replaced when it cannot.
 The server is made non-dumpable (its memory and descriptors cannot be read through ``/proc``
 by its children), keeps its protocol pipes off fds 0-2, and after each request, when it owns
 its pid namespace, kills every process in the sandbox except itself and the namespace's init.
@@ -39,6 +42,65 @@ def close_protocol_fds() -> None:
                 os.close(fd)
             except OSError:
                 pass
+
+
+def drop_privileges(uid: int) -> None:
+    """Become ``uid``/``uid`` with no supplementary groups and no capabilities, irreversibly.
+
+    Raises:
+        OSError: the drop failed or did not hold (the server must then not serve).
+    """
+    os.setgroups([])
+    os.setresgid(uid, uid, uid)
+    os.setresuid(uid, uid, uid)
+    with open("/proc/self/status") as fh:
+        status = dict(line.split(":", 1) for line in fh if ":" in line)
+    if os.getresuid() != (uid, uid, uid) or int(status.get("CapEff", "1"), 16) or int(status.get("CapPrm", "1"), 16):
+        raise OSError(f"privilege drop to {uid} did not hold")
+    try:
+        os.setuid(0)
+    except PermissionError:
+        return
+    raise OSError("privilege drop is reversible")
+
+
+def _force_remove(path: str) -> None:
+    """Remove ``path`` (file or tree), first giving back the permissions a prediction took away."""
+    def retry(func, target, _exc):
+        for folder in {os.path.dirname(target), target}:
+            try:
+                os.chmod(folder, 0o700)
+            except OSError:
+                pass
+        try:
+            func(target)
+        except FileNotFoundError:
+            pass
+
+    if os.path.isdir(path) and not os.path.islink(path):
+        shutil.rmtree(path, onerror=retry)
+    else:
+        try:
+            os.unlink(path)
+        except FileNotFoundError:
+            pass
+
+
+def empty_scratch(scratch: str) -> bool:
+    """Remove everything inside ``scratch``; True when it is empty and writable again."""
+    try:
+        os.chmod(scratch, 0o700)
+    except OSError:
+        pass
+    try:
+        for entry in os.listdir(scratch):
+            try:
+                _force_remove(os.path.join(scratch, entry))
+            except OSError:
+                pass
+        return not os.listdir(scratch) and os.access(scratch, os.W_OK | os.X_OK)
+    except OSError:
+        return False
 
 
 def _probe_seccomp() -> str | None:
@@ -156,14 +218,12 @@ def _handle(req: dict, scratch: str, seccomp_ok: bool) -> dict:
     timeout = float(req.get("timeout_s", 60.0))
     payload = dict(req.get("payload") or {})
     payload["scratch"] = os.path.join(scratch, f"r{int(rid)}")
+    os.mkdir(payload["scratch"], 0o700)  # fresh: the whole scratch was emptied after the last request
     payload["seccomp"] = bool(seccomp_ok and payload.get("seccomp", True))
     payload["exec_budget_s"] = min(20.0, max(1.0, timeout / 2))
     limits = Limits(address_space_mb=int(req.get("memory_mb", 4096)), cpu_seconds=int(timeout * 2) + 5,
                     file_size_mb=512, open_files=256, wall_seconds=timeout, max_result_mb=64)
-    try:
-        outcome = run_isolated(_child_entry, fn, payload, limits=limits, capture_output=True)
-    finally:
-        shutil.rmtree(payload["scratch"], ignore_errors=True)
+    outcome = run_isolated(_child_entry, fn, payload, limits=limits, capture_output=True)
     reply = {"id": rid, "status": outcome.status, "error_type": outcome.error_type,
              "message": (outcome.message or "")[:1000], "stage": _stage(outcome.output),
              "wall_s": round(outcome.wall_s, 4), "max_rss_mb": outcome.max_rss_mb}
@@ -194,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     scratch = argv[argv.index("--scratch") + 1] if "--scratch" in argv else os.getcwd()
     own_ns = "--own-pid-namespace" in argv
+    if "--drop-uid" in argv:
+        drop_privileges(int(argv[argv.index("--drop-uid") + 1]))
     proto_in, proto_out = os.dup(0), os.dup(1)
     _PROTO = (proto_in, proto_out)
     null = os.open(os.devnull, os.O_RDWR)
@@ -230,9 +292,21 @@ def main(argv: list[str] | None = None) -> int:
             break
         if not isinstance(req, dict) or req.get("kind") == "stop":
             break
-        reply = _handle(req, scratch, seccomp_problem is None)
+        if not empty_scratch(scratch):
+            _write(proto_out, {"id": req.get("id"), "status": "crash", "error_type": "SandboxServer", "restart": True,
+                               "message": "the sandbox scratch folder could not be emptied"})
+            break
+        try:
+            reply = _handle(req, scratch, seccomp_problem is None)
+        except Exception as exc:  # noqa: BLE001 - the server must answer every request
+            reply = {"id": req.get("id"), "status": "crash", "error_type": type(exc).__name__,
+                     "message": str(exc)[:1000]}
         reply["swept"] = _sweep(own_ns)
+        if not empty_scratch(scratch):
+            reply["restart"] = True
         _write(proto_out, reply)
+        if reply.get("restart"):
+            break
     return 0
 
 
