@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Optional
+from typing import Annotated, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 MAX_SAMPLES = 10_000_000
+# bounds of one candidate's work, so that a worker can honour any valid spec (shown in the API's OpenAPI schema)
+MIN_POINTS, MAX_POINTS = 16, 65_536
+MIN_IMAGE, MAX_IMAGE = 64, 2048
+MIN_TIMEOUT_S, MAX_TIMEOUT_S = 1.0, 300.0
+MIN_MEMORY_MB, MAX_MEMORY_MB = 256, 8192
+MAX_ATTEMPTS = 100
+MAX_TEMPLATES = 1000
+TemplateName = Annotated[str, Field(min_length=1, max_length=64)]
 DEFAULT_QUOTAS = (3.0, 17.0, 55.0, 25.0)
 DEFAULT_SPLITS = (80.0, 10.0, 10.0)
 
@@ -24,12 +32,16 @@ class ReleaseSpec(BaseModel):
     quotas: tuple[float, float, float, float] = Field(DEFAULT_QUOTAS, description="L1-L4 percentages")
     splits: tuple[float, float, float] = Field(DEFAULT_SPLITS, description="train/val/test percentages")
     template_disjoint_splits: bool = False
-    templates: Optional[list[str]] = Field(None, description="only these template families")
-    point_count: int = Field(2048, ge=16, le=1_000_000)
-    image_size: int = Field(512, ge=64, le=4096)
-    max_attempts: int = Field(8, ge=1, le=100)
-    timeout_s: float = Field(120.0, gt=0, le=3600)
-    memory_mb: int = Field(3072, ge=256, le=65536, description="per-candidate memory headroom above the worker")
+    templates: Optional[list[TemplateName]] = Field(None, max_length=MAX_TEMPLATES,
+                                                    description="only these template families")
+    point_count: int = Field(2048, ge=MIN_POINTS, le=MAX_POINTS, description="points of each sample's cloud")
+    image_size: int = Field(512, ge=MIN_IMAGE, le=MAX_IMAGE, description="pixels per side of each of the "
+                            "sample's rendered views")
+    max_attempts: int = Field(8, ge=1, le=MAX_ATTEMPTS, description="candidates per slot before it is exhausted")
+    timeout_s: float = Field(120.0, ge=MIN_TIMEOUT_S, le=MAX_TIMEOUT_S, description="wall-clock limit per candidate "
+                             "(CPU: twice that); below the worker's default soft time limit of 600 s")
+    memory_mb: int = Field(3072, ge=MIN_MEMORY_MB, le=MAX_MEMORY_MB,
+                           description="per-candidate memory headroom above the worker")
 
     @field_validator("quotas", "splits")
     @classmethod

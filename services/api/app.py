@@ -10,13 +10,14 @@
 ==========================================  ==========================================================
 
 Mutating routes need an API key (``X-API-Key: KEY`` or ``Authorization: Bearer KEY``) listed in
-``CADFORGE_API_KEYS``; keys are compared in constant time.
+``CADFORGE_API_KEYS``; keys are compared in constant time. With ``CADFORGE_API_REQUIRE_KEY_FOR_READS``
+every route does, except ``/healthz``, the dashboard's page and assets and the OpenAPI document. The key
+check, a per-key rate limit of mutating routes (429) and the body size limit (413) run in
+:class:`~services.api.limits.RequestGuard` before the body is read.
 """
 
 from __future__ import annotations
 
-import hashlib
-import hmac
 import logging
 import math
 import mimetypes
@@ -40,6 +41,7 @@ from services.common.broker import redis_client
 from services.common.db import engine_for
 from services.common.settings import ApiSettings
 
+from .limits import KEY_REQUIRED, RequestGuard, TokenBuckets, key_matches
 from .metrics import make_registry
 from .schemas import (Health, LevelProgress, RecentSample, ReleaseCreated, ReleaseDetail, ReleaseList, ReleaseRequest,
                       ReleaseSummary, ThroughputPoint)
@@ -52,20 +54,6 @@ ReleaseId = Annotated[int, PathParam(ge=1, le=MAX_ID, description="release id")]
 
 _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="an API key of CADFORGE_API_KEYS")
 _bearer = HTTPBearer(auto_error=False, description="an API key of CADFORGE_API_KEYS as a bearer token")
-
-
-def _digest(value: str) -> bytes:
-    return hashlib.sha256(value.encode("utf-8", "surrogatepass")).digest()
-
-
-def key_matches(given: str | None, keys: list[str]) -> bool:
-    """Constant-time comparison of ``given`` with every configured key (digests: equal lengths)."""
-    if not given or not keys:
-        return False
-    probe, ok = _digest(given), False
-    for key in keys:
-        ok |= hmac.compare_digest(probe, _digest(key))
-    return ok
 
 
 def _plain(value: Any) -> Any:
@@ -110,8 +98,19 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
                     bearer: Annotated[Optional[HTTPAuthorizationCredentials], Depends(_bearer)] = None) -> None:
         given = key or (bearer.credentials if bearer else None)
         if not key_matches(given, settings.keys):
-            raise HTTPException(401, "a valid API key is required (X-API-Key or Authorization: Bearer)",
-                                headers={"WWW-Authenticate": "Bearer"})
+            raise HTTPException(401, KEY_REQUIRED, headers={"WWW-Authenticate": "Bearer"})
+
+    # the guard checks keys and limits before the body is read; the dependencies document the keys in the
+    # OpenAPI schema (and check them once more)
+    app.add_middleware(RequestGuard, keys=settings.keys, max_body_bytes=settings.api_max_body_bytes,
+                       require_key_for_reads=settings.api_require_key_for_reads,
+                       buckets=TokenBuckets(settings.api_rate_per_s, settings.api_rate_burst))
+    keyed = [Depends(require_key)]
+    reads = keyed if settings.api_require_key_for_reads else []
+    unauthorized = {401: {"description": "missing or wrong API key"}}
+    guarded = {**unauthorized, 413: {"description": "body over CADFORGE_API_MAX_BODY_BYTES"},
+               429: {"description": "rate limit of the key (or address); see Retry-After"}}
+    read_errors = unauthorized if reads else {}
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError):
@@ -128,9 +127,8 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         return response
 
     # releases -----------------------------------------------------------------------------------
-    @app.post("/releases", status_code=201, response_model=ReleaseCreated, dependencies=[Depends(require_key)],
-              responses={401: {"description": "missing or wrong API key"},
-                         422: {"description": "invalid spec; the message names the field"}})
+    @app.post("/releases", status_code=201, response_model=ReleaseCreated, dependencies=keyed,
+              responses={**guarded, 422: {"description": "invalid spec; the message names the field"}})
     def create(body: ReleaseRequest, response: Response) -> ReleaseCreated:
         """Create a release from its spec; the scheduler starts it."""
         if body.samples > settings.max_samples:
@@ -143,7 +141,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         response.headers["Location"] = f"/releases/{rid}"
         return ReleaseCreated(id=rid, status="pending", url=f"/releases/{rid}")
 
-    @app.get("/releases", response_model=ReleaseList)
+    @app.get("/releases", response_model=ReleaseList, dependencies=reads, responses=read_errors)
     def list_releases(limit: Annotated[int, Query(ge=1, le=1000)] = 100,
                       status: Annotated[Optional[str], Query(pattern=r"^[a-z]{1,20}$")] = None) -> ReleaseList:
         """Releases, newest first."""
@@ -155,14 +153,15 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
                 {"st": status, "n": limit}).mappings().all()
         return ReleaseList(releases=[ReleaseSummary(**{**r, "accepted": int(r["accepted"])}) for r in rows])
 
-    @app.get("/releases/{release_id}", response_model=ReleaseDetail, responses={404: {"description": "no such release"}})
+    @app.get("/releases/{release_id}", response_model=ReleaseDetail, dependencies=reads,
+             responses={**read_errors, 404: {"description": "no such release"}})
     def detail(release_id: ReleaseId) -> ReleaseDetail:
         """Status, per-level progress, rate, ETA, failures by reason, active workers, throughput, recent samples."""
         with engine.connect() as conn:
             return ReleaseDetail(**release_detail(conn, release_id, settings.rate_window_s))
 
-    @app.post("/releases/{release_id}/cancel", response_model=ReleaseSummary, dependencies=[Depends(require_key)],
-              responses={401: {"description": "missing or wrong API key"}, 404: {"description": "no such release"},
+    @app.post("/releases/{release_id}/cancel", response_model=ReleaseSummary, dependencies=keyed,
+              responses={**guarded, 404: {"description": "no such release"},
                          409: {"description": "the release is finished"}})
     def cancel(release_id: ReleaseId) -> ReleaseSummary:
         """Cancel a pending or running release (queued tasks are dropped; workers finish what they run)."""
@@ -176,8 +175,8 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
             d = release_detail(conn, release_id, settings.rate_window_s)
         return ReleaseSummary(**{k: d[k] for k in ReleaseSummary.model_fields})
 
-    @app.get("/releases/{release_id}/files/{path:path}", responses={404: {"description": "no such file"}},
-             response_class=FileResponse)
+    @app.get("/releases/{release_id}/files/{path:path}", response_class=FileResponse, dependencies=reads,
+             responses={**read_errors, 404: {"description": "no such file"}})
     def release_file(release_id: ReleaseId, path: str):
         """A file of the release folder; anything outside it (or hidden, or partial) is 404."""
         with engine.connect() as conn:
@@ -207,7 +206,8 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
         return Health(status="ok" if database and broker else "degraded" if database else "down",
                       database=database, broker=broker)
 
-    @app.get("/metrics", response_class=Response, responses={200: {"content": {"text/plain": {}}}})
+    @app.get("/metrics", response_class=Response, dependencies=reads,
+             responses={**read_errors, 200: {"content": {"text/plain": {}}}})
     def metrics() -> Response:
         """Prometheus metrics."""
         from prometheus_client import CONTENT_TYPE_LATEST, generate_latest

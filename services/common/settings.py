@@ -40,6 +40,13 @@ class ApiSettings(CommonSettings):
     api_keys: str = Field("", description="comma-separated keys accepted on mutating routes")
     max_samples: int = Field(1_000_000, ge=1, le=10_000_000, description="cap on POST /releases samples")
     rate_window_s: float = Field(60.0, gt=0, description="window of the samples/s rate and its ETA")
+    api_max_body_bytes: int = Field(1_048_576, ge=1024, le=1 << 30, description="request bodies above this "
+                                    "are 413, refused by Content-Length or while they are read")
+    api_rate_per_s: float = Field(1.0, ge=0, le=1e6, description="mutating requests per second per API key "
+                                  "(per client address without a valid key), token bucket; 0: no limit")
+    api_rate_burst: int = Field(20, ge=1, le=1_000_000, description="bucket size: requests allowed at once")
+    api_require_key_for_reads: bool = Field(False, description="every route needs a key but /healthz, the "
+                                            "dashboard's page and assets, and the OpenAPI document")
 
     @property
     def keys(self) -> list[str]:

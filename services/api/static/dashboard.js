@@ -1,6 +1,44 @@
 // The live dashboard: polls the API (GET /releases every 2 s, the selected release every 1 s).
+// With CADFORGE_API_REQUIRE_KEY_FOR_READS it sends X-API-Key: open /#key=KEY once (the fragment never
+// reaches the server or its logs; it is kept in sessionStorage and removed from the address bar), or
+// type the key into the form shown on a 401. Images are then fetched with the header too.
 "use strict";
 const $ = (sel) => document.querySelector(sel);
+const KEY_STORE = "cadforge-api-key";
+let imageURLs = [];
+
+(function keyFromFragment() {
+  const params = new URLSearchParams(location.hash.slice(1));
+  const key = params.get("key");
+  if (!key) return;
+  try { sessionStorage.setItem(KEY_STORE, key); } catch (err) { console.warn(err); }
+  params.delete("key");
+  const rest = params.toString();
+  history.replaceState(null, "", location.pathname + location.search + (rest ? "#" + rest : ""));
+})();
+
+function apiKey() {
+  try { return sessionStorage.getItem(KEY_STORE); } catch (err) { return null; }
+}
+
+function authHeaders() {
+  const key = apiKey();
+  return key ? { "X-API-Key": key } : {};
+}
+
+function askForKey() {
+  $("#key-form").hidden = false;
+}
+
+$("#key-form").addEventListener("submit", (event) => {
+  event.preventDefault();
+  const key = $("#key-input").value.trim();
+  if (!key) return;
+  try { sessionStorage.setItem(KEY_STORE, key); } catch (err) { console.warn(err); }
+  $("#key-input").value = "";
+  $("#key-form").hidden = true;
+  refreshList().then(refreshRelease);
+});
 let selected = Number(new URLSearchParams(location.search).get("release")) || null;
 let pinned = selected !== null;
 
@@ -19,9 +57,22 @@ function duration(s) {
 }
 
 async function getJSON(url) {
-  const response = await fetch(url, { cache: "no-store" });
+  const response = await fetch(url, { cache: "no-store", headers: authHeaders() });
+  if (response.status === 401) askForKey();
   if (!response.ok) throw new Error(url + ": HTTP " + response.status);
   return response.json();
+}
+
+async function showImage(img, url) {
+  if (!apiKey()) { img.src = url; return; }  // reads are open: the browser fetches (and caches) it
+  try {
+    const response = await fetch(url, { headers: authHeaders() });
+    if (response.status === 401) askForKey();
+    if (!response.ok) throw new Error(url + ": HTTP " + response.status);
+    const blobURL = URL.createObjectURL(await response.blob());
+    imageURLs.push(blobURL);
+    img.src = blobURL;
+  } catch (err) { console.warn(err); }
 }
 
 async function refreshList() {
@@ -92,11 +143,14 @@ async function refreshRelease() {
   if (recent.dataset.samples !== wanted) {
     recent.dataset.samples = wanted;
     recent.replaceChildren();
+    for (const u of imageURLs) URL.revokeObjectURL(u);
+    imageURLs = [];
     for (const s of d.recent) {
       const fig = el("figure", { "data-sample": s.sample_id });
-      fig.append(el("img", { src: s.image, alt: `isometric view of ${s.sample_id}`, loading: "lazy" }),
-                 el("figcaption", {}, `${s.sample_id} · L${s.level} · ${s.template}`));
+      const img = el("img", { alt: `isometric view of ${s.sample_id}`, loading: "lazy" });
+      fig.append(img, el("figcaption", {}, `${s.sample_id} · L${s.level} · ${s.template}`));
       recent.append(fig);
+      showImage(img, s.image);
     }
   }
   const error = $("#error"); error.hidden = !d.error; error.textContent = d.error || "";
