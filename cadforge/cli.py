@@ -12,6 +12,8 @@ from typing import Annotated, Optional
 
 import typer
 
+from .fileio import fsync_path, write_text
+
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
                   help="cadforge: generate, convert and check code-native CAD datasets.")
 
@@ -34,16 +36,26 @@ def _read(path: Path) -> str:
     raise AssertionError  # unreachable
 
 
-def load_part_file(path: Path):
+def refuse_untrusted_program(path: Path, trust: bool) -> None:
+    """Exit 2 unless ``trust``: a ``.py`` is code, and these commands would run it on the host."""
+    if path.suffix == ".py" and not trust:
+        fail(f"{path} is a Python program and running it executes arbitrary code on this machine with no "
+             f"sandbox; pass --trust if you wrote it or trust its author, or score untrusted programs with "
+             f"`cadforge evaluate` (which runs them in its sandbox)")
+
+
+def load_part_file(path: Path, *, trust: bool = False):
     """Load a feature tree (.json), training IR (.txt/.ir) or program (.py) into a Part.
 
-    Exits with code 2 and a message naming the line or field on bad input.
+    A program is executed, so it is refused (exit 2) unless ``trust``; trees and IR are data and
+    always load. Exits with code 2 and a message naming the line or field on bad input.
     """
     from .errors import CadforgeError
     from .feature_tree import loads_tree, tree_to_part
     from .program import load_program
     from .training_ir import ir_to_tree
 
+    refuse_untrusted_program(path, trust)
     text = _read(path)
     try:
         if path.suffix == ".py":
@@ -57,38 +69,41 @@ def load_part_file(path: Path):
         fail(f"{path}: {type(exc).__name__}: {exc}")
 
 
-TreeArg = Annotated[Path, typer.Argument(help="feature tree JSON (also accepts a program .py or an IR .txt)")]
+TreeArg = Annotated[Path, typer.Argument(help="feature tree JSON (also accepts an IR .txt, or a program .py with --trust)")]
+TrustOpt = Annotated[bool, typer.Option("--trust", help="allow a .py input: it is executed on this machine, unsandboxed")]
 
 
 @app.command("to-program")
-def to_program(tree: TreeArg) -> None:
+def to_program(tree: TreeArg, trust: TrustOpt = False) -> None:
     """Print the canonical program of a feature tree."""
-    sys.stdout.write(load_part_file(tree).to_program())
+    sys.stdout.write(load_part_file(tree, trust=trust).to_program())
 
 
 @app.command("ir")
-def ir(tree: TreeArg) -> None:
+def ir(tree: TreeArg, trust: TrustOpt = False) -> None:
     """Print the training IR of a feature tree."""
-    sys.stdout.write(load_part_file(tree).to_ir())
+    sys.stdout.write(load_part_file(tree, trust=trust).to_ir())
 
 
 @app.command("tree")
-def tree_cmd(source: Annotated[Path, typer.Argument(help="a program .py, an IR .txt or a tree .json")]) -> None:
+def tree_cmd(source: Annotated[Path, typer.Argument(help="a program .py (with --trust), an IR .txt or a tree .json")],
+             trust: TrustOpt = False) -> None:
     """Print the feature tree (JSON) of a program, training IR or tree."""
     from .feature_tree import dumps_tree
 
-    sys.stdout.write(dumps_tree(load_part_file(source).to_tree()))
+    sys.stdout.write(dumps_tree(load_part_file(source, trust=trust).to_tree()))
 
 
 @app.command("replay")
 def replay(tree: TreeArg,
            out: Annotated[Path, typer.Option("--out", help="folder for model.step and point_cloud.npz")],
            points: Annotated[int, typer.Option(help="point count", min=1)] = 2048,
-           seed: Annotated[int, typer.Option(help="point sampling seed")] = 0) -> None:
+           seed: Annotated[int, typer.Option(help="point sampling seed")] = 0,
+           trust: TrustOpt = False) -> None:
     """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz."""
     from .errors import CadforgeError
 
-    part = load_part_file(tree)
+    part = load_part_file(tree, trust=trust)
     if out.exists() and not out.is_dir():
         fail(f"--out {out} exists and is not a folder")
     try:
@@ -99,8 +114,9 @@ def replay(tree: TreeArg,
         try:
             part.export_step(staging / "model.step")
             part.export_pointcloud(staging / "point_cloud.npz", point_count=points, seed=seed)
-            for name in ("model.step", "point_cloud.npz"):
+            for name in ("model.step", "point_cloud.npz"):  # each already fsynced by its writer
                 os.replace(staging / name, out / name)
+            fsync_path(out)
         finally:
             shutil.rmtree(staging, ignore_errors=True)
     except CadforgeError as exc:
@@ -174,9 +190,7 @@ def sample(name: Annotated[str, typer.Argument(help="template family")],
     files = {"program.py": part.to_program(), "feature_tree.json": dumps_tree(part.to_tree()),
              "training_ir.txt": part.to_ir()}
     for fname, text in files.items():
-        tmp = out / f".{fname}.tmp"
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, out / fname)
+        write_text(out / fname, text)
     typer.echo(json.dumps({"out": str(out), "files": sorted(files), "signature": part.signature()}))
 
 

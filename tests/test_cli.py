@@ -24,7 +24,7 @@ def test_to_program_ir_tree_and_replay(tmp_path, cli):
     res = cli("ir", path)
     assert res.returncode == 0 and res.stdout == part.to_ir()
     (tmp_path / "p.py").write_text(part.to_program())
-    res = cli("tree", tmp_path / "p.py")
+    res = cli("tree", tmp_path / "p.py", "--trust")
     assert res.returncode == 0 and json.loads(res.stdout) == part.to_tree()
     out = tmp_path / "replay"
     res = cli("replay", path, "--out", out)
