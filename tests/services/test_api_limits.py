@@ -6,6 +6,7 @@ Retry-After), and reads can be made to need a key, the dashboard included."""
 from __future__ import annotations
 
 import asyncio
+import base64
 import contextlib
 import json
 import math
@@ -31,6 +32,7 @@ from fastapi.testclient import TestClient  # noqa: E402
 
 KEY = {"X-API-Key": API_KEY}
 LIMIT = 64 * 1024
+PNG_1X1 = "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAhKmMIQAAAABJRU5ErkJggg=="
 
 
 @pytest.fixture(scope="module")
@@ -326,3 +328,12 @@ def test_dashboard_works_with_keyed_reads(stack_factory, redis_url, browser):
     wait_for(lambda: any(r.get_attribute("data-id") == str(rid)
                          for r in browser.find_elements(By.CSS_SELECTOR, "#releases tbody tr")), 10, "the list", stack)
     assert not browser.find_element(By.ID, "key-form").is_displayed()
+    # images come with the key too (an <img src> cannot send a header: fetched, then shown from a blob URL)
+    (stack.storage / f"release-{rid:06d}").mkdir(parents=True, exist_ok=True)
+    (stack.storage / f"release-{rid:06d}" / "view.png").write_bytes(base64.b64decode(PNG_1X1))
+    width = browser.execute_async_script(
+        "const done = arguments[arguments.length - 1], img = document.createElement('img');"
+        "document.body.append(img);"
+        f"showImage(img, '/releases/{rid}/files/view.png').then(() => img.decode())"
+        ".then(() => done(img.naturalWidth + ' ' + img.src.slice(0, 5)), (e) => done(String(e)));")
+    assert width == "1 blob:", width

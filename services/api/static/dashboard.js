@@ -7,15 +7,22 @@ const $ = (sel) => document.querySelector(sel);
 const KEY_STORE = "cadforge-api-key";
 let imageURLs = [];
 
-(function keyFromFragment() {
+function keyFromFragment() {
   const params = new URLSearchParams(location.hash.slice(1));
   const key = params.get("key");
-  if (!key) return;
+  if (!key) return false;
   try { sessionStorage.setItem(KEY_STORE, key); } catch (err) { console.warn(err); }
   params.delete("key");
   const rest = params.toString();
   history.replaceState(null, "", location.pathname + location.search + (rest ? "#" + rest : ""));
-})();
+  return true;
+}
+keyFromFragment();
+window.addEventListener("hashchange", () => {  // #key=KEY typed into the open page
+  if (!keyFromFragment()) return;
+  $("#key-form").hidden = true;
+  refreshList().then(refreshRelease);
+});
 
 function apiKey() {
   try { return sessionStorage.getItem(KEY_STORE); } catch (err) { return null; }
