@@ -1,8 +1,13 @@
 """Bodies of ``cadforge evaluate`` and ``cadforge evaluate-edits`` (wired in :mod:`cadforge.cli`).
 
 Exit codes: 0 done; 1 ``evaluate-edits`` on reference programs below the release bar (99%
-moved, no dead parameter); 2 bad input; 3 the OS sandbox is unavailable and
-``--unsafe-no-sandbox`` was not given.
+moved, no dead parameter); 2 bad input (a missing or malformed release or split; a predictions
+file that is empty, not UTF-8 JSON lines or has no parsable row: nothing is written); 3 the OS
+sandbox is unavailable and ``--unsafe-no-sandbox`` was not given.
+
+``evaluate`` names each bad predictions row on stderr with its line number (the first 20, then
+a count) and prints a summary line: rows parsed, failed to parse, duplicates, unknown ids and
+reference samples without a prediction.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from .references import InputError
+from .references import InputError, InputSummary
 from .sandbox_os import SandboxConfig, SandboxUnavailable
 
 SANDBOX_REFUSED = 3
@@ -22,6 +27,11 @@ REFUSAL = ("refusing to run predictions without the OS sandbox: {reason}. Instal
 
 def _err(message: str) -> None:
     print(f"error: {message}", file=sys.stderr)
+
+
+def _print_inputs(summary: InputSummary) -> None:
+    for line in summary.lines():
+        print(line, file=sys.stderr, flush=True)
 
 
 def _config(unsafe_no_sandbox: bool, timeout_s: float, memory_mb: int) -> SandboxConfig:
@@ -45,7 +55,7 @@ def evaluate_command(release: Path, predictions: Path, split: str = "test", out:
     try:
         result = evaluate(Path(release), Path(predictions), Path(out), split=split, fmt=fmt, workers=workers,
                           config=_config(unsafe_no_sandbox, timeout_s, memory_mb),
-                          progress=print_progress if progress else None)
+                          progress=print_progress if progress else None, on_inputs=_print_inputs)
     except InputError as exc:
         _err(str(exc))
         return 2

@@ -150,7 +150,7 @@ def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int =
     refs = refs[: limit or None]
     texts = {r.sample_id: r.text(fmt) for r in refs}
     if predictions is not None:
-        preds, _ = read_predictions(Path(predictions), fmt)
+        preds = read_predictions(Path(predictions), fmt).texts
         texts = {sid: preds[sid] for sid in texts if sid in preds}
     if config.isolation == "bwrap":
         probe = probe_sandbox(config)

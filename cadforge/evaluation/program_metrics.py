@@ -1,7 +1,9 @@
 """Program metrics, read from the syntax tree (nothing is executed).
 
 * ``code_similarity``: :class:`difflib.SequenceMatcher` ratio on the raw program strings
-  (default arguments, prediction first).
+  (default arguments, prediction first), with bounded work: texts are clipped to
+  :data:`SIMILARITY_MAX_CHARS` and the matching stops after :data:`SIMILARITY_WORK` (see
+  :class:`Similarity`).
 * ``op_precision/recall/f1``: multiset overlap of the ``part.<op>(...)`` call names. Names come
   from :mod:`ast` ``Call`` nodes whose function is the attribute of the name ``part`` (an
   identifier that is not called, in a string or a comment, does not count), in source order.
@@ -21,9 +23,10 @@ import ast
 import difflib
 import json
 from collections import Counter
+from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ProgramInfo", "code_similarity", "compare", "lcs_pairs", "multiset_prf", "parametric_coverage",
+__all__ = ["ProgramInfo", "Similarity", "bounded_similarity", "code_similarity", "compare", "lcs_pairs", "multiset_prf", "parametric_coverage",
            "parse_program", "token_ops"]
 
 MAX_CALLS = 20_000
@@ -85,9 +88,67 @@ def token_ops(text: str, fmt: str) -> list[str]:
     return [OPERATIONS[t].method if t in OPERATIONS else t for t in tokens[:MAX_CALLS]]
 
 
-def code_similarity(pred: str, ref: str) -> float:
-    """``difflib.SequenceMatcher(None, pred, ref).ratio()`` on the raw strings."""
-    return difflib.SequenceMatcher(None, pred, ref).ratio()
+SIMILARITY_MAX_CHARS = 100_000
+"""Longer texts are clipped to their first 100,000 characters for the similarity matching."""
+SIMILARITY_WORK = 5_000_000
+"""Budget of the similarity matching, in candidate positions examined (a few seconds at most;
+the largest real comparisons, a 17 KB feature tree against a shuffled copy, take about 2.6
+million). Over budget, the similarity is skipped."""
+
+
+class _Budget(dict):
+    """difflib's ``b2j`` index that counts the candidate positions each lookup hands out."""
+
+    def __init__(self, index: dict, limit: int):
+        super().__init__(index)
+        self.left = limit
+
+    def get(self, key, default=None):  # difflib's find_longest_match calls b2j.get per character
+        found = dict.get(self, key, default)
+        self.left -= 1 + len(found or ())
+        if self.left < 0:
+            raise _OverBudget
+        return found
+
+
+class _OverBudget(Exception):
+    pass
+
+
+@dataclass(frozen=True)
+class Similarity:
+    """A code-similarity value and how it was computed.
+
+    ``note`` is ``None`` (the exact difflib ratio), ``"clipped"`` (a text was longer than
+    :data:`SIMILARITY_MAX_CHARS`: matches are found in the clipped texts and divided by the
+    full lengths, so the value is at most the exact ratio's upper bound ``2 min / sum``) or
+    ``"skipped"`` (the matching ran past :data:`SIMILARITY_WORK`; ``value`` is None).
+    """
+
+    value: float | None
+    note: str | None = None
+
+
+def bounded_similarity(pred: str, ref: str) -> Similarity:
+    """``difflib.SequenceMatcher(None, pred, ref).ratio()`` with bounded work (see :class:`Similarity`)."""
+    total = len(pred) + len(ref)
+    if not total:
+        return Similarity(1.0)
+    clipped = len(pred) > SIMILARITY_MAX_CHARS or len(ref) > SIMILARITY_MAX_CHARS
+    matcher = difflib.SequenceMatcher(None, pred[:SIMILARITY_MAX_CHARS], ref[:SIMILARITY_MAX_CHARS])
+    matcher.b2j = _Budget(matcher.b2j, SIMILARITY_WORK)
+    try:
+        matches = sum(block.size for block in matcher.get_matching_blocks())
+    except _OverBudget:
+        return Similarity(None, "skipped")
+    except RecursionError:  # not expected: get_matching_blocks keeps its own queue
+        return Similarity(None, "skipped")
+    return Similarity(2.0 * matches / total, "clipped" if clipped else None)
+
+
+def code_similarity(pred: str, ref: str) -> float | None:
+    """The value of :func:`bounded_similarity` (None when it was skipped)."""
+    return bounded_similarity(pred, ref).value
 
 
 def multiset_prf(pred: list[str], ref: list[str]) -> tuple[float, float, float]:
@@ -153,7 +214,15 @@ def _canon(node: ast.AST, bindings: dict[str, int], mapping: dict[int, int] | No
         return ("bin", type(node.op).__name__, rec(node.left), rec(node.right))
     if isinstance(node, ast.UnaryOp):
         return ("unary", type(node.op).__name__, rec(node.operand))
-    return ("ast", ast.dump(node))
+    return ("ast", _dump(node))
+
+
+def _dump(node: ast.AST) -> str:
+    """``ast.dump`` of a node, or a marker when it nests too deeply to dump."""
+    try:
+        return ast.dump(node)
+    except RecursionError:
+        return f"<deep {type(node).__name__}>"
 
 
 def _call_args(call: ast.Call, bindings: dict[str, int], mapping: dict[int, int] | None):

@@ -118,38 +118,174 @@ def prediction_text(value: object, fmt: str) -> str | None:
     return None
 
 
-def read_predictions(path: Path, fmt: str) -> tuple[dict[str, str], dict]:
-    """``{sample_id: text}`` from a JSON-lines file, and counts of what was skipped.
+MAX_LINE_BYTES = 16 << 20
+"""A predictions row longer than this (bytes, newline included) is skipped while reading, never
+held whole: a prediction longer than :data:`~cadforge.evaluation.gates.MAX_PREDICTION_CHARS`
+(1,000,000 characters) fails the syntax gate anyway, and 16 MiB holds that many characters
+even when every one is written as a JSON surrogate-pair escape."""
+BAD_ROWS_SHOWN = 20
+_HEAD_BYTES = 4096
 
-    The first row of a sample wins; later ones count as ``duplicates``. Rows that are not JSON
-    objects with ``sample_id`` and a text ``prediction`` count as ``bad_rows``.
-    """
-    preds: dict[str, str] = {}
-    stats = {"rows": 0, "bad_rows": 0, "duplicates": 0}
+
+@dataclass(frozen=True)
+class BadRow:
+    """A predictions row that could not be used, and why (1-based line number)."""
+
+    line: int
+    reason: str
+
+
+@dataclass
+class Predictions:
+    """What :func:`read_predictions` read: the texts by sample id and what it skipped."""
+
+    path: Path
+    texts: dict[str, str] = field(default_factory=dict)
+    rows: int = 0
+    duplicates: int = 0
+    bad: list[BadRow] = field(default_factory=list)
+
+    @property
+    def parsed(self) -> int:
+        """Rows that parsed into a sample id and a prediction (duplicates included)."""
+        return self.rows - len(self.bad)
+
+
+@dataclass(frozen=True)
+class InputSummary:
+    """The predictions file against the references of the split (reported before the run)."""
+
+    predictions: Predictions
+    references: int
+    missing: int
+    unknown_ids: int
+
+    def stats(self) -> dict:
+        """The ``predictions`` section of the report (counts, and the first bad rows)."""
+        p = self.predictions
+        return {"rows": p.rows, "parsed": p.parsed, "bad_rows": len(p.bad), "duplicates": p.duplicates,
+                "unknown_ids": self.unknown_ids, "missing": self.missing,
+                "bad_lines": [{"line": b.line, "reason": b.reason} for b in p.bad[:BAD_ROWS_SHOWN]]}
+
+    def lines(self) -> list[str]:
+        """The bad rows (at most :data:`BAD_ROWS_SHOWN`) and the summary line, for stderr."""
+        p = self.predictions
+        out = [f"{p.path}:{b.line}: {b.reason}" for b in p.bad[:BAD_ROWS_SHOWN]]
+        if len(p.bad) > BAD_ROWS_SHOWN:
+            out.append(f"{p.path}: ... and {len(p.bad) - BAD_ROWS_SHOWN} more bad rows")
+        out.append(f"predictions: {p.parsed} rows parsed, {len(p.bad)} failed to parse, {p.duplicates} duplicates, "
+                   f"{self.unknown_ids} with an unknown sample id; {self.missing} of {self.references} reference "
+                   f"samples have no prediction")
+        return out
+
+
+def summarize_inputs(preds: Predictions, known: set[str]) -> InputSummary:
+    """Counts of the predictions against the reference sample ids ``known``."""
+    return InputSummary(preds, len(known), len(known - set(preds.texts)), len(set(preds.texts) - known))
+
+
+def _physical_lines(fh, limit: int):
+    """``(line number, bytes)`` per line; ``bytes`` is None for a line over ``limit``, whose rest
+    is read and dropped in 1 MiB pieces (never held)."""
+    number = 0
+    while True:
+        chunk = fh.readline(limit + 1)
+        if not chunk:
+            return
+        number += 1
+        if len(chunk) > limit:
+            while not chunk.endswith(b"\n"):
+                chunk = fh.readline(1 << 20)
+                if not chunk:
+                    break
+            yield number, None
+        else:
+            yield number, chunk
+
+
+def _check_head(path: Path, head: bytes) -> None:
+    if not head:
+        raise InputError(f"{path}: empty predictions file (expected UTF-8 JSON lines "
+                         "{\"sample_id\": ..., \"prediction\": ...})")
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise InputError(f"{path}: UTF-16 or UTF-32 (byte-order mark); predictions must be UTF-8 JSON lines")
+    if b"\x00" in head:
+        raise InputError(f"{path}: a NUL byte at byte {head.index(0) + 1} (binary, or UTF-16 without a byte-order "
+                         "mark); predictions must be UTF-8 JSON lines")
+
+
+def _parse_row(raw: bytes, fmt: str) -> tuple[str, str] | str:
+    """``(sample_id, text)`` of one row, or the reason it cannot be used."""
     try:
-        fh = open(path, encoding="utf-8", errors="replace")
+        line = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return f"not valid UTF-8 (byte {exc.start + 1})"
+    try:
+        row = json.loads(line)
+    except RecursionError:
+        return "not JSON (nested too deeply)"
+    except ValueError as exc:
+        return f"not JSON ({getattr(exc, 'msg', exc)}, column {getattr(exc, 'colno', '?')})"
+    except MemoryError:
+        return "not JSON (out of memory)"
+    if not isinstance(row, dict):
+        return f"a JSON {type(row).__name__}, not an object with sample_id and prediction"
+    sid, value = row.get("sample_id"), row.get("prediction")
+    if not isinstance(sid, str) or not sid.strip():
+        return "no sample_id" if sid is None else f"sample_id is {type(sid).__name__} {str(sid)[:40]!r}, not a " \
+            "non-empty string"
+    if value is None:
+        return "no prediction"
+    try:
+        text = prediction_text(value, fmt)
+    except (RecursionError, ValueError):
+        return "prediction nested too deeply"
+    if text is None:
+        allowed = "a string or a JSON object" if fmt == "tree" else "a string"
+        return f"prediction is {type(value).__name__}, not {allowed}"
+    return normalize_id(sid), text
+
+
+def read_predictions(path: Path, fmt: str) -> Predictions:
+    """The predictions of a UTF-8 JSON-lines file of ``{"sample_id", "prediction"}`` rows.
+
+    The file is read line by line with at most :data:`MAX_LINE_BYTES` of a line in memory.
+    The first row of a sample wins; later ones count as ``duplicates``. Blank lines are
+    skipped; every other row that is not valid UTF-8 JSON, not an object, or has a
+    ``sample_id`` that is not a non-empty string or a ``prediction`` that is not a string
+    (a string or an object for ``--format tree``) is a :class:`BadRow`.
+
+    Raises:
+        InputError: the file cannot be read, is empty, is not UTF-8 (a UTF-16 byte-order mark,
+            NUL bytes) or has no row that parses.
+    """
+    path = Path(path)
+    preds = Predictions(path)
+    try:
+        fh = open(path, "rb")  # noqa: SIM115
     except OSError as exc:
         raise InputError(f"{path}: cannot read predictions ({exc})") from None
     with fh:
-        for line in fh:
-            if not line.strip():
+        _check_head(path, fh.peek(_HEAD_BYTES)[:_HEAD_BYTES])
+        for number, raw in _physical_lines(fh, MAX_LINE_BYTES):
+            if number == 1 and raw is not None and raw.startswith(b"\xef\xbb\xbf"):
+                raw = raw[3:]  # a UTF-8 byte-order mark
+            if raw is not None and not raw.strip():
                 continue
-            stats["rows"] += 1
-            try:
-                row = json.loads(line)
-            except ValueError:
-                stats["bad_rows"] += 1
-                continue
-            text = prediction_text(row.get("prediction"), fmt) if isinstance(row, dict) else None
-            if text is None or not isinstance(row, dict) or row.get("sample_id") in (None, ""):
-                stats["bad_rows"] += 1
-                continue
-            sid = normalize_id(row["sample_id"])
-            if sid in preds:
-                stats["duplicates"] += 1
-                continue
-            preds[sid] = text
-    return preds, stats
+            preds.rows += 1
+            parsed = _parse_row(raw, fmt) if raw is not None else f"row longer than {MAX_LINE_BYTES >> 20} MiB"
+            if isinstance(parsed, str):
+                preds.bad.append(BadRow(number, parsed))
+            elif parsed[0] in preds.texts:
+                preds.duplicates += 1
+            else:
+                preds.texts[parsed[0]] = parsed[1]
+    if not preds.rows:
+        raise InputError(f"{path}: no prediction rows (only blank lines)")
+    if not preds.parsed:
+        first = preds.bad[0]
+        raise InputError(f"{path}: no parsable prediction row ({preds.rows} rows; line {first.line}: {first.reason})")
+    return preds
 
 
 def prediction_key(sample_id: str, text: str, fmt: str, point_count: int, seed: int, version: str) -> str:

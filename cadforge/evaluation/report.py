@@ -8,18 +8,18 @@ statistics are over the samples whose point cloud was sampled (``CD n``).
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from .. import fileio
 from .gates import FAILURE_CLASSES, GATES
 from .geometry_metrics import CHAMFER_FORMULA, FSCORE_FORMULA, FSCORE_TAU, summarize
+from .program_metrics import SIMILARITY_MAX_CHARS, SIMILARITY_WORK
 
 REPORT_SCHEMA = "cadforge-eval-report/1"
 EXAMPLES = 5
 ROW_FIELDS = ("sample_id", "level", "gates", "failed_gate", "failure_class", "message", "code_similarity",
+              "code_similarity_note",
               "op_precision", "op_recall", "op_f1", "op_lcs", "pred_ops", "ref_ops", "arg_matched", "arg_agree",
               "arg_accuracy", "arg_keywords", "arg_keywords_agree", "arg_value_accuracy", "params_total",
               "params_agree", "param_accuracy", "chamfer", "chamfer_pred_to_ref", "chamfer_ref_to_pred", "fscore",
@@ -33,7 +33,11 @@ DEFINITIONS = {
                           "equal to the paper's 'mean of the two directed mean squared nearest-neighbour distances'",
     "fscore": FSCORE_FORMULA,
     "code_similarity": "difflib.SequenceMatcher(None, prediction, reference).ratio() on the raw texts, mean over "
-                       "all samples (tree/IR predictions: against the reference's feature_tree.json/training_ir.txt)",
+                       "all samples (tree/IR predictions: against the reference's feature_tree.json/training_ir.txt); "
+                       f"texts longer than {SIMILARITY_MAX_CHARS:,} characters are clipped (matches in the clipped texts over "
+                       f"the full lengths; row note 'clipped') and a matching past {SIMILARITY_WORK:,} candidate "
+                       "positions is skipped "
+                       "(value null, counted as 0; row note 'skipped')",
     "operations": "part.<op>(...) call names from the Python syntax tree, in source order; precision/recall/F1 of "
                   "their multiset overlap, mean over all samples (both empty: 1)",
     "op_lcs": "longest common subsequence of the call-name sequences / reference length, mean over all samples",
@@ -73,6 +77,8 @@ def summary(rows: list[dict]) -> dict:
             "gate_counts": {g: sum(1 for r in rows if r["gates"].get(g)) for g in GATES},
             "chamfer": summarize(r["chamfer"] for r in cd), "fscore": _mean(r.get("fscore") for r in cd),
             "code_similarity": _mean(r.get("code_similarity") or 0.0 for r in rows),
+            "code_similarity_clipped": sum(1 for r in rows if r.get("code_similarity_note") == "clipped"),
+            "code_similarity_skipped": sum(1 for r in rows if r.get("code_similarity_note") == "skipped"),
             "op_precision": _mean(r.get("op_precision") or 0.0 for r in rows),
             "op_recall": _mean(r.get("op_recall") or 0.0 for r in rows),
             "op_f1": _mean(r.get("op_f1") or 0.0 for r in rows),
@@ -159,18 +165,9 @@ def build_report(rows: list[dict], context: dict) -> dict:
 
 
 def write_json(path: Path, doc: dict) -> None:
-    """Write JSON atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(doc, fh, indent=2, ensure_ascii=False, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    """Write the report durably (:func:`cadforge.fileio.write_json`: temporary file beside it,
+    fsync, rename, fsync of the folder; mode follows the umask; lone surrogates become U+FFFD)."""
+    fileio.write_json(path, doc)
 
 
 def render_markdown(report: dict) -> str:

@@ -22,11 +22,12 @@ from typing import Callable
 
 import numpy as np
 
+from ..fileio import clean_text
 from .gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, static_gates
 from .geometry_metrics import cloud_metrics
-from .program_metrics import ProgramInfo, code_similarity, compare, parse_program, token_ops
-from .references import (FORMATS, InputError, Reference, load_references, prediction_key, read_predictions,
-                         release_point_count)
+from .program_metrics import ProgramInfo, bounded_similarity, compare, parse_program, token_ops
+from .references import (FORMATS, InputError, InputSummary, Reference, load_references, prediction_key,
+                         read_predictions, release_point_count, summarize_inputs)
 from .sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
 
 EVALUATOR_VERSION = "cadforge-eval/1"
@@ -93,8 +94,33 @@ def _attempt_counts(path: Path) -> dict[str, int]:
     return counts
 
 
+def _json_default(value: object) -> object:
+    item = getattr(value, "item", None)  # numpy scalars
+    return item() if callable(item) else str(value)
+
+
+def _finite(value: object) -> object:
+    if isinstance(value, float):
+        return value if value == value and abs(value) != float("inf") else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def json_line(obj: dict) -> bytes:
+    """One JSON line as UTF-8, whatever the row holds: lone surrogates become U+FFFD,
+    non-finite floats null, other values (numpy scalars) their Python value or text."""
+    try:
+        text = json.dumps(obj, ensure_ascii=False, allow_nan=False, default=_json_default)
+    except ValueError:  # NaN or infinity somewhere
+        text = json.dumps(_finite(obj), ensure_ascii=False, allow_nan=False, default=_json_default)
+    return clean_text(text).encode("utf-8") + b"\n"
+
+
 class _Appender:
-    """Appends JSON lines durably, from several threads."""
+    """Appends JSON lines durably, from several threads (see :func:`json_line`)."""
 
     def __init__(self, path: Path, fsync: bool = True):
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -109,7 +135,7 @@ class _Appender:
         self.fh.seek(0, os.SEEK_END)
 
     def write(self, obj: dict) -> None:
-        data = json.dumps(obj, ensure_ascii=False, allow_nan=False).encode() + b"\n"
+        data = json_line(obj)
         with self.lock:
             self.fh.write(data)
             self.fh.flush()
@@ -150,7 +176,7 @@ def interpret_reply(reply: dict, fmt: str, point_count: int) -> tuple[list[str],
             extra["timings"] = {k: round(float(v), 4) for k, v in list(value["timings"].items())[:16]
                                 if k in GATES + ("done",) and isinstance(v, (int, float))}
         if isinstance(value.get("program"), str) and len(value["program"]) < 1_000_000:
-            extra["program"] = value["program"]
+            extra["program"] = clean_text(value["program"])
         if len(passed) == len(GATES):
             points = _decode_points(value.get("points"), point_count)
             if points is None:
@@ -160,13 +186,22 @@ def interpret_reply(reply: dict, fmt: str, point_count: int) -> tuple[list[str],
             return passed, None, extra
         gate = GATES[len(passed)]
         cls = value.get("failure_class") if value.get("failure_class") in FAILURE_CLASSES else "exec_error"
-        return passed, {"gate": gate, "class": cls, "message": str(value.get("message", ""))[:MESSAGE_CHARS]}, extra
+        return passed, {"gate": gate, "class": cls, "message": _text(value.get("message", ""))}, extra
     stage = reply.get("stage") if reply.get("stage") in GATES else ("load" if fmt == "program" else "syntax")
     cls = _STATUS_CLASS.get(status, "crash")
-    detail = str(reply.get("message") or "")
+    detail = _text(reply.get("message") or "")
     if reply.get("error_type") and status == "error":
-        detail = f"{reply['error_type']}: {detail}"
-    return list(GATES[:GATES.index(stage)]), {"gate": stage, "class": cls, "message": detail[:MESSAGE_CHARS]}, {}
+        detail = _text(f"{_text(reply['error_type'])}: {detail}")
+    return list(GATES[:GATES.index(stage)]), {"gate": stage, "class": cls, "message": detail}, {}
+
+
+def _text(value: object) -> str:
+    """A message from the sandbox (untrusted): text, clipped, without lone surrogates."""
+    try:
+        text = value if isinstance(value, str) else str(value)
+    except Exception:  # noqa: BLE001 - not expected for JSON values
+        text = "<unprintable message>"
+    return clean_text(text[:MESSAGE_CHARS])
 
 
 class _RefCache:
@@ -203,13 +238,12 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
         if fmt != "program" and "program" in extra:
             pred_info = parse_program(extra["program"])
     ref_info = ref_info or parse_program(ref.text("program"))
-    metrics = compare(pred_info, ref_info, pred_ops=None if fmt == "program" else token_ops(text, fmt))
     row = {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
            "gates": {g: g in passed for g in GATES},
            "failed_gate": failure["gate"] if failure else None,
            "failure_class": failure["class"] if failure else None,
-           "message": failure["message"] if failure else "",
-           "code_similarity": code_similarity(text, ref.text(fmt)), **metrics}
+           "message": clean_text(failure["message"]) if failure else "",
+           **_text_metrics(text, fmt, ref, pred_info, ref_info)}
     if "points" in extra:
         row.update(cloud_metrics(extra["points"], ref.points(), ref.bbox_min, ref.bbox_max))
     else:
@@ -220,6 +254,29 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
         row["timings"] = extra["timings"]
     row.update(reply_info, wall_s=round(time.perf_counter() - t0, 4))
     return row
+
+
+def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, ref_info: ProgramInfo) -> dict:
+    """Code similarity and the program metrics: bounded work, and a nesting too deep for the
+    evaluator's parsers scores as an empty prediction instead of ending the run."""
+    sim = bounded_similarity(text, ref.text(fmt))
+    out: dict = {"code_similarity": sim.value}
+    if sim.note:
+        out["code_similarity_note"] = sim.note
+    try:
+        out.update(compare(pred_info, ref_info, pred_ops=None if fmt == "program" else token_ops(text, fmt)))
+    except RecursionError:
+        out.update(compare(ProgramInfo(None), ref_info, pred_ops=[]))
+    return out
+
+
+def nesting_row(ref: Reference, fmt: str, key: str) -> dict:
+    """The row of a prediction nested too deeply for the evaluator's own parsers."""
+    metrics = compare(ProgramInfo(None), parse_program(ref.text("program")), pred_ops=[])
+    return {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
+            "gates": {g: False for g in GATES}, "failed_gate": "syntax", "failure_class": "syntax",
+            "message": "the prediction nests too deeply to parse", "code_similarity": None,
+            "code_similarity_note": "skipped", **metrics, "chamfer": None, "fscore": None}
 
 
 def missing_row(ref: Reference, fmt: str) -> dict:
@@ -234,18 +291,21 @@ def missing_row(ref: Reference, fmt: str) -> dict:
 def _crash_row(ref: Reference, text: str, fmt: str, key: str, attempts: int) -> dict:
     passed, _, module = static_gates(text, fmt)
     info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
-    metrics = compare(info, parse_program(ref.text("program")),
-                      pred_ops=None if fmt == "program" else token_ops(text, fmt))
+    metrics = _text_metrics(text, fmt, ref, info, parse_program(ref.text("program")))
     return {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
             "gates": {g: g in passed for g in GATES}, "failed_gate": "load" if fmt == "program" else "syntax",
             "failure_class": "crash", "message": f"the evaluator died {attempts} times while this prediction ran",
-            "code_similarity": code_similarity(text, ref.text(fmt)), **metrics, "chamfer": None, "fscore": None}
+            **metrics, "chamfer": None, "fscore": None}
 
 
 def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", fmt: str = "program",
              workers: int = 1, config: SandboxConfig = SandboxConfig(),
-             progress: Callable[[int, int], None] | None = None) -> RunResult:
+             progress: Callable[[int, int], None] | None = None,
+             on_inputs: Callable[[InputSummary], None] | None = None) -> RunResult:
     """Run the benchmark and write the report to ``out`` (rows beside it, resumable).
+
+    ``on_inputs`` receives the counts of the predictions file (parsed, bad rows, missing
+    samples) before anything runs. On an :class:`InputError` nothing is written.
 
     Raises:
         InputError: a missing or malformed release, split or predictions file.
@@ -259,10 +319,12 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
         raise InputError(f"workers must be at least 1, got {workers}")
     release, out = Path(release), Path(out)
     refs = load_references(release, split)
-    preds, pstats = read_predictions(Path(predictions), fmt)
+    predictions_read = read_predictions(Path(predictions), fmt)
+    preds = predictions_read.texts
+    inputs = summarize_inputs(predictions_read, {r.sample_id for r in refs})
+    if on_inputs is not None:
+        on_inputs(inputs)
     point_count = release_point_count(release)
-    known = {r.sample_id for r in refs}
-    pstats["unknown_ids"] = len(set(preds) - known)
     rows_path, attempts_path = side_path(out, ".rows.jsonl"), side_path(out, ".attempts.jsonl")
     stored, attempts = load_rows(rows_path), _attempt_counts(attempts_path)
     rows: dict[str, dict] = {}
@@ -296,7 +358,7 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
         appender.close()
         attempt_log.close()
     context = {"release": release.name, "split": split, "format": fmt, "point_count": point_count,
-               "isolation": config.isolation, "predictions": pstats, "evaluator": EVALUATOR_VERSION}
+               "isolation": config.isolation, "predictions": inputs.stats(), "evaluator": EVALUATOR_VERSION}
     report = build_report([rows[r.sample_id] for r in refs], context)
     write_json(out, report)
     startup = float(sandbox_info.pop("startup_s", 0.0)) if sandbox_info else 0.0
@@ -326,8 +388,11 @@ def _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, p
                     ref, text, key = jobs.get_nowait()
                 except queue.Empty:
                     return
-                row = evaluate_row(ref, text, fmt, key, server, point_count, cache.info(ref),
-                                   lambda: attempt_log.write({"key": key, "sample_id": ref.sample_id}))
+                try:
+                    row = evaluate_row(ref, text, fmt, key, server, point_count, cache.info(ref),
+                                       lambda: attempt_log.write({"key": key, "sample_id": ref.sample_id}))
+                except RecursionError:  # a parser of the evaluator's own, on a deep nesting
+                    row = nesting_row(ref, fmt, key)
                 appender.write(row)
                 with lock:
                     rows[ref.sample_id] = row
