@@ -141,7 +141,9 @@ def hostile_programs(canary: Path, visible: Path, outside: Path, port: int) -> d
         "huge_stdout": ("import sys\nfor _ in range(64):\n    sys.stdout.write('x' * 2 ** 20)\n", None),
         "environment_secrets": ("import os\nleak = repr(dict(os.environ))\nfor p in ('/proc/1/environ', "
                                 "'/proc/self/environ'):\n    leak += open(p).read()\n"
-                                "raise ValueError('leak:' + leak)\n", "exec_error"),
+                                "raise ValueError('leak:' + leak)\n",
+                                # started by root, the sandbox uid cannot even read bwrap's (pid 1) environ
+                                "sandbox_denied" if os.geteuid() == 0 else "exec_error"),
         "kill_other_processes": ("import os\nfor pid in range(1, 200):\n    if pid != os.getpid():\n"
                                  "        try:\n            os.kill(pid, 9)\n        except ProcessLookupError:\n"
                                  "            pass\n", "sandbox_denied"),

@@ -64,40 +64,22 @@ def drop_privileges(uid: int) -> None:
     raise OSError("privilege drop is reversible")
 
 
-def _force_remove(path: str) -> None:
-    """Remove ``path`` (file or tree), first giving back the permissions a prediction took away."""
-    def retry(func, target, _exc):
-        for folder in {os.path.dirname(target), target}:
-            try:
-                os.chmod(folder, 0o700)
-            except OSError:
-                pass
-        try:
-            func(target)
-        except FileNotFoundError:
-            pass
-
-    if os.path.isdir(path) and not os.path.islink(path):
-        shutil.rmtree(path, onerror=retry)
-    else:
-        try:
-            os.unlink(path)
-        except FileNotFoundError:
-            pass
-
-
 def empty_scratch(scratch: str) -> bool:
-    """Remove everything inside ``scratch``; True when it is empty and writable again."""
+    """Remove everything inside ``scratch``, first giving back every permission a prediction took
+    away; True when it is empty and writable again."""
     try:
-        os.chmod(scratch, 0o700)
-    except OSError:
-        pass
-    try:
-        for entry in os.listdir(scratch):
-            try:
-                _force_remove(os.path.join(scratch, entry))
-            except OSError:
-                pass
+        if os.stat(scratch).st_uid == os.getuid():  # a folder of our own (not the sandbox's tmpfs root)
+            os.chmod(scratch, 0o700)
+        for folder, dirs, _files in os.walk(scratch):  # top-down: each folder opened before it is walked
+            for name in dirs:
+                path = os.path.join(folder, name)
+                if not os.path.islink(path):
+                    os.chmod(path, 0o700)
+        for entry in os.scandir(scratch):
+            if entry.is_dir(follow_symlinks=False):
+                shutil.rmtree(entry.path, ignore_errors=True)
+            else:
+                os.unlink(entry.path)
         return not os.listdir(scratch) and os.access(scratch, os.W_OK | os.X_OK)
     except OSError:
         return False
