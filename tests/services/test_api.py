@@ -29,7 +29,8 @@ def app(database, redis_url, storage):
     from services.common.settings import ApiSettings
 
     return create_app(ApiSettings(database_url=database, broker_url=redis_url, storage=storage,
-                                  api_keys=f"other-key, {API_KEY}", max_samples=CAP, queue="cadforge-api-test"))
+                                  api_keys=f"other-key, {API_KEY}", max_samples=CAP, queue="cadforge-api-test",
+                                  api_rate_per_s=1000, api_rate_burst=10_000))  # limited, never reached here
 
 
 @pytest.fixture(scope="module")
@@ -55,11 +56,40 @@ def _message(response) -> str:
     ({"samples": 10, "name": "../etc"}, "name"),
     ({"samples": "many"}, "samples"),
     ({}, "samples"),
+    ({"samples": 10, "memory_mb": 65536}, "memory_mb"),  # the per-candidate bounds (issue 11)
+    ({"samples": 10, "memory_mb": 100}, "memory_mb"),
+    ({"samples": 10, "point_count": 1_000_000}, "point_count"),
+    ({"samples": 10, "point_count": 8}, "point_count"),
+    ({"samples": 10, "image_size": 4096}, "image_size"),
+    ({"samples": 10, "timeout_s": 3600}, "timeout_s"),
+    ({"samples": 10, "timeout_s": 0}, "timeout_s"),
+    ({"samples": 10, "max_attempts": 101}, "max_attempts"),
+    ({"samples": 10, "templates": ["drilled_plate"] * 1001}, "templates"),
+    ({"samples": 10, "templates": ["x" * 65]}, "templates"),
 ])
 def test_bad_specs_get_422_naming_the_field(client, body, field):
     response = client.post("/releases", json=body, headers=KEY)
     assert response.status_code == 422, response.text
     assert field in _message(response), response.text
+
+
+def test_spec_bounds_are_in_the_openapi_schema(client):
+    """Every per-candidate resource field has both bounds in the published schema, at what a worker can honour."""
+    from cadforge.release import spec
+
+    schema = client.get("/openapi.json").json()["components"]["schemas"]["ReleaseRequest"]["properties"]
+    expected = {"point_count": (spec.MIN_POINTS, spec.MAX_POINTS), "image_size": (spec.MIN_IMAGE, spec.MAX_IMAGE),
+                "timeout_s": (spec.MIN_TIMEOUT_S, spec.MAX_TIMEOUT_S),
+                "memory_mb": (spec.MIN_MEMORY_MB, spec.MAX_MEMORY_MB), "max_attempts": (1, spec.MAX_ATTEMPTS),
+                "samples": (1, spec.MAX_SAMPLES), "seed": (0, 2**31 - 1)}
+    for field, (low, high) in expected.items():
+        assert (schema[field]["minimum"], schema[field]["maximum"]) == (low, high), field
+    assert spec.MAX_MEMORY_MB <= 8192 and spec.MAX_POINTS <= 65_536 and spec.MAX_TIMEOUT_S < 600
+    array = next(s for s in schema["templates"]["anyOf"] if s.get("type") == "array")
+    assert array["maxItems"] == spec.MAX_TEMPLATES and array["items"]["maxLength"] == 64
+    at_bounds = {"samples": 1, "point_count": spec.MAX_POINTS, "image_size": spec.MAX_IMAGE,
+                 "timeout_s": spec.MAX_TIMEOUT_S, "memory_mb": spec.MAX_MEMORY_MB}
+    assert client.post("/releases", json=at_bounds, headers=KEY).status_code == 201
 
 
 def test_non_finite_quotas_are_refused(client):
