@@ -126,13 +126,16 @@ def test_attacks_are_contained_by_the_sandbox(host_process):
 
 
 def test_setsig_cannot_kill_a_host_process_without_the_sandbox(host_process):
-    """Under ``--unsafe-no-sandbox`` the seccomp filter alone stops the F_SETSIG kill of a host process."""
+    """Under ``--unsafe-no-sandbox`` the seccomp filter alone stops the F_SETSIG kill of a host process, and
+    caps threads where RLIMIT_NPROC does not bind (as root)."""
     programs = {k: v for k, v in attacks(host_process.pid).items()
-                if k in ("setsig_kill", "fiosetown_kill", "prlimit_supervisor", "scratch_names", "lone_surrogate")}
+                if k in ("setsig_kill", "fiosetown_kill", "prlimit_supervisor", "scratch_names", "lone_surrogate",
+                         "thread_bomb")}
     with SandboxServer(SandboxConfig(isolation="none", timeout_s=TIMEOUT)) as server:
         got = _run_sequence(server, programs)
         assert server.starts == 1
     assert {k: v[0] for k, v in got.items()} == {k: v[1] for k, v in programs.items()}, got
+    assert "can't start new thread" in got["thread_bomb"][1]
     time.sleep(0.2)
     assert host_process.poll() is None
 

@@ -5,8 +5,10 @@ sandbox runs as root, where ``RLIMIT_NPROC`` is not enforced). Once installed in
 (and inherited by anything it could start) the filter makes these system calls fail:
 
 * ``execve``/``execveat`` (no programs: ``os.system``, ``ctypes`` ``system()``, ``subprocess``);
-* ``fork``/``vfork`` and ``clone`` without ``CLONE_THREAD`` (no new processes: fork bombs;
-  threads stay allowed); ``clone3`` answers ``ENOSYS`` so the C library falls back to ``clone``;
+* ``fork``/``vfork`` and ``clone`` without ``CLONE_THREAD`` (no new processes: fork bombs);
+  ``clone`` with ``CLONE_THREAD`` answers ``EAGAIN`` unless ``threads=True`` (a program of the
+  dialect needs no thread, and the cap must hold where ``RLIMIT_NPROC`` does not, as root);
+  ``clone3`` answers ``ENOSYS`` so the C library falls back to ``clone``;
 * ``socket``/``socketpair`` (no network, not even a local one);
 * ``ptrace``, ``process_vm_readv/writev`` (no access to other processes' memory);
 * ``kill``/``tgkill`` aimed at any process other than the caller (and ``tkill``,
@@ -114,8 +116,9 @@ class _Asm:
         return bytes(out)
 
 
-def build_program(pid: int) -> bytes:
-    """The filter's BPF bytes for a process whose pid (as its namespace sees it) is ``pid``."""
+def build_program(pid: int, threads: bool = False) -> bytes:
+    """The filter's BPF bytes for a process whose pid (as its namespace sees it) is ``pid``;
+    ``threads`` allows it to start threads."""
     arch = _arch()
     if arch is None:
         raise OSError(errno.ENOSYS, f"seccomp filter not available on {platform.machine()}")
@@ -143,7 +146,7 @@ def build_program(pid: int) -> bytes:
     a.op(_RET_K, _RET_ALLOW)
     a.label("clone")
     a.op(_LD_W_ABS, _OFF_ARG0)
-    a.op(_JSET_K, _CLONE_THREAD, "allow", "deny")
+    a.op(_JSET_K, _CLONE_THREAD, "allow" if threads else "eagain", "deny")
     a.label("self_or_zero")
     a.op(_LD_W_ABS, _OFF_ARG0)
     a.op(_JEQ_K, 0, "allow", "self")
@@ -170,6 +173,8 @@ def build_program(pid: int) -> bytes:
     for cmd in (_FIOSETOWN, _SIOCSPGRP, _TIOCSPGRP, _TIOCSTI):
         a.op(_JEQ_K, cmd, "deny", 0)
     a.op(_RET_K, _RET_ALLOW)
+    a.label("eagain")
+    a.op(_RET_K, _RET_ERRNO | errno.EAGAIN)
     a.label("enosys")
     a.op(_RET_K, _RET_ERRNO | errno.ENOSYS)
     a.label("deny")
@@ -183,13 +188,13 @@ class _SockFprog(ctypes.Structure):
     _fields_ = [("len", ctypes.c_ushort), ("filter", ctypes.c_void_p)]
 
 
-def install_filter() -> None:
+def install_filter(threads: bool = False) -> None:
     """Install the filter in the calling process (irreversible; inherited by its threads).
 
     Raises:
         OSError: the kernel refused the filter or the platform is not supported.
     """
-    program = build_program(os.getpid())
+    program = build_program(os.getpid(), threads)
     libc = ctypes.CDLL(None, use_errno=True)
     prctl = libc.prctl
     prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong]
