@@ -1,7 +1,7 @@
 """Chaos: one distributed release under a seeded schedule of injected faults, checked against a
 fault-free embedded run of the same spec.
 
-Usage: python bench/chaos.py [--samples 400] [--workers 2] [--faults 20] [--seed 0] [--keep]
+Usage: python bench/chaos.py [--samples 400] [--workers 2] [--faults 20] [--seed 0] [--fault-seed S] [--keep]
            [--reference DIR] [--no-baseline] [--timeout 5400]
 
 Everything runs against a private PostgreSQL cluster and a private redis-server (``bench/stack.py``;
@@ -16,7 +16,7 @@ the system servers are never touched). The release is created through the API (`
 * ``api``         kill -9 of the API (restarted; it must answer /healthz again)
 * ``packager``    kill -9 of the packager while it packages (holds the release's lock; restarted)
 
-All but the packager's hit at seeded fractions of the accepted samples (5%..95%); the packager's
+All but the packager's hit at seeded fractions of the accepted samples (5%..90%); the packager's
 after the quotas are met, a seeded fraction of a second to a few seconds into packaging. Each fault
 is printed as it hits (seconds since the release was created, kind, target, pid). Then, PASS/FAIL:
 exact quota per level, 0 duplicate signatures (and one accepted attempt per slot), 0 partial folders
@@ -39,6 +39,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import uuid
 from dataclasses import asdict, dataclass, field
@@ -103,7 +104,7 @@ def plan_faults(total: int, seed: int) -> list[Fault]:
     counts = fault_counts(total)
     running = [k for k in KINDS if k != "packager" for _ in range(counts[k])]
     rng.shuffle(running)
-    fractions = sorted(rng.uniform(0.05, 0.95) for _ in running)
+    fractions = sorted(rng.uniform(0.05, 0.9) for _ in running)
     faults = [Fault(k, f) for k, f in zip(running, fractions)]
     delays = sorted(rng.uniform(0.2, 3.0) for _ in range(counts["packager"]))
     return faults + [Fault("packager", d) for d in delays]
@@ -146,7 +147,7 @@ class Cluster:
         self.old_groups.append(self.stack.procs[name].pid)
         if name == "api":
             port = int(self.stack.api_url.rsplit(":", 1)[1])
-            self.stack.api(port=port)
+            self.stack.api(port=port, wait=False)  # the next API fault and the end check wait for it
         else:
             self.stack.restart(name)
 
@@ -209,26 +210,25 @@ def inject(cluster: Cluster, engine: Engine, rid: int, fault: Fault, rng: random
     if fault.kind in ("pool_child", "worker"):
         name = rng.choice(cluster.names)
         main = stack.procs[name].pid
+        # a restarted worker forks its pool child once it is up
+        pool = wait_for(lambda: children(main), 300, f"{name}'s pool child", stack) if fault.kind == "pool_child" else []
         running = _wait_running(engine, rid, name)
-        pool = children(main)
         fault.target = f"{name} {'pool child' if fault.kind == 'pool_child' else 'Celery main'}"
-        fault.pid = pool[0] if fault.kind == "pool_child" and pool else main
-        if fault.kind == "pool_child" and not pool:
-            fault.note = "no pool child: killed the main process instead"
-        fault.note = fault.note or (f"while running attempt {running}" if running else "while idle")
+        fault.pid = pool[0] if pool else main
+        fault.note = f"while running attempt {running}" if running else "while idle"
         os.kill(fault.pid, signal.SIGKILL)
         if fault.pid == main:
             stack.procs[name].wait(30)
             time.sleep(rng.uniform(0.2, 2.0))
             cluster.restart(name)
     elif fault.kind in ("scheduler", "api"):
+        if fault.kind == "api":
+            wait_for(lambda: http_ok(stack.api_url + "/healthz"), 120, "the API to answer /healthz", stack)
         fault.target, fault.pid = fault.kind, stack.procs[fault.kind].pid
         os.kill(fault.pid, signal.SIGKILL)
         stack.procs[fault.kind].wait(30)
         time.sleep(rng.uniform(0.2, 2.0))
         cluster.restart(fault.kind)
-        if fault.kind == "api":
-            fault.note = "answers /healthz again" if http_ok(stack.api_url + "/healthz") else "NOT answering"
     elif fault.kind == "redis":
         fault.target, fault.pid = "redis-server", cluster.redis.proc.pid
         depth = _queue_depth(cluster)
@@ -356,6 +356,26 @@ def embedded_reference(spec: ReleaseSpec, workers: int, out: Path) -> tuple[floa
     return seconds, hashes, reused
 
 
+class Baseline(threading.Thread):
+    """The fault-free distributed run on a cluster of its own, in a thread (``--concurrent-baseline``)."""
+
+    def __init__(self, tmp: Path, workers: int, spec: ReleaseSpec, seed: int, timeout: float):
+        super().__init__(name="baseline", daemon=True)
+        self.cluster, self.spec, self.seed, self.timeout = Cluster(tmp, workers), spec, seed, timeout
+        self.seconds: float | None = None
+        self.error: str | None = None
+
+    def run(self) -> None:
+        try:
+            self.cluster.start_servers()
+            base, _ = run_release(self.cluster, "baseline", self.spec, [], self.seed, self.timeout)
+            self.seconds = base.seconds
+        except Exception as exc:  # noqa: BLE001 - reported with the figures
+            self.error = f"{type(exc).__name__}: {str(exc)[:2000]}"
+        finally:
+            self.cluster.stop()
+
+
 # the checks ---------------------------------------------------------------------------------------------
 def check_release(engine: Engine, rid: int, storage: Path, reference: dict, hashes: dict) -> list[Check]:
     from services.common import store
@@ -395,6 +415,18 @@ def check_release(engine: Engine, rid: int, storage: Path, reference: dict, hash
     return checks
 
 
+def api_reports(stack: Stack, rid: int) -> Check:
+    """After its restarts the API answers /healthz and reports the release complete."""
+    import httpx
+
+    try:
+        wait_for(lambda: http_ok(stack.api_url + "/healthz"), 120, "the API to answer /healthz", stack)
+        status = httpx.get(f"{stack.api_url}/releases/{rid}", timeout=10).json().get("status")
+    except (AssertionError, httpx.HTTPError, ValueError) as exc:
+        return Check("API up, reports complete", False, f"{type(exc).__name__}: {str(exc)[:200]}")
+    return Check("API up, reports complete", status == "complete", f"GET /releases/{rid}: status {status}")
+
+
 def service_errors(stack_logs: Path) -> dict[str, int]:
     """Tracebacks per log (printed: a recovered fault logs some; an unexpected one is worth reading)."""
     return {p.name: p.read_text(errors="replace").count("Traceback") for p in sorted(stack_logs.glob("*.log"))}
@@ -405,16 +437,21 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=400)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--faults", type=int, default=20, help="faults in all (each kind at least once)")
-    ap.add_argument("--seed", type=int, default=0, help="release seed and fault schedule")
+    ap.add_argument("--seed", type=int, default=0, help="release seed (and fault schedule)")
+    ap.add_argument("--fault-seed", type=int, help="seed of the fault schedule (default: --seed)")
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder (logs, releases, clusters)")
     ap.add_argument("--reference", type=Path, help="folder of the embedded reference (kept and resumed)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the fault-free distributed run")
+    ap.add_argument("--concurrent-baseline", action="store_true",
+                    help="run the fault-free distributed run at the same time, on servers of its own (both runs then "
+                         "share the machine alike: a fair comparison on a busy host, in half the time)")
     ap.add_argument("--timeout", type=float, default=5400, help="seconds a release may take")
     args = ap.parse_args()
     spec = ReleaseSpec(name="chaos", samples=args.samples, seed=args.seed)
     tmp = Path(tempfile.mkdtemp(prefix="cadforge-chaos-"))
     print(f"chaos: {args.samples} samples, {args.workers} workers, seed {args.seed}; folder {tmp}", flush=True)
-    faults = plan_faults(args.faults, args.seed)
+    fault_seed = args.seed if args.fault_seed is None else args.fault_seed
+    faults = plan_faults(args.faults, fault_seed)
     print("fault plan: " + ", ".join(f"{k} x{n}" for k, n in fault_counts(args.faults).items()), flush=True)
     cluster = Cluster(tmp, args.workers)
     figures: dict = {"samples": args.samples, "workers": args.workers, "seed": args.seed}
@@ -423,17 +460,28 @@ def main() -> int:
         t_emb, reference, reused = embedded_reference(spec, args.workers, args.reference or tmp / "embedded")
         print(f"embedded reference: {t_emb:.1f} s{' (reused)' if reused else ''}, {len(reference)} samples", flush=True)
         figures["embedded_s"] = round(t_emb, 1)
-        if not args.no_baseline:
+        baseline = None
+        if args.concurrent_baseline:
+            baseline = Baseline(tmp / "baseline-cluster", args.workers, spec, args.seed, args.timeout)
+            baseline.start()
+        elif not args.no_baseline:
             base, _ = run_release(cluster, "baseline", spec, [], args.seed, args.timeout)
             cluster.stop_stack()
             figures["fault_free_s"] = round(base.seconds, 1)
             print(f"fault-free distributed run: {base.seconds:.1f} s (POST -> complete)", flush=True)
         print("chaos run:", flush=True)
-        run, engine = run_release(cluster, "chaos", spec, faults, args.seed, args.timeout)
+        run, engine = run_release(cluster, "chaos", spec, faults, fault_seed, args.timeout)
+        if baseline is not None:
+            baseline.join()
+            if baseline.seconds is not None:
+                figures["fault_free_s"] = round(baseline.seconds, 1)
+            print(f"fault-free distributed run (concurrent, own servers): {baseline.seconds} s; {baseline.error or ''}",
+                  flush=True)
         figures["chaos_s"] = round(run.seconds, 1)
         storage, logs = cluster.stack.storage, cluster.stack.logs
+        api = api_reports(cluster.stack, run.release_id)
         cluster.stop_stack()
-        checks = check_release(engine, run.release_id, storage, reference, run.hashes)
+        checks = check_release(engine, run.release_id, storage, reference, run.hashes) + [api]
         by_kind = {k: sum(f.kind == k for f in run.faults) for k in KINDS}
         checks.append(Check("every fault kind injected", all(by_kind.values()) and len(run.faults) >= args.faults,
                             f"{len(run.faults)} faults: " + ", ".join(f"{k} {n}" for k, n in by_kind.items())))

@@ -83,17 +83,25 @@ def summarise(route: str, samples: int, seconds: float, readings: list[Reading],
 
 
 def watch(pids_of: Callable[[], list[int]], done_of: Callable[[], int], finished: Callable[[], bool],
-          interval: float) -> tuple[float, list[Reading]]:
-    """Read the footprint every ``interval`` s until ``finished()``; (seconds, readings)."""
-    started, readings = time.perf_counter(), []
+          interval: float, samples: int, route: str) -> tuple[float, list[Reading]]:
+    """Read the footprint every ``interval`` s until ``finished()``; (seconds, readings).
+
+    Prints a reading each time another 5% of the samples is accepted (a cut-short soak still says something).
+    """
+    started, readings, step = time.perf_counter(), [], -1
     while True:
         end = finished()
         pids = pids_of()
         if pids:
             fp = footprint(pids)
             if fp.processes:
-                readings.append(Reading(round(time.perf_counter() - started, 1), done_of(), fp.processes,
-                                        round(fp.rss_mb, 1), fp.fds))
+                r = Reading(round(time.perf_counter() - started, 1), done_of(), fp.processes, round(fp.rss_mb, 1),
+                            fp.fds)
+                readings.append(r)
+                if 20 * r.done // samples > step:
+                    step = 20 * r.done // samples
+                    print(f"  [{route}] t {r.t_s:7.0f} s  {r.done:5d}/{samples}  {r.processes} processes  "
+                          f"RSS {r.rss_mb:8.1f} MB  fds {r.fds}", flush=True)
         if end:
             return time.perf_counter() - started, readings
         time.sleep(interval)
@@ -118,7 +126,8 @@ def soak_embedded(samples: int, workers: int, seed: int, tmp: Path, interval: fl
                             cwd=_ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     # the main process and its pool processes (not the per-candidate sandbox children)
     seconds, readings = watch(lambda: [proc.pid, *children(proc.pid)], lambda: _sqlite_count(out / ".cadforge" / "state.sqlite"),
-                              lambda: proc.poll() is not None, interval)
+                              lambda: proc.poll() is not None, interval, samples,
+                              "embedded")
     if proc.returncode != 0:
         raise SystemExit(f"cadforge generate exited {proc.returncode}; see {tmp / 'embedded.log'}")
     readings = [r for r in readings if r.processes > 1] or readings  # from the pool's start
@@ -164,7 +173,8 @@ def soak_distributed(samples: int, workers: int, seed: int, tmp: Path, interval:
             mains = [stack.procs[n].pid for n in names]
             return mains + [c for m in mains for c in children(m)]
 
-        seconds, readings = watch(pids, done, lambda: status() not in ("pending", "running"), interval)
+        seconds, readings = watch(pids, done, lambda: status() not in ("pending", "running"), interval, samples,
+                                  "distributed")
         final = status()
         if final not in ("packaging", "complete"):
             raise SystemExit(f"the distributed release ended {final}\n{stack.tails()}")

@@ -193,11 +193,12 @@ class Stack:
     def packager(self, name: str = "packager") -> subprocess.Popen:
         return self._start(name, [sys.executable, "-m", "services.cli", "packager"])
 
-    def api(self, name: str = "api", port: int | None = None) -> str:
+    def api(self, name: str = "api", port: int | None = None, wait: bool = True) -> str:
         port = port or free_port()
         self._start(name, [sys.executable, "-m", "services.cli", "api", "--host", "127.0.0.1", "--port", str(port)])
         self.api_url = f"http://127.0.0.1:{port}"
-        wait_for(lambda: http_ok(self.api_url + "/healthz"), 60, "the API to answer /healthz", self)
+        if wait:
+            wait_for(lambda: http_ok(self.api_url + "/healthz"), 60, "the API to answer /healthz", self)
         return self.api_url
 
     def restart(self, name: str) -> subprocess.Popen:
