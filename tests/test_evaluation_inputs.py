@@ -188,15 +188,20 @@ def test_similarity_is_exact_when_small_and_bounded_when_hostile():
     assert hostile.note == "skipped" and hostile.value is None
 
 
-def test_a_1mb_row_of_rare_characters_costs_the_evaluator_bounded_time(ref):
-    """difflib's worst case: every character of the prediction is in the reference but rare there
-    (here the reversed reference, repeated); before the bound, about 36 s for this row."""
-    text = (ref.text("program")[::-1] * (1_000_000 // len(BASE) + 1))[:999_000]
+@pytest.mark.parametrize("kind", ["reversed_reference", "one_rare_character"])
+def test_a_1mb_row_of_rare_characters_costs_the_evaluator_bounded_time(kind, ref):
+    """difflib's worst case: the prediction's characters are in the reference but rare there (the
+    reversed reference repeated, or ``x`` repeated; before the bound these cost 11 s and 87 s of
+    CPU against a 4.4 KB reference program)."""
+    if kind == "reversed_reference":
+        text = (ref.text("program")[::-1] * (1_000_000 // len(BASE) + 1))[:999_000]
+    else:
+        text = "x" * 999_000
     t0 = time.process_time()  # CPU time: the evaluator's own work, whatever else shares the machine
     row = evaluate_row(ref, text, "program", "k", None, 2048)  # fails the syntax gate: no sandbox
     seconds = time.process_time() - t0
     assert seconds < 10, seconds
-    assert row["failure_class"] == "syntax" and row["code_similarity_note"] in ("clipped", "skipped")
+    assert row["failure_class"] in ("syntax", "no_part") and row["code_similarity_note"] in ("clipped", "skipped")
     report = build_report([row], {})
     assert report["summary"]["code_similarity_clipped"] + report["summary"]["code_similarity_skipped"] == 1
 
