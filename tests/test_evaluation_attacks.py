@@ -183,3 +183,4 @@ def test_hostile_rows_through_the_evaluator(tmp_path, host_process):
     assert token not in (tmp_path / "out" / "report.json").read_text(encoding="utf-8")
     assert host_process.poll() is None
     assert result.sandbox["uid"] != 0
+    assert result.sandbox["server_starts"] == 1  # the evaluator's one server stayed up through every attack

@@ -406,6 +406,8 @@ def _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, p
             stop.set()
         finally:
             server.close()
+            with lock:  # more starts than workers: a server died (or was replaced) during the run
+                info["server_starts"] = info.get("server_starts", 0) + server.starts
 
     threads = [threading.Thread(target=worker, name=f"cadforge-eval-{i}", daemon=True)
                for i in range(min(workers, len(todo)))]
