@@ -154,10 +154,11 @@ async function refreshRelease() {
     imageURLs = [];
     for (const s of d.recent) {
       const fig = el("figure", { "data-sample": s.sample_id });
-      const img = el("img", { alt: `isometric view of ${s.sample_id}`, loading: "lazy" });
+      const img = el("img", { alt: `isometric view of ${s.sample_id}` });
+      showImage(img, s.image);  // src first (at once when reads are open), then lazy, as before
+      img.setAttribute("loading", "lazy");
       fig.append(img, el("figcaption", {}, `${s.sample_id} · L${s.level} · ${s.template}`));
       recent.append(fig);
-      showImage(img, s.image);
     }
   }
   const error = $("#error"); error.hidden = !d.error; error.textContent = d.error || "";
