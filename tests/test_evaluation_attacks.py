@@ -10,7 +10,6 @@ next benign prediction, which must still pass every gate.
 from __future__ import annotations
 
 import json
-import os
 import random
 import secrets
 import subprocess

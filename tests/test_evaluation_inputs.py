@@ -32,15 +32,10 @@ from cadforge.evaluation.references import (BAD_ROWS_SHOWN, MAX_LINE_BYTES, load
 from cadforge.evaluation.report import write_json  # noqa: E402
 from cadforge.evaluation.runner import _Appender, evaluate_row, interpret_reply  # noqa: E402
 
+from .test_evaluation_sandbox import BASE, make_release  # noqa: E402
+
 ISOLATION = "bwrap" if probe_sandbox(SandboxConfig())["ok"] else "none"
 SANDBOX_FLAGS = [] if ISOLATION == "bwrap" else ["--unsafe-no-sandbox"]
-BASE = """from cadforge import Part, Parameters
-params = Parameters()
-params.add('w', 10.0, min=1.0, max=50.0, semantic_type='length')
-params.add('h', 4.0, min=1.0, max=50.0, semantic_type='height')
-part = Part('probe', params=params)
-body = part.box(length=params['w'], width=params['w'], height=params['h'])
-"""
 IDS = ["cf_0000001", "cf_0000002"]
 DEEP = 200_000
 SURROGATE = "\udc80"
@@ -49,30 +44,7 @@ SURROGATE = "\udc80"
 @pytest.fixture(scope="module")
 def release(tmp_path_factory) -> Path:
     """Two samples whose reference is the BASE box."""
-    from cadforge.pointcloud import sample_surface, write_pointcloud_npz
-    from cadforge.program import load_program
-    from cadforge.step_io import read_step, write_step
-
-    root = tmp_path_factory.mktemp("inputs") / "release"
-    part = load_program(BASE)
-    root.mkdir(parents=True)
-    solid = read_step(write_step(part.build(), root / "ref.step", product="probe"))
-    cloud, bb = sample_surface(solid, point_count=2048, seed=7), solid.BoundingBox()
-    rels = []
-    for sid in IDS:
-        folder = root / "shard_0000" / sid
-        folder.mkdir(parents=True)
-        (folder / "program.py").write_text(BASE)
-        (folder / "feature_tree.json").write_text(json.dumps(part.to_tree(), indent=2) + "\n")
-        (folder / "training_ir.txt").write_text(part.to_ir())
-        write_pointcloud_npz(folder / "point_cloud.npz", cloud)
-        (folder / "metadata.json").write_text(json.dumps({
-            "sample_id": sid, "level": 1, "seed": 7, "template": "probe",
-            "bbox": {"min": [bb.xmin, bb.ymin, bb.zmin], "max": [bb.xmax, bb.ymax, bb.zmax]}}))
-        rels.append(f"shard_0000/{sid}")
-    (root / "splits").mkdir()
-    (root / "splits" / "test.txt").write_text("\n".join(rels) + "\n")
-    return root
+    return make_release(tmp_path_factory.mktemp("inputs") / "release", IDS)
 
 
 @pytest.fixture(scope="module")
