@@ -167,7 +167,7 @@ class Stack:
                     "CADFORGE_API_KEYS": api_key, "CADFORGE_POLL_S": "0.2", "CADFORGE_QUEUE_DEPTH": "4",
                     "CADFORGE_LOST_GRACE_S": "4", "CADFORGE_RECONCILE_S": "5", "CADFORGE_PACKAGER_POLL_S": "0.5",
                     "CADFORGE_PACKAGER_THREADS": "2", "CADFORGE_SOFT_TIME_LIMIT_S": "90", "CADFORGE_TIME_LIMIT_S": "100",
-                    "CADFORGE_VISIBILITY_TIMEOUT_S": "120", "CADFORGE_LOG_LEVEL": "INFO", "PYTHONUNBUFFERED": "1",
+                    "CADFORGE_VISIBILITY_TIMEOUT_S": "120", "CADFORGE_RESTART_GRACE_S": "100", "CADFORGE_LOG_LEVEL": "INFO", "PYTHONUNBUFFERED": "1",
                     "CADFORGE_HEARTBEAT_DIR": str(tmp / "heartbeat")}
         self.env.update({k: str(v) for k, v in overrides.items()})
         self.queue = queue
@@ -198,7 +198,7 @@ class Stack:
         self._start(name, [sys.executable, "-m", "services.cli", "api", "--host", "127.0.0.1", "--port", str(port)])
         self.api_url = f"http://127.0.0.1:{port}"
         if wait:
-            wait_for(lambda: http_ok(self.api_url + "/healthz"), 60, "the API to answer /healthz", self)
+            wait_for(lambda: http_ok(self.api_url + "/healthz"), 300, "the API to answer /healthz", self)
         return self.api_url
 
     def restart(self, name: str) -> subprocess.Popen:

@@ -28,6 +28,8 @@ from .models import FINAL_ATTEMPT_STATUSES
 log = logging.getLogger("cadforge.reconcile")
 _SAMPLE_RE = re.compile(r"^cf_(\d{7,})$")
 _STAGING_RE = re.compile(r"^cf_(\d{7,})\.a\d+$")
+RESTART_GRACE_S = 660.0
+"""Default of :func:`reconcile_release`'s ``restart_grace_s`` (the workers' default hard time limit)."""
 
 
 @dataclass
@@ -79,8 +81,13 @@ def adopt_or_remove(conn: Connection, attempt: dict, root: Path, folder: Path) -
     return "removed"
 
 
-def reconcile_release(engine: Engine, release: dict, storage: Path) -> ReconcileReport:
-    """One pass over a release folder: staging leftovers, then shard folders without a sample row."""
+def reconcile_release(engine: Engine, release: dict, storage: Path,
+                      restart_grace_s: float = RESTART_GRACE_S) -> ReconcileReport:
+    """One pass over a release folder: staging leftovers, then shard folders without a sample row.
+
+    A staging folder of an attempt that was running when the database restarted is left alone for
+    ``restart_grace_s`` (the restart freed its slot lock, but its worker may still be writing it).
+    """
     report = ReconcileReport()
     rid = int(release["id"])
     root = store.release_dir(storage, release["root"])
@@ -88,11 +95,16 @@ def reconcile_release(engine: Engine, release: dict, storage: Path) -> Reconcile
         return report
     staging = root / STAGING_DIR
     if staging.is_dir():
+        with engine.connect() as conn:
+            in_doubt = store.slots_in_doubt(conn, rid, restart_grace_s)
         for entry in sorted(staging.iterdir()):
             m = _STAGING_RE.match(entry.name)
             if m is None:
                 _remove(entry)
                 report.staging_removed += 1
+                continue
+            if int(m.group(1)) in in_doubt:
+                report.busy += 1
                 continue
             with slot_lock(engine, rid, int(m.group(1))) as conn:
                 if conn is None:

@@ -62,6 +62,9 @@ class SchedulerSettings(CommonSettings):
                                                         "for this long is re-published")
     requeue_after_s: float = Field(1800.0, gt=0, description="re-publish a task queued this long regardless")
     reconcile_s: float = Field(60.0, gt=0, description="interval of the storage reconciler per release")
+    restart_grace_s: float = Field(660.0, gt=0, description="after a database restart (which frees every slot lock), "
+                                   "an attempt running since before it counts as lost only this long after it "
+                                   "(the workers' hard time limit)")
 
 
 class WorkerSettings(CommonSettings):

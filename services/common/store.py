@@ -169,6 +169,42 @@ def record_failure(conn: Connection, attempt: dict, reason: str, message: str, w
     return True
 
 
+def running_attempts(conn: Connection, restart_grace_s: float) -> list[tuple[int, int, int]]:
+    """(attempt id, release id, slot) of the running attempts of running releases whose slot lock can
+    tell whether their worker is alive.
+
+    A session advisory lock dies with its connection, so a free lock means a dead worker, except
+    after the database server restarted: the restart dropped every lock, live workers' too. An
+    attempt started before the server's start is therefore left alone until ``restart_grace_s``
+    after it (at most the worker's hard time limit: by then a live worker has finished it or been
+    killed); its committed folder, if any, is adopted by the reconciler meanwhile.
+    """
+    return [tuple(r) for r in conn.execute(text(
+        "SELECT a.id, a.release_id, a.slot FROM attempts a JOIN releases r ON r.id = a.release_id "
+        "WHERE a.status = 'running' AND r.status = 'running' AND (a.started_at >= pg_postmaster_start_time() "
+        "  OR now() >= pg_postmaster_start_time() + make_interval(secs => :grace)) ORDER BY a.id"),
+        {"grace": float(restart_grace_s)}).all()]
+
+
+def in_doubt(conn: Connection, attempt_id: int, restart_grace_s: float) -> bool:
+    """True when the attempt is running since before the database server's restart, within
+    ``restart_grace_s`` of it: its free slot lock does not mean that its worker is gone."""
+    return bool(conn.execute(text(
+        "SELECT status = 'running' AND started_at < pg_postmaster_start_time() "
+        "AND now() < pg_postmaster_start_time() + make_interval(secs => :grace) FROM attempts WHERE id = :id"),
+        {"id": attempt_id, "grace": float(restart_grace_s)}).scalar())
+
+
+def slots_in_doubt(conn: Connection, release_id: int, restart_grace_s: float) -> set[int]:
+    """Slots of ``release_id`` whose running attempt started before the database server's restart, within
+    ``restart_grace_s`` of it: their free lock says nothing (see :func:`running_attempts`)."""
+    return {int(s) for (s,) in conn.execute(text(
+        "SELECT slot FROM attempts WHERE release_id = :r AND status = 'running' "
+        "AND started_at < pg_postmaster_start_time() "
+        "AND now() < pg_postmaster_start_time() + make_interval(secs => :grace)"),
+        {"r": release_id, "grace": float(restart_grace_s)})}
+
+
 def record_lost_delivery(conn: Connection, attempt: dict, message: str, worker: str | None) -> None:
     """A delivery of the attempt died with its worker: log it (the attempt itself is retried)."""
     _failure_row(conn, attempt, "worker_lost", message, worker, final=False)
@@ -227,5 +263,6 @@ def planner_of(release: dict) -> Planner:
 
 
 __all__ = ["FINAL_ATTEMPT_STATUSES", "ReleaseNotFound", "attempt_rows", "cancel_release", "candidate_of",
-           "create_release", "get_release", "lock_attempt", "record_accepted", "record_failure",
-           "record_lost_delivery", "release_dir", "sample_rows", "spec_of", "start_release", "targets_of"]
+           "create_release", "get_release", "in_doubt", "lock_attempt", "record_accepted", "record_failure",
+           "record_lost_delivery", "release_dir", "running_attempts", "sample_rows", "slots_in_doubt", "spec_of",
+           "start_release", "targets_of"]

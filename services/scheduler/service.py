@@ -4,8 +4,10 @@ Each tick, for every running release (in id order):
 
 1. a pending release gets its slots (levels from the deterministic :class:`Planner`);
 2. lost tasks are recovered: a *running* attempt whose slot lock is free lost its worker (kill -9,
-   node loss) and is queued again; a *queued* attempt that is missing from an empty broker list
-   (a Redis restart drops the list) is published again (the broker is read at most once a second);
+   node loss) and is queued again (but a database restart frees every lock, live workers' too: an
+   attempt running since before the restart counts as lost only ``restart_grace_s`` after it); a
+   *queued* attempt that is missing from an empty broker list (a Redis restart drops the list) is
+   published again (the broker is read at most once a second);
 3. new candidates are planned for pending slots while fewer than ``queue_depth`` tasks are
    queued: ``planner.candidate(slot, attempt)``, its construction signature computed and claimed
    (a signature held by another slot is a ``duplicate_signature`` failure and the slot moves to
@@ -133,7 +135,7 @@ class Scheduler:
         for r in releases:
             if now - self._reconciled.get(r["id"], 0.0) >= self.settings.reconcile_s:
                 self._reconciled[r["id"]] = now
-                report = reconcile_release(self.engine, r, self.settings.storage)
+                report = reconcile_release(self.engine, r, self.settings.storage, self.settings.restart_grace_s)
                 if report.adopted or report.removed or report.staging_removed:
                     log.info("release %s reconciled: %s", r["id"], report.as_dict())
             self.handoff(r["id"])
@@ -141,11 +143,10 @@ class Scheduler:
 
     # recovery -----------------------------------------------------------------------------------
     def recover_running(self) -> int:
-        """Queue again every running attempt whose worker is gone (its slot lock is free)."""
+        """Queue again every running attempt whose worker is gone (its slot lock is free; after a
+        database restart, only once ``restart_grace_s`` has passed for attempts started before it)."""
         with self.engine.connect() as conn:
-            rows = conn.execute(text("SELECT a.id, a.release_id, a.slot FROM attempts a "
-                                     "JOIN releases r ON r.id = a.release_id "
-                                     "WHERE a.status = 'running' AND r.status = 'running' ORDER BY a.id")).all()
+            rows = store.running_attempts(conn, self.settings.restart_grace_s)
         ids = []
         for aid, rid, slot in rows:
             with self.engine.begin() as conn:

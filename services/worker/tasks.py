@@ -103,6 +103,8 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
             return "stale"
         if a["release_status"] != "running":
             return "inactive"
+        if a["status"] == "running" and store.in_doubt(conn, attempt_id, settings.time_limit_s):
+            return "busy"  # running when the database restarted (which freed its lock): its worker may be alive
         spec = ReleaseSpec.model_validate_json(a["spec_json"])
         if a["deliveries"] >= settings.max_deliveries:
             store.record_failure(conn, a, "crash", f"its worker was lost {a['deliveries']} time(s) while running "
