@@ -214,6 +214,8 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
              template: Annotated[Optional[list[str]], typer.Option("--template", help="only these families (repeat)")] = None,
              template_disjoint: Annotated[bool, typer.Option(help="keep each family in one split")] = False,
              name: Annotated[str, typer.Option(help="release name")] = "cadforge-release",
+             point_count: Annotated[int, typer.Option("--points", help="points per sample's cloud")] = 2048,
+             image_size: Annotated[int, typer.Option("--image-size", help="pixels per side of each view")] = 512,
              progress: Annotated[bool, typer.Option(help="show a live progress bar")] = True) -> None:
     """Generate a complete, verified release on this machine (resumable: re-run the same command)."""
     from pydantic import ValidationError
@@ -229,7 +231,8 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
     try:
         spec = ReleaseSpec(name=name, samples=samples, seed=seed, quotas=_parse_percentages(quotas, 4, "--quotas"),
                            splits=_parse_percentages(splits, 3, "--splits"), templates=template or None,
-                           template_disjoint_splits=template_disjoint)
+                           template_disjoint_splits=template_disjoint, point_count=point_count,
+                           image_size=image_size)
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(p) for p in first["loc"]) or "spec"

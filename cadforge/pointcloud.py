@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -372,10 +371,10 @@ def _write_npz_deterministic(fh, arrays: dict) -> None:
 def write_pointcloud_npz(
     path, cloud: PointCloud, normals: bool = True, face_ids: bool = True, *, atomic: bool = True
 ) -> None:
-    """Write a point cloud to a compressed ``.npz`` file atomically.
+    """Write a point cloud to a compressed ``.npz`` file atomically and durably.
 
-    The archive is written to a temporary file in the destination folder and
-    moved into place with ``os.replace``.
+    The archive goes through :func:`cadforge.fileio.atomic_write` (a temporary file in the
+    destination folder, fsynced, moved into place with ``os.replace``, the folder fsynced).
 
     Args:
         path: Destination file path (written exactly as given).
@@ -396,16 +395,7 @@ def write_pointcloud_npz(
         with open(path, "wb") as fh:
             _write_npz_deterministic(fh, arrays)
         return
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            _write_npz_deterministic(fh, arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    from .fileio import atomic_write
+
+    with atomic_write(path, "wb") as fh:
+        _write_npz_deterministic(fh, arrays)

@@ -1,10 +1,9 @@
-"""STEP AP214 writing (atomic, with a deterministic header) and reading."""
+"""STEP AP214 writing (atomic and durable, with a deterministic header) and reading."""
 
 from __future__ import annotations
 
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import cadquery as cq
@@ -13,42 +12,37 @@ from OCP.Interface import Interface_Static
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
 
 from .errors import BuildError
+from .fileio import temp_name, write_bytes
 
-_TIMESTAMP_RE = re.compile(r"(FILE_NAME\('[^']*',')[^']*(')")
-_PRODUCT_RE = re.compile(r"PRODUCT\('[^']*',\s*'[^']*'")
+_TIMESTAMP_RE = re.compile(rb"(FILE_NAME\('[^']*',')[^']*(')")
+_PRODUCT_RE = re.compile(rb"PRODUCT\('[^']*',\s*'[^']*'")
 
 
-def write_step(shape, path: str | os.PathLike, product: str = "part") -> Path:
+def write_step(shape, path: str | os.PathLike, product: str = "part", *, fsync: bool = True) -> Path:
     """Write ``shape`` as STEP AP214 to ``path``.
 
-    The file is written to a temporary file in the same folder, fsynced and renamed into place.
-    The header's time stamp and the product name are fixed, so the same shape always gives the
-    same bytes, whichever process writes it.
+    OCCT writes to a temporary name beside ``path``; the header's time stamp and the product name
+    are then fixed, so the same shape always gives the same bytes, whichever process writes it,
+    and the result is written durably by :func:`cadforge.fileio.write_bytes` (``fsync=False``:
+    atomic but not fsynced, for a staging folder that is fsynced as a whole).
     """
     path = Path(path)
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
     writer = STEPControl_Writer()
     if writer.Transfer(shape.wrapped, STEPControl_AsIs) != IFSelect_RetDone:
         raise BuildError("STEP transfer failed")
-    fd, tmp = tempfile.mkstemp(prefix=".step-", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    raw = temp_name(path)
     try:
-        if writer.Write(tmp) != IFSelect_RetDone:
+        if writer.Write(str(raw)) != IFSelect_RetDone:
             raise BuildError(f"STEP write to {path} failed")
-        text = Path(tmp).read_text(encoding="utf-8", errors="surrogateescape")
-        text = _TIMESTAMP_RE.sub(r"\g<1>1970-01-01T00:00:00\g<2>", text, count=1)
-        # OCCT numbers products per process ('... 1', '... 2'); name it ourselves for stable bytes.
-        safe = re.sub(r"[^A-Za-z0-9_.\-]", "_", product)
-        text = _PRODUCT_RE.sub(f"PRODUCT('{safe}','{safe}'", text)
-        with open(tmp, "w", encoding="utf-8", errors="surrogateescape") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        data = raw.read_bytes()
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        raw.unlink(missing_ok=True)
+    data = _TIMESTAMP_RE.sub(rb"\g<1>1970-01-01T00:00:00\g<2>", data, count=1)
+    # OCCT numbers products per process ('... 1', '... 2'); name it ourselves for stable bytes.
+    safe = re.sub(r"[^A-Za-z0-9_.\-]", "_", product).encode("ascii")
+    data = _PRODUCT_RE.sub(lambda _m: b"PRODUCT('" + safe + b"','" + safe + b"'", data)
+    write_bytes(path, data, fsync=fsync)
     return path
 
 

@@ -7,10 +7,8 @@
 from __future__ import annotations
 
 import json
-import os
 import random
 import re
-import tempfile
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -471,32 +469,25 @@ def template_paraphrases(facts: dict, tree: dict, seed: int) -> dict:
 
 
 # files --------------------------------------------------------------------------------------
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):  # only when writing failed
-            os.unlink(tmp)
-
-
-def write_text_files(sample_dir, descriptions: dict, llm_rows: list[dict]) -> list[Path]:
+def write_text_files(sample_dir, descriptions: dict, llm_rows: list[dict], *, fsync: bool = True) -> list[Path]:
     """Write ``text/descriptions.json`` and ``text/llm_descriptions.jsonl`` in a sample folder, each atomically.
 
     Args:
         sample_dir: the sample folder (``text/`` is created in it).
         descriptions: the output of :func:`deterministic_descriptions`.
         llm_rows: rows such as :func:`template_paraphrases` returns, written one JSON object per line.
+        fsync: make each write durable (:func:`cadforge.fileio.write_text`); the release pipeline passes
+            False, as it fsyncs the whole staging folder before committing it.
 
     Returns:
         The two paths written, descriptions first.
     """
+    from .fileio import write_text
+
     folder = Path(sample_dir) / "text"
-    folder.mkdir(parents=True, exist_ok=True)
     desc_path, rows_path = folder / "descriptions.json", folder / "llm_descriptions.jsonl"
-    _atomic_write(desc_path, json.dumps(descriptions, indent=2, ensure_ascii=False) + "\n")
-    _atomic_write(rows_path, "".join(json.dumps(row, ensure_ascii=False, sort_keys=False) + "\n" for row in llm_rows))
+    write_text(desc_path, json.dumps(descriptions, indent=2, ensure_ascii=False) + "\n", fsync=fsync)
+    write_text(rows_path, "".join(json.dumps(row, ensure_ascii=False, sort_keys=False) + "\n" for row in llm_rows),
+               fsync=fsync)
     return [desc_path, rows_path]
 

@@ -28,7 +28,6 @@ it was and counted ``unavailable`` (a re-run picks it up). A refused request
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import errno
 import hashlib
 import json
@@ -45,7 +44,8 @@ from typing import Any
 
 import httpx
 
-from .release.sample import fsync_path, sha256_file
+from .fileio import exchange_paths, fsync_path, fsync_tree, remove_stale_temps, write_bytes
+from .release.sample import sha256_file
 from .text_faithfulness import CHECKER_VERSION, MISMATCH_TYPES
 from .text_llm_client import (PROMPT_TEMPLATE_SHA256, PROMPT_TEMPLATE_VERSION, ChatClient, EnrichError,
                               EnrichResult, EnrichSettings, PermanentError, SampleRecord, TransientError,
@@ -58,40 +58,6 @@ REPORT_KEY = "text_enrichment"
 
 
 # writing a sample -------------------------------------------------------------------------------
-def _write_synced(path: Path, data: bytes) -> None:
-    with open(path, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-_RENAME_EXCHANGE = 2
-_AT_FDCWD = -100
-
-
-def _renameat2():
-    try:
-        fn = ctypes.CDLL(None, use_errno=True).renameat2
-    except (OSError, AttributeError):
-        return None
-    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
-    fn.restype = ctypes.c_int
-    return fn
-
-
-def exchange_paths(a: Path, b: Path) -> bool:
-    """Atomically swap two paths (Linux ``renameat2(RENAME_EXCHANGE)``); False where that is not supported."""
-    fn = _renameat2()
-    if fn is None:
-        return False
-    if fn(_AT_FDCWD, os.fsencode(str(a)), _AT_FDCWD, os.fsencode(str(b)), _RENAME_EXCHANGE) == 0:
-        return True
-    err = ctypes.get_errno()
-    if err in (errno.EINVAL, errno.ENOSYS, errno.EXDEV, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EPERM):
-        return False
-    raise OSError(err, os.strerror(err), str(b))
-
-
 def exchange_supported(root: Path) -> bool:
     """Whether sample folders of ``root`` can be swapped atomically (probed in the staging folder)."""
     staging = Path(root) / STAGING_DIR
@@ -142,23 +108,17 @@ def commit_sample(root: Path, folder: Path, jsonl: bytes, metadata: bytes, excha
                 rel = (rel_dir / name).as_posix()
                 if rel not in (LLM_FILE, "metadata.json"):
                     _link_or_copy(Path(dirpath) / name, stage / rel)
-        (stage / "text").mkdir(parents=True, exist_ok=True)
-        _write_synced(stage / LLM_FILE, jsonl)
-        _write_synced(stage / "metadata.json", metadata)
-        fsync_path(stage / "text")
-        fsync_path(stage)
+        write_bytes(stage / LLM_FILE, jsonl, fsync=False)
+        write_bytes(stage / "metadata.json", metadata, fsync=False)
+        fsync_tree(stage)  # the links' inodes are the live folder's, already durable; cheap to repeat
         if not exchange_paths(stage, folder):
             raise OSError(errno.ENOTSUP, "the filesystem refused RENAME_EXCHANGE", str(folder))
         fsync_path(folder.parent)
-        shutil.rmtree(stage, ignore_errors=True)  # the old folder
+        fsync_path(staging)
+        shutil.rmtree(stage, ignore_errors=True)  # the old folder, removed only now that the new one is in place
         return
-    stage.mkdir(parents=True)
     for rel, data in ((LLM_FILE, jsonl), ("metadata.json", metadata)):  # jsonl first: metadata names its hash
-        tmp = stage / rel.replace("/", "__")
-        _write_synced(tmp, data)
-        os.replace(tmp, folder / rel)
-        fsync_path((folder / rel).parent)
-    shutil.rmtree(stage, ignore_errors=True)
+        write_bytes(folder / rel, data)
 
 
 def is_enriched(folder: Path, meta: dict, model: str) -> bool:
@@ -226,6 +186,8 @@ def _enrich_sample(root: Path, entry: dict, client: ChatClient, exchange: bool, 
     if stop.is_set():
         return {**out, "status": "not_attempted"}
     folder = root / entry["relpath"]
+    for sub in (folder, folder / "text"):  # a run killed mid-write (no exchange) left a temporary file beside one
+        remove_stale_temps(sub)
     try:
         rec = SampleRecord.load(folder)
     except (OSError, ValueError, KeyError) as exc:

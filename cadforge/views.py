@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import zlib
 from collections import deque
 from pathlib import Path
@@ -315,19 +314,15 @@ def project_visible_edges(shape: Any, direction: Vec3, up: Vec3, *, exact: bool 
 
 
 def _write_png(image: Image.Image, path: Path, atomic: bool) -> None:
-    """Write a PNG without metadata; when ``atomic``, via a temporary file and ``os.replace``."""
+    """Write a PNG without metadata; when ``atomic``, durably through :func:`cadforge.fileio.atomic_write`."""
     save = dict(format="PNG", compress_level=6, compress_type=zlib.Z_RLE)  # RLE: fastest and smallest here
     if not atomic:
         image.save(path, **save)
         return
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            image.save(fh, **save)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    from .fileio import atomic_write
+
+    with atomic_write(path, "wb") as fh:
+        image.save(fh, **save)
 
 
 def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin: float = 0.06,

@@ -3,7 +3,8 @@
 The scheduler (this process) plans candidates in slot order, claims their construction
 signatures before any kernel work, and keeps a bounded number of candidates in flight on a pool
 of worker processes. Each worker runs a candidate in a forked, resource-limited child that
-writes a staging folder; this process commits the folder (fsync, rename) and then records it.
+writes a staging folder; this process commits the folder (fsync, rename, fsync the shard folder)
+and then records it.
 Killed at any moment, a re-run of the same command resumes: staging leftovers are removed and a
 committed folder that was not yet recorded is adopted if its hashes verify.
 """
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import Callable
 
 from ..console import stdout_console
+from ..crashpoint import crash_point
+from ..fileio import recover_asides
 from .execution import commit_sample, execute_candidate, preload_pipeline
 from .layout import STAGING_DIR, STATE_FILE, sample_relpath
 from .planner import Planner
@@ -69,8 +72,15 @@ def verified_metadata(folder: Path) -> dict | None:
 
 
 def reconcile(root: Path, state: ReleaseState, planner: Planner) -> tuple[int, int]:
-    """Remove staging leftovers; adopt verified committed folders missing from the state, remove others."""
+    """Remove staging leftovers; adopt verified committed folders missing from the state, remove others.
+
+    A folder set aside by a replacement that a crash interrupted is first put back or removed
+    (:func:`~cadforge.fileio.recover_asides`), so a sample is never lost between two renames.
+    """
     shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
+    for shard in sorted(root.glob("shard_*")):
+        if shard.is_dir():
+            recover_asides(shard)
     adopted = removed = 0
     known = {s["relpath"] for s in state.samples()}
     for folder in sorted(root.glob("shard_*/*")):
@@ -125,6 +135,7 @@ def generate_release(out: Path, spec: ReleaseSpec, workers: int = 1, progress: b
             from .packager import package_release
 
             summary.packaged = package_release(out, spec, state.samples(), attempts, planner.targets)
+            crash_point("package.done")  # every packaged file and folder is durable; the release is not yet complete
             state.set_status("complete")
         elif not complete:
             state.set_status("incomplete")
@@ -181,6 +192,7 @@ def _run(out, spec, spec_json, planner, state, workers, progress, producer) -> N
                 commit_sample(out, Path(result["staging"]), slot)
                 state.record_sample(slot, cand.attempt, cand.template, cand.seed, result, result.get("wall_s"),
                                     result.get("worker"))
+                crash_point("commit.recorded")
             else:
                 if state.record_failure(slot, cand.attempt, cand.template, cand.seed, result.get("reason", "crash"),
                                         result.get("message", ""), result.get("wall_s"), result.get("worker"),

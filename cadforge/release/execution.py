@@ -9,9 +9,11 @@ from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
+from ..crashpoint import crash_point
+from ..fileio import fsync_tree, make_dirs, replace_folder
 from ..sandbox import Limits, start_isolated
 from .layout import STAGING_DIR, sample_id, sample_relpath
-from .sample import fsync_path, fsync_tree, produce_sample
+from .sample import produce_sample
 from .spec import ReleaseSpec
 
 _SANDBOX_REASONS = {"timeout": "timeout", "crash": "crash", "oom": "oom", "error": "exec_error"}
@@ -115,15 +117,17 @@ def start_candidate(candidate: dict, spec_json: str, root: str, producer=produce
 
 
 def commit_sample(root: Path, staging: Path, slot: int) -> Path:
-    """Move a finished staging folder into place: fsync its files, rename, fsync the shard folder.
+    """Move a finished staging folder into place: fsync its files and folders, rename, fsync the parents.
 
-    A sample folder therefore appears complete or not at all.
+    A sample folder therefore appears complete or not at all. A folder already at the slot's path
+    (left by an earlier run that died before recording it and was not adopted) is replaced
+    without a moment in which the path is empty (:func:`~cadforge.fileio.replace_folder`).
     """
     final = root / sample_relpath(slot)
-    final.parent.mkdir(parents=True, exist_ok=True)
+    make_dirs(final.parent)
+    crash_point("commit.staged")
     fsync_tree(staging)
-    if final.exists():  # left by an earlier run that died before recording it and was not adopted
-        shutil.rmtree(final)
-    os.rename(staging, final)
-    fsync_path(final.parent)
+    crash_point("commit.fsynced")
+    replace_folder(staging, final)
+    crash_point("commit.synced")
     return final

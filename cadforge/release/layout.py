@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 
 from ..views import VIEW_NAMES
 
@@ -45,8 +43,3 @@ def sample_id(index: int) -> str:
 def sample_relpath(index: int) -> str:
     """``shard_0000/cf_0000012``: shards of 1,000 samples, as in the real dataset."""
     return f"shard_{index // 1000:04d}/{sample_id(index)}"
-
-
-def temp_path_beside(path: Path) -> Path:
-    """The temporary name beside ``path`` that a packaged file is written under before ``os.replace``."""
-    return path.with_name(f".{path.name}.tmp-{os.getpid()}")

@@ -13,7 +13,10 @@
     README.md                 the dataset card
     croissant.json            Croissant 1.0 metadata
 
-Every file is written to a temporary name beside it and moved into place with ``os.replace``.
+Every file is written through :mod:`cadforge.fileio` (a temporary name beside it, fsynced, moved into
+place with ``os.replace``, its folder fsynced; new folders are fsynced into their parent), so when
+:func:`package_release` returns every packaged file and folder is durable and the caller may mark
+the release complete. Temporary files that a killed run left are removed first.
 The output is a pure function of the inputs (spec, sample rows, attempt rows, targets and the
 sample folders' bytes): no timestamps, no host names, sorted or slot-ordered everything, so
 packaging the same release twice gives byte-identical files. Beyond that, everything except
@@ -44,8 +47,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
+from ..crashpoint import crash_point
+from ..fileio import atomic_write, remove_stale_temps, write_bytes
 from .dataset_card import dataset_card
-from .layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS, temp_path_beside
+from .layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS
 from .parquet_tables import _SplitWriters
 from .planner import derive_seed
 from .sample import sha256_file
@@ -68,28 +73,23 @@ _CAPTION_KEYS = ("caption", "short_caption", "deterministic_caption", "summary")
 _DESCRIPTION_KEYS = ("description", "summary")
 
 
-# atomic, deterministic writing ------------------------------------------------------------------
-@contextlib.contextmanager
-def atomic_open(path: Path, mode: str = "w") -> Iterator[Any]:
-    """Open a temporary file beside ``path``; on success fsync it and move it onto ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temp_path_beside(path)
-    kwargs = {"encoding": "utf-8", "newline": "\n"} if "b" not in mode else {}
-    try:
-        with open(tmp, mode, **kwargs) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+# durable, deterministic writing -----------------------------------------------------------------
+PACKAGED_FOLDERS = ("", "splits", "parquet", "schema", "vocab")
+"""The folders (relative to the release root) that packaging writes files into."""
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:
-    with atomic_open(path, "wb") as fh:
-        fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+    """Write one packaged file durably (:func:`cadforge.fileio.write_bytes`); ``str`` is written as UTF-8."""
+    write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
+    crash_point("package.file")
+
+
+def remove_stale_packaging_temps(root: Path) -> list[str]:
+    """Remove the temporary files a killed packaging run left in the packaged folders."""
+    removed: list[str] = []
+    for rel in PACKAGED_FOLDERS:
+        removed += [f"{rel}/{name}".lstrip("/") for name in remove_stale_temps(root / rel)]
+    return removed
 
 
 def dump_json(obj: Any) -> str:
@@ -378,6 +378,7 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
 
     started = time.perf_counter()
     root = Path(root)
+    remove_stale_packaging_temps(root)
     rows = sorted(samples, key=lambda r: r["slot"])
     workers = workers if workers is not None else min(4, os.cpu_count() or 1)
     splits = assign_splits(spec, rows)
@@ -473,7 +474,8 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
         "layout": {"sample_files": ["metadata.json", *SAMPLE_FILES], "splits": {s: f"splits/{s}.txt" for s in SPLITS},
                    "parquet": {s: f"parquet/{s}.parquet" for s in SPLITS}},
     }
-    with atomic_open(root / MANIFEST_FILE) as fh:
+    crash_point("package.parquet")
+    with atomic_write(root / MANIFEST_FILE) as fh:
         # The sample list is written one compact object per line (greppable, diffable, streamed).
         head = dump_json(manifest).rstrip("\n")
         fh.write(head[:-1].rstrip() + ',\n  "samples": [')
@@ -483,6 +485,7 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
                      "category": r["category"], "hashes": {k: r["hashes"].get(k) for k in MANIFEST_HASHES}}
             fh.write(("\n    " if i == 0 else ",\n    ") + json.dumps(entry, ensure_ascii=False, separators=(", ", ": ")))
         fh.write("\n  ]\n}\n" if rows else "]\n}\n")
+    crash_point("package.file")
 
     quality = {
         "schema_version": "1.0",

@@ -3,16 +3,17 @@
 :func:`parquet_schema` is the Arrow schema of every split's table (its columns are documented in
 :data:`PARQUET_COLUMN_DOCS`, which the Croissant file carries). The packager feeds rows to
 :class:`_SplitWriters`, which buffers them per split and flushes them in row groups of :data:`ROW_GROUP_SIZE`
-(zstd, with statistics), writing to a temporary name beside each file and moving it into place on close.
+(zstd, with statistics), each through :func:`cadforge.fileio.atomic_write` (a temporary file beside it, fsynced,
+renamed into place and its folder fsynced on close).
 """
 
 from __future__ import annotations
 
 import contextlib
-import os
 from pathlib import Path
 
-from .layout import SPLITS, temp_path_beside
+from ..fileio import atomic_write, make_dirs
+from .layout import SPLITS
 
 ROW_GROUP_SIZE = 256
 
@@ -67,9 +68,10 @@ class _SplitWriters:
         self.schema = parquet_schema()
         self.size = row_group_size or ROW_GROUP_SIZE
         self.paths = {name: folder / f"{name}.parquet" for name in SPLITS}
-        folder.mkdir(parents=True, exist_ok=True)
-        self.tmps = {name: temp_path_beside(p) for name, p in self.paths.items()}
-        self.writers = {name: pq.ParquetWriter(str(self.tmps[name]), self.schema, compression="zstd",
+        make_dirs(folder)
+        self._files = contextlib.ExitStack()
+        handles = {name: self._files.enter_context(atomic_write(p, "wb")) for name, p in self.paths.items()}
+        self.writers = {name: pq.ParquetWriter(handles[name], self.schema, compression="zstd",
                                                compression_level=3, write_statistics=True)
                         for name in SPLITS}
         self.buffers: dict[str, list[dict]] = {name: [] for name in SPLITS}
@@ -93,16 +95,20 @@ class _SplitWriters:
             self.buffers[split] = []
 
     def close(self) -> None:
+        """Flush and close every split; the files move into place, fsynced, with their folder."""
         for name in SPLITS:
             self._flush(name)
             self.writers[name].close()
-            with open(self.tmps[name], "rb") as fh:
-                os.fsync(fh.fileno())
-            os.replace(self.tmps[name], self.paths[name])
+        self._files.close()
 
     def abort(self) -> None:
+        """Close the writers and remove the temporary files; the destinations are untouched."""
         for name in SPLITS:
             with contextlib.suppress(Exception):
                 self.writers[name].close()
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(self.tmps[name])
+        with contextlib.suppress(_Aborted):
+            self._files.__exit__(_Aborted, _Aborted(), None)
+
+
+class _Aborted(Exception):
+    """Raised into the open atomic writes by :meth:`_SplitWriters.abort`, so each removes its temporary file."""

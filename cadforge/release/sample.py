@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import platform
 import time
 from pathlib import Path
 from typing import Any
 
+from ..fileio import fsync_path, fsync_tree  # noqa: F401 - their home is cadforge.fileio; kept importable here
 from .layout import SAMPLE_FILES, sample_id, sample_relpath
 
 FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "export_error", "timeout",
@@ -128,7 +128,7 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
     lap("validate")
     out.mkdir(parents=True, exist_ok=True)
     try:
-        step_path = write_step(shape, out / "model.step", product=family.name)
+        step_path = write_step(shape, out / "model.step", product=family.name, fsync=False)
         reread = read_step(step_path)
         recheck = check_solid(reread)
         rel = abs(recheck["volume"] - report["volume"]) / report["volume"]
@@ -225,31 +225,6 @@ def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, sp
     from ..text_descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
 
     facts = record_facts(tree, solid, level=c["level"], template=family.name, mass=mass)
-    write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c["seed"])])
+    write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c["seed"])],
+                     fsync=False)
     lap("text")
-
-
-def fsync_path(path: str | os.PathLike) -> None:
-    """fsync one file or folder."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def fsync_tree(root: Path) -> None:
-    """fsync every file and folder under ``root`` (before it is renamed into place).
-
-    The files are flushed concurrently (a few threads that end before this returns): on a
-    journaling filesystem each fsync waits for a journal commit, and concurrent fsyncs share
-    them, ~4x faster than one after another for a sample folder. Folders follow their files.
-    """
-    from concurrent.futures import ThreadPoolExecutor
-
-    walk = list(os.walk(root))
-    files = [os.path.join(folder, name) for folder, _dirs, names in walk for name in names]
-    with ThreadPoolExecutor(max_workers=min(8, max(1, len(files)))) as pool:
-        list(pool.map(fsync_path, files))
-    for folder, _dirs, _names in reversed(walk):  # deepest first
-        fsync_path(folder)

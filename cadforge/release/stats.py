@@ -491,7 +491,7 @@ def print_stats(stats: dict, console=None) -> None:
 def write_stats(root: Path, stats: dict) -> dict:
     """Merge ``stats`` into ``<root>/quality_report.json`` under the key ``statistics`` (atomic).
 
-    Uses the packager's :func:`update_quality_report` (lock + temp file + ``os.replace``; other
+    Uses the packager's :func:`update_quality_report` (lock + :mod:`cadforge.fileio` durable write; other
     keys are kept). Returns the merged report.
     """
     from .packager import update_quality_report
@@ -501,18 +501,11 @@ def write_stats(root: Path, stats: dict) -> dict:
 
 # plotting ---------------------------------------------------------------------------------------
 def _save(fig, path: Path) -> None:
-    """Save a figure as PNG with fixed metadata (no Software tag), atomically."""
-    import os
+    """Save a figure as PNG with fixed metadata (no Software tag), durably (:func:`cadforge.fileio.atomic_write`)."""
+    from ..fileio import atomic_write
 
-    from .layout import temp_path_beside
-
-    tmp = temp_path_beside(path)
-    try:
-        fig.savefig(tmp, format="png", dpi=100, metadata={"Software": None})
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=100, metadata={"Software": None})
 
 
 def plot_stats(root: Path, stats: dict, out_dir: Path) -> list[Path]:

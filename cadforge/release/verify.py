@@ -39,7 +39,7 @@ HASH_KEYS = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid"
 SPLITS = ("train", "val", "test")
 PARALLEL_MIN_SAMPLES = 256
 _SHARD_RE = re.compile(r"^shard_\d{4}$")
-_TMP_RE = re.compile(r"^\..+\.tmp-\d+$")
+_TMP_RE = re.compile(r"^\..+\.tmp-\d+(?:-\d+-\d+)?$")  # cadforge.fileio.temp_name
 
 
 class _Report:
