@@ -102,9 +102,9 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
 
     # the guard checks keys and limits before the body is read; the dependencies document the keys in the
     # OpenAPI schema (and check them once more)
+    app.state.buckets = TokenBuckets(settings.api_rate_per_s, settings.api_rate_burst)
     app.add_middleware(RequestGuard, keys=settings.keys, max_body_bytes=settings.api_max_body_bytes,
-                       require_key_for_reads=settings.api_require_key_for_reads,
-                       buckets=TokenBuckets(settings.api_rate_per_s, settings.api_rate_burst))
+                       require_key_for_reads=settings.api_require_key_for_reads, buckets=app.state.buckets)
     keyed = [Depends(require_key)]
     reads = keyed if settings.api_require_key_for_reads else []
     unauthorized = {401: {"description": "missing or wrong API key"}}

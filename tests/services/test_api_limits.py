@@ -162,6 +162,8 @@ def test_token_buckets():
 
 def test_burst_of_mutating_requests_gets_429_with_retry_after(make_app):
     app = make_app(api_rate_per_s=2.0, api_rate_burst=5, api_keys=f"{API_KEY},second-key")
+    now = [0.0]
+    app.state.buckets.clock = lambda: now[0]  # a stopped clock: no token comes back however slow the requests
     with TestClient(app) as client:
         codes = [client.post("/releases/999999/cancel", headers=KEY).status_code for _ in range(8)]
         assert codes == [404] * 5 + [429] * 3, codes
@@ -173,8 +175,8 @@ def test_burst_of_mutating_requests_gets_429_with_retry_after(make_app):
         assert client.post("/releases/999999/cancel", headers={"X-API-Key": "second-key"}).status_code == 404
         keyless = [client.post("/releases/999999/cancel").status_code for _ in range(7)]
         assert keyless == [401] * 5 + [429] * 2, keyless  # per address without a valid key
-        time.sleep(1.05)
-        assert client.post("/releases/999999/cancel", headers=KEY).status_code == 404
+        now[0] += 0.5  # one token back
+        assert [client.post("/releases/999999/cancel", headers=KEY).status_code for _ in range(2)] == [404, 429]
 
 
 # --- keys for reads ---------------------------------------------------------------------------------------------
