@@ -279,7 +279,7 @@ def kill_packager_mid_way(cluster: Cluster, engine: Engine, rid: int, fault: Fau
         return False
     fault.target, fault.pid = "packager", stack.procs["packager"].pid
     fault.note = f"{fault.at:.2f} s into packaging"
-    os.kill(fault.pid, signal.SIGKILL)
+    os.kill(fault.pid, signal.SIGKILL)  # the caller takes the time after this returns (a restart is not waited for)
     stack.procs["packager"].wait(30)
     cluster.restart("packager")
     return True
@@ -315,9 +315,8 @@ def run_release(cluster: Cluster, name: str, spec: ReleaseSpec, faults: list[Fau
             continue
         if status == "packaging" and packager:
             fault = packager.pop(0)
-            hit = time.perf_counter() - started
             if kill_packager_mid_way(cluster, engine, rid, fault):
-                fault.hit_s = hit + fault.at
+                fault.hit_s = time.perf_counter() - started
                 _print_fault(fault, done, spec.samples)
             else:
                 print(f"  packager fault {fault.at:.2f} s into packaging did not hit: the release completed first",
@@ -455,12 +454,12 @@ def main() -> int:
     print("fault plan: " + ", ".join(f"{k} x{n}" for k, n in fault_counts(args.faults).items()), flush=True)
     cluster = Cluster(tmp, args.workers)
     figures: dict = {"samples": args.samples, "workers": args.workers, "seed": args.seed}
+    baseline: Baseline | None = None
     try:
         cluster.start_servers()
         t_emb, reference, reused = embedded_reference(spec, args.workers, args.reference or tmp / "embedded")
         print(f"embedded reference: {t_emb:.1f} s{' (reused)' if reused else ''}, {len(reference)} samples", flush=True)
         figures["embedded_s"] = round(t_emb, 1)
-        baseline = None
         if args.concurrent_baseline:
             baseline = Baseline(tmp / "baseline-cluster", args.workers, spec, args.seed, args.timeout)
             baseline.start()
@@ -498,6 +497,8 @@ def main() -> int:
         return 0 if all(c.ok for c in checks) else 1
     finally:
         cluster.stop()
+        if baseline is not None and baseline.is_alive():  # this run failed: stop the baseline's servers too
+            baseline.cluster.stop()
         if not args.keep:
             shutil.rmtree(tmp, ignore_errors=True)
 
