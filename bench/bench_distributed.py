@@ -40,6 +40,7 @@ sys.path.insert(0, str(ROOT))
 
 from sqlalchemy import create_engine, text  # noqa: E402
 
+from bench.stack import purge_queue  # noqa: E402
 from cadforge.release.embedded import generate_release  # noqa: E402
 from cadforge.release.spec import ReleaseSpec  # noqa: E402
 from cadforge.release.state import ReleaseState  # noqa: E402
@@ -170,16 +171,7 @@ def distributed(spec: ReleaseSpec, workers: int, url: str, broker: str, tmp: Pat
         return float(seconds), hashes, stats
     finally:
         _stop(procs)
-        _purge(broker, queue)
-
-
-def _purge(broker: str, queue: str) -> None:
-    """Remove the run's list and kombu bindings from the (shared) Redis."""
-    import redis
-
-    client = redis.Redis.from_url(broker)
-    client.delete(queue, f"_kombu.binding.{queue}", f"_kombu.binding_permanent.{queue}")
-    client.zrem("_kombu.binding_deadlines", queue)
+        purge_queue(broker, queue)  # the run's list, kombu bindings and unacked entries in the shared Redis
 
 
 def one_pair(spec: ReleaseSpec, k: int, url: str, broker: str, tmp: Path) -> dict:
