@@ -49,8 +49,7 @@ def _chain(k: int) -> list[tuple[str, int]]:
     """The crash points of seed number ``k`` in the order a run reaches them, with the occurrence to kill at."""
     return [("commit.staged", 1 + (k == 0)), ("commit.fsynced", 1 + (k == 1)), ("commit.renamed", 1 + (k == 2)),
             ("commit.synced", 1), ("commit.recorded", 1),
-            ("fileio.written", 1 + k),          # Parquet temporaries left open beside the killed one
-            ("package.parquet", 1),
+            ("fileio.written", (1, 3, 4)[k]),   # a Parquet file (its siblings' temporaries open) / the manifest
             ("package.file", (2, 5, 16)[k]),     # after the quality report / a split / the Croissant file
             ("package.done", 1)]
 
