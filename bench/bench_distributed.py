@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 
 from sqlalchemy import create_engine, text  # noqa: E402
 
-from bench.stack import purge_queue  # noqa: E402
+from bench.stack import proc_stats, purge_queue  # noqa: E402
 from cadforge.release.embedded import generate_release  # noqa: E402
 from cadforge.release.spec import ReleaseSpec  # noqa: E402
 from cadforge.release.state import ReleaseState  # noqa: E402
@@ -73,16 +73,8 @@ def _start(argv, env, log: Path) -> subprocess.Popen:
 
 def _cpu_seconds(pgid: int) -> float:
     """CPU seconds (user + system) used so far by the live processes of one process group."""
-    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == pgid:  # field 5 of stat: pgrp
-                total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime
-    return total
+    tick = os.sysconf("SC_CLK_TCK")
+    return sum((int(f[11]) + int(f[12])) / tick for _pid, f in proc_stats() if int(f[2]) == pgid)  # pgrp
 
 
 def _host_cpu() -> tuple[int, int]:

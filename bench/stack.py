@@ -20,6 +20,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -260,6 +261,17 @@ def purge_queue(broker: str, queue: str) -> None:
 
 
 # /proc readings ---------------------------------------------------------------------------------------
+def proc_stats() -> Iterator[tuple[int, list[str]]]:
+    """``(pid, fields)`` of every live process; ``fields`` is /proc/<pid>/stat after the command
+    name: ``[0]`` state, ``[1]`` ppid, ``[2]`` pgrp, ``[3]`` session, ``[11]``/``[12]`` utime/stime."""
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                yield int(entry), Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+
+
 def children(pid: int) -> list[int]:
     """Direct children of ``pid`` (from /proc/<pid>/task/*/children)."""
     out: list[int] = []

@@ -20,7 +20,6 @@ replacement of an existing folder (aside rename or exchange) is killed between i
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import re
 import shutil
@@ -34,6 +33,7 @@ from pathlib import Path
 
 import pytest
 
+from bench.stack import proc_stats
 from cadforge import fileio
 from cadforge.crashpoint import ENV
 from cadforge.release.embedded import verified_metadata
@@ -71,15 +71,7 @@ def _generate(out: Path, seed: int, crash: str | None = None) -> subprocess.Comp
 def _kill_session(sid: int) -> None:
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
-        left = []
-        for entry in os.listdir("/proc"):
-            if entry.isdigit():
-                try:
-                    fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
-                except OSError:
-                    continue
-                if int(fields[3]) == sid and fields[0] != "Z":
-                    left.append(int(entry))
+        left = [pid for pid, f in proc_stats() if int(f[3]) == sid and f[0] != "Z"]  # same session, alive
         if not left:
             return
         for pid in left:

@@ -30,6 +30,7 @@ in its strings (:func:`clean_reply`) and never unpickles.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import select
@@ -111,7 +112,7 @@ PROC_READONLY = ("/proc/sys", "/proc/sysrq-trigger", "/proc/irq", "/proc/bus", "
 """Global (not per-process) entries of ``/proc`` bound read-only over the sandbox's own ``/proc``."""
 _NAMESPACES = ("--unshare-ipc", "--unshare-pid", "--unshare-net", "--unshare-uts", "--unshare-cgroup-try")
 _UID_BASE = 0x6CF00000  # sandbox uids: far above any uid a system or directory service hands out
-_UID_NEXT = [0]
+_UID_NEXT = itertools.count(1)
 
 
 def sandbox_uid() -> int:
@@ -120,8 +121,7 @@ def sandbox_uid() -> int:
     Unique to this evaluator process and server start, so that no host file, process or other
     server shares it: ``RLIMIT_NPROC`` then counts exactly the server's own tasks.
     """
-    _UID_NEXT[0] += 1
-    return _UID_BASE + ((os.getpid() & 0xFFFFF) << 8) + (_UID_NEXT[0] & 0xFF)
+    return _UID_BASE + ((os.getpid() & 0xFFFFF) << 8) + (next(_UID_NEXT) & 0xFF)
 
 
 def bwrap_argv(config: SandboxConfig, userns: bool = True) -> list[str]:

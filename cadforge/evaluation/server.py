@@ -258,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as exc:  # noqa: BLE001 - reported to the evaluator
             errors[name] = repr(exc)[:300]
     warm_problem = _warm_up(scratch) if not errors else "skipped"
+    if not empty_scratch(scratch):  # from here on each request empties it after itself
+        errors["scratch"] = f"{scratch} cannot be emptied"
     seccomp_problem = _probe_seccomp()
     _write(proto_out, {"ready": True, "warm_up": warm_problem, "threads": _threads(), "pid": os.getpid(), "uid": os.getuid(), "seccomp": seccomp_problem is None,
                        "seccomp_problem": seccomp_problem, "preload_errors": errors,
@@ -273,10 +275,6 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             break
         if not isinstance(req, dict) or req.get("kind") == "stop":
-            break
-        if not empty_scratch(scratch):
-            _write(proto_out, {"id": req.get("id"), "status": "crash", "error_type": "SandboxServer", "restart": True,
-                               "message": "the sandbox scratch folder could not be emptied"})
             break
         try:
             reply = _handle(req, scratch, seccomp_problem is None)
