@@ -27,11 +27,11 @@ from pathlib import Path
 
 
 def in_process(refs, point_count: int, scratch: Path) -> dict:
-    from cadforge.feature_tree import tree_to_part
-    from cadforge.pointcloud import sample_surface
-    from cadforge.program import load_program
-    from cadforge.step_io import read_step, write_step
-    from cadforge.validation import check_solid
+    from cadforge.cad.feature_tree import tree_to_part
+    from cadforge.cad.program import load_program
+    from cadforge.cad.validity import check_solid
+    from cadforge.geometry.pointcloud import sample_surface
+    from cadforge.geometry.step import read_step, write_step
 
     five = seven = 0.0
     for ref in refs:

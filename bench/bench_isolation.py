@@ -1,4 +1,4 @@
-"""Benchmark the per-candidate cost of cadforge.sandbox isolation.
+"""Benchmark the per-candidate cost of cadforge.release.sandbox isolation.
 
 Compares, for a parent that has imported cadquery:
 
@@ -68,7 +68,7 @@ def main() -> None:
     t0 = time.perf_counter()
     import cadquery  # noqa: F401 - the point: a pre-imported parent
 
-    from cadforge.sandbox import IsolatedRunner, Limits, run_isolated
+    from cadforge.release.sandbox import IsolatedRunner, Limits, run_isolated
 
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs, "
           f"import cadquery in parent: {time.perf_counter() - t0:.2f} s")

@@ -23,14 +23,14 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+from cadforge.cad.validity import check_solid
+from cadforge.geometry.step import read_step, write_step
 from cadforge.release.embedded import generate_release
 from cadforge.release.execution import execute_candidate, preload_pipeline
 from cadforge.release.planner import Planner
+from cadforge.release.sandbox import run_isolated
 from cadforge.release.spec import ReleaseSpec
-from cadforge.sandbox import run_isolated
-from cadforge.step_io import read_step, write_step
 from cadforge.templates import get_template
-from cadforge.validation import check_solid
 
 
 def _noop():

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from cadforge.editability import probe_edits
+from cadforge.cad.editability import probe_edits
 from cadforge.templates import all_templates
 
 

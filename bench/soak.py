@@ -27,15 +27,15 @@ import sys
 import tempfile
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.stack import (ROOT as _ROOT, PrivatePostgres, PrivateRedis, Stack, children, footprint,  # noqa: E402
-                         purge_queue, wait_for)
+from bench.stack import ROOT as _ROOT  # noqa: E402
+from bench.stack import PrivatePostgres, PrivateRedis, Stack, children, footprint, purge_queue, wait_for
 
 FRACTIONS = (0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
 FLAT = 1.10

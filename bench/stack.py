@@ -18,10 +18,9 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from collections.abc import Iterator
-from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,7 +40,7 @@ def http_ok(url: str) -> bool:
         return False
 
 
-def wait_for(predicate: Callable[[], object], timeout: float, what: str, stack: "Stack | None" = None,
+def wait_for(predicate: Callable[[], object], timeout: float, what: str, stack: Stack | None = None,
              interval: float = 0.2):
     deadline = time.time() + timeout
     while time.time() < deadline:

@@ -11,7 +11,7 @@ For every family, over seeds ``0 .. --seeds-1``:
 * mean faces of the accepted solids;
 
 and over seeds ``0 .. --edit-seeds-1`` (accepted ones only), the editability probe
-(:func:`cadforge.editability.probe_edits`, -25/-10/+10/+25 %):
+(:func:`cadforge.cad.editability.probe_edits`, -25/-10/+10/+25 %):
 
 * moved %: edits that rebuilt into a valid solid whose geometry changed, over counted edits
   (clamped no-ops excluded);
@@ -39,7 +39,7 @@ MIN_MOVED_PCT = 99.0
 def run_family(task: tuple[str, int, int]) -> dict:
     """Acceptance, signatures, faces and editability of one family (runs in a worker)."""
     name, seeds, edit_seeds = task
-    from cadforge.editability import probe_edits
+    from cadforge.cad.editability import probe_edits
     from cadforge.errors import CadforgeError
     from cadforge.templates import get_template
 

@@ -11,8 +11,8 @@ not touch the kernel.
 __version__ = "0.1.0"
 
 _LAZY = {
-    "Part": ("cadforge.part", "Part"),
-    "Parameters": ("cadforge.parameters", "Parameters"),
+    "Part": ("cadforge.cad.part", "Part"),
+    "Parameters": ("cadforge.cad.parameters", "Parameters"),
 }
 
 __all__ = ["Part", "Parameters", "__version__"]

@@ -12,7 +12,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from .fileio import fsync_path, write_text
+from cadforge.fsio import fsync_path, write_text
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
                   help="cadforge: generate, convert and check code-native CAD datasets.")
@@ -50,10 +50,10 @@ def load_part_file(path: Path, *, trust: bool = False):
     A program is executed, so it is refused (exit 2) unless ``trust``; trees and IR are data and
     always load. Exits with code 2 and a message naming the line or field on bad input.
     """
-    from .errors import CadforgeError
-    from .feature_tree import loads_tree, tree_to_part
-    from .program import load_program
-    from .training_ir import ir_to_tree
+    from cadforge.cad.feature_tree import loads_tree, tree_to_part
+    from cadforge.cad.program import load_program
+    from cadforge.cad.training_ir import ir_to_tree
+    from cadforge.errors import CadforgeError
 
     refuse_untrusted_program(path, trust)
     text = _read(path)
@@ -89,7 +89,7 @@ def ir(tree: TreeArg, trust: TrustOpt = False) -> None:
 def tree_cmd(source: Annotated[Path, typer.Argument(help="a program .py (with --trust), an IR .txt or a tree .json")],
              trust: TrustOpt = False) -> None:
     """Print the feature tree (JSON) of a program, training IR or tree."""
-    from .feature_tree import dumps_tree
+    from cadforge.cad.feature_tree import dumps_tree
 
     sys.stdout.write(dumps_tree(load_part_file(source, trust=trust).to_tree()))
 
@@ -101,7 +101,7 @@ def replay(tree: TreeArg,
            seed: Annotated[int, typer.Option(help="point sampling seed")] = 0,
            trust: TrustOpt = False) -> None:
     """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz."""
-    from .errors import CadforgeError
+    from cadforge.errors import CadforgeError
 
     part = load_part_file(tree, trust=trust)
     if out.exists() and not out.is_dir():
@@ -129,7 +129,7 @@ def replay(tree: TreeArg,
 @app.command("ops")
 def ops(as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
     """List the operation vocabulary with arguments and defaults."""
-    from .operations import OPERATIONS, ensure_registered
+    from cadforge.cad.registry import OPERATIONS, ensure_registered
 
     ensure_registered()
     specs = [spec.describe() for spec in OPERATIONS.values()]
@@ -151,7 +151,7 @@ def ops(as_json: Annotated[bool, typer.Option("--json", help="machine-readable o
 @app.command("templates")
 def templates(as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
     """List the template families (name, level, category, operations used)."""
-    from .templates import all_templates, template_operations
+    from cadforge.templates import all_templates, template_operations
 
     rows = [{"name": t.name, "level": t.level, "category": t.category, "description": t.description,
              "operations": template_operations(t)} for t in all_templates()]
@@ -175,9 +175,9 @@ def sample(name: Annotated[str, typer.Argument(help="template family")],
            out: Annotated[Optional[Path], typer.Option("--out", help="write program.py, feature_tree.json, "
                                                        "training_ir.txt here (else print the program)")] = None) -> None:
     """Instantiate a template family for a seed."""
-    from .errors import CadforgeError
-    from .feature_tree import dumps_tree
-    from .templates import get_template
+    from cadforge.cad.feature_tree import dumps_tree
+    from cadforge.errors import CadforgeError
+    from cadforge.templates import get_template
 
     try:
         part = get_template(name).generate(seed)
@@ -220,9 +220,9 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
     """Generate a complete, verified release on this machine (resumable: re-run the same command)."""
     from pydantic import ValidationError
 
-    from .release.embedded import ReleaseFolderError, generate_release
-    from .release.spec import ReleaseSpec
-    from .release.state import SpecMismatch
+    from cadforge.release.embedded import ReleaseFolderError, generate_release
+    from cadforge.release.spec import ReleaseSpec
+    from cadforge.release.state import SpecMismatch
 
     if samples < 1:
         fail(f"--samples must be at least 1, got {samples}")
@@ -252,7 +252,7 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
 @app.command("verify")
 def verify(release: Annotated[Path, typer.Argument(help="release folder")]) -> None:
     """Re-read a release and check hashes, completeness, schemas, splits and duplicates (exit 0 if clean)."""
-    from .release.verify import verify_release
+    from cadforge.release.verify import verify_release
 
     if not (release / "dataset_manifest.json").is_file():
         fail(f"{release}: no dataset_manifest.json (not a packaged release)")
@@ -267,7 +267,7 @@ def stats(release: Annotated[Path, typer.Argument(help="release folder")],
           plot: Annotated[Optional[Path], typer.Option("--plot", help="write the four distribution figures here")] = None,
           as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
     """Print the release's statistic tables beside the real dataset's; store them in quality_report.json."""
-    from .release.stats import stats_command
+    from cadforge.release.stats import stats_command
 
     raise typer.Exit(stats_command(release, plot, as_json))
 
@@ -284,7 +284,7 @@ def enrich(release: Annotated[Path, typer.Argument(help="packaged release folder
            limit: Annotated[Optional[int], typer.Option(help="only the first N samples", min=0)] = None,
            progress: Annotated[bool, typer.Option(help="print progress to stderr")] = True) -> None:
     """Enrich a release's text with a local LLM, checking every answer against the record (resumable)."""
-    from .text_enrichment import enrich_command
+    from cadforge.release.enrichment import enrich_command
 
     code = enrich_command(release, llm_url, model, concurrency, timeout=timeout, max_retries=max_retries,
                           max_attempts=max_attempts, force=force, limit=limit, progress=progress)
@@ -304,7 +304,7 @@ def evaluate_cmd(release: Annotated[Path, typer.Option("--release", help="refere
                  memory_mb: Annotated[int, typer.Option("--memory-mb", help="memory per prediction")] = 4096,
                  progress: Annotated[bool, typer.Option(help="show progress")] = True) -> None:
     """Score predictions (untrusted model output) against a release, inside the OS sandbox."""
-    from .evaluation import evaluate_command
+    from cadforge.evaluation import evaluate_command
 
     raise typer.Exit(evaluate_command(release, predictions, split, out, workers, fmt, unsafe_no_sandbox,
                                       timeout_s=timeout, memory_mb=memory_mb, progress=progress, echo=typer.echo))
@@ -322,7 +322,7 @@ def evaluate_edits_cmd(release: Annotated[Path, typer.Option("--release", help="
                        limit: Annotated[Optional[int], typer.Option(help="only the first N samples")] = None,
                        progress: Annotated[bool, typer.Option(help="show progress")] = True) -> None:
     """Move each declared parameter -25/-10/+10/+25% and classify the rebuilds."""
-    from .evaluation import evaluate_edits_command
+    from cadforge.evaluation import evaluate_edits_command
 
     raise typer.Exit(evaluate_edits_command(release, split, out, workers, unsafe_no_sandbox, predictions, fmt,
                                             timeout_s=timeout, limit=limit, progress=progress, echo=typer.echo))

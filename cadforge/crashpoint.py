@@ -4,7 +4,7 @@ Production code calls :func:`crash_point` at the steps where a crash matters (a 
 commit, the packaging of a release). With the variable unset (always, outside tests) a call
 is one dictionary look-up. With ``CADFORGE_CRASH_AT=commit.renamed:3`` the process sends itself
 SIGKILL the third time it reaches ``commit.renamed``: no handler, no ``finally``, no flush runs,
-as in a power cut of the process (the page cache survives; ``tests/test_crash_points.py``
+as in a power cut of the process (the page cache survives; ``tests/release/test_crash_points.py``
 checks the fsyncs separately). Several points may be given, comma-separated. The variable is read
 once, here, when the first point is reached, and only the importing process (not its forks) obeys it.
 
@@ -12,7 +12,7 @@ The points: ``commit.staged`` (a sample's staging folder is written), ``commit.f
 and folders are fsynced), ``commit.aside`` (an old folder at the slot's path is renamed aside),
 ``commit.renamed`` / ``commit.exchanged`` (the new folder is in place, its parent not yet fsynced),
 ``commit.synced`` (the parent is fsynced, the state not yet recorded), ``commit.recorded`` (the
-state records it); ``fileio.written`` (a durable write is fsynced but not yet renamed),
+state records it); ``fsio.written`` (a durable write is fsynced but not yet renamed),
 ``package.parquet`` (the Parquet tables are in place), ``package.file`` (after each packaged file),
 ``package.done`` (all packaged files durable, the release not yet marked complete).
 """

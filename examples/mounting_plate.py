@@ -1,4 +1,4 @@
-from cadforge import Part, Parameters
+from cadforge import Parameters, Part
 
 params = Parameters()
 params.add('length', 80.0, min=50.0, max=120.0, semantic_type='length')

@@ -37,8 +37,8 @@ import re
 import threading
 import time
 from collections import deque
+from collections.abc import Iterable
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from typing import Iterable
 
 _RECORD_RE = re.compile(r"```json\n(.*?)\n```", re.DOTALL)
 
@@ -102,7 +102,7 @@ class ScriptedPeer:
         host, port = self._server.server_address[:2]
         return f"http://{host}:{port}"
 
-    def start(self) -> "ScriptedPeer":
+    def start(self) -> ScriptedPeer:
         self._thread = threading.Thread(target=self._server.serve_forever, name="llm-peer", daemon=True)
         self._thread.start()
         return self
@@ -115,7 +115,7 @@ class ScriptedPeer:
         self._server.shutdown()
         self._server.server_close()
 
-    def __enter__(self) -> "ScriptedPeer":
+    def __enter__(self) -> ScriptedPeer:
         return self.start()
 
     def __exit__(self, *exc) -> None:

@@ -34,7 +34,7 @@ def test_to_program_ir_tree_and_replay(tmp_path, cli):
     assert sorted(p.name for p in out.iterdir()) == ["model.step", "point_cloud.npz"]
     cloud = np.load(out / "point_cloud.npz")
     assert cloud["points"].shape == (2048, 3) and cloud["normals"].dtype == np.float32
-    from cadforge.step_io import read_step
+    from cadforge.geometry.step import read_step
 
     assert abs(read_step(out / "model.step").Volume() - part.build().Volume()) < 1e-6 * part.build().Volume()
 

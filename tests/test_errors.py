@@ -6,13 +6,20 @@ import copy
 
 import pytest
 
-from cadforge.errors import (ArgumentTypeError, BuildError, DependencyError, FormatError, OperationError,
-                             ParameterError, SelectorError)
-from cadforge.feature_tree import tree_to_part
-from cadforge.parameters import Parameters
-from cadforge.part import Part
+from cadforge.cad.feature_tree import tree_to_part
+from cadforge.cad.parameters import Parameters
+from cadforge.cad.part import Part
+from cadforge.cad.training_ir import ir_to_tree
+from cadforge.errors import (
+    ArgumentTypeError,
+    BuildError,
+    DependencyError,
+    FormatError,
+    OperationError,
+    ParameterError,
+    SelectorError,
+)
 from cadforge.templates import generate
-from cadforge.training_ir import ir_to_tree
 
 
 def _plate():

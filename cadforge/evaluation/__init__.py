@@ -11,15 +11,22 @@ Everything a prediction's code can reach is the sandbox; the evaluator only ever
 from it. Python-level checks (the static gates) are lint, not a boundary.
 """
 
-from .commands import evaluate_command, evaluate_edits_command
-from .editability_eval import evaluate_edits
-from .gates import FAILURE_CLASSES, GATES, classify_error, static_gates
-from .geometry_metrics import cloud_metrics, normalization, summarize
-from .program_metrics import code_similarity, compare, lcs_pairs, multiset_prf, parametric_coverage, parse_program
-from .references import InputError, load_references, read_predictions
-from .report import build_report, render_markdown
-from .runner import RunResult, evaluate
-from .sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.evaluation.commands import evaluate_command, evaluate_edits_command
+from cadforge.evaluation.editability_eval import evaluate_edits
+from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, classify_error, static_gates
+from cadforge.evaluation.geometry_metrics import cloud_metrics, normalization, summarize
+from cadforge.evaluation.program_metrics import (
+           code_similarity,
+           compare,
+           lcs_pairs,
+           multiset_prf,
+           parametric_coverage,
+           parse_program,
+)
+from cadforge.evaluation.references import InputError, load_references, read_predictions
+from cadforge.evaluation.report import build_report, render_markdown
+from cadforge.evaluation.runner import RunResult, evaluate
+from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
 
 __all__ = ["FAILURE_CLASSES", "GATES", "InputError", "RunResult", "SandboxConfig", "SandboxServer",
            "SandboxUnavailable", "build_report", "classify_error", "cloud_metrics", "code_similarity", "compare",

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
-from .references import InputError, InputSummary
-from .sandbox_os import SandboxConfig, SandboxUnavailable
+from cadforge.evaluation.references import InputError, InputSummary
+from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxUnavailable
 
 SANDBOX_REFUSED = 3
 REFUSAL = ("refusing to run predictions without the OS sandbox: {reason}. Install bubblewrap (Debian: "
@@ -46,8 +46,8 @@ def evaluate_command(release: Path, predictions: Path, split: str = "test", out:
                      timeout_s: float = 60.0, memory_mb: int = 4096, progress: bool = True,
                      echo: Callable[[str], None] = print) -> int:
     """``cadforge evaluate``: run the benchmark, write ``out``, print the tables and the rate."""
-    from .report import render_markdown
-    from .runner import evaluate, print_progress
+    from cadforge.evaluation.report import render_markdown
+    from cadforge.evaluation.runner import evaluate, print_progress
 
     if timeout_s <= 0 or memory_mb < 1500:
         _err("--timeout must be positive and --memory-mb at least 1500")
@@ -79,8 +79,8 @@ def evaluate_edits_command(release: Path, split: str = "test", out: Path = Path(
                            limit: int | None = None, progress: bool = True,
                            echo: Callable[[str], None] = print) -> int:
     """``cadforge evaluate-edits``: probe parameter edits; print the summary."""
-    from .editability_eval import evaluate_edits
-    from .runner import print_progress
+    from cadforge.evaluation.editability_eval import evaluate_edits
+    from cadforge.evaluation.runner import print_progress
 
     try:
         report = evaluate_edits(Path(release), Path(out), split=split, workers=workers,

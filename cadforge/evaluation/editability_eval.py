@@ -4,7 +4,7 @@ Each declared (independent) parameter is moved by -25%, -10%, +10% and +25% of i
 clamped to its [min, max], and the part rebuilt. An edit is
 
 * ``moved``: rebuilt into a valid solid whose geometry changed (fingerprint of
-  :mod:`cadforge.editability`: volume, area, bbox, centre of mass, inertia);
+  :mod:`cadforge.cad.editability`: volume, area, bbox, centre of mass, inertia);
 * ``no_change``: rebuilt valid, geometry identical;
 * ``broke``: failed a gate (``build`` or ``solid_valid``; the gate is kept);
 * ``clamped_noop``: clamping gave back the original value (not counted).
@@ -18,13 +18,13 @@ files from somewhere, so they run in the sandbox like predictions do.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
-from .gates import _load
-from .program_metrics import parametric_coverage, parse_program
-from .references import FORMATS, InputError, load_references, read_predictions
-from .sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.evaluation.gates import _load
+from cadforge.evaluation.program_metrics import parametric_coverage, parse_program
+from cadforge.evaluation.references import FORMATS, InputError, load_references, read_predictions
+from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
 
 EDIT_FRACTIONS = (-0.25, -0.10, 0.10, 0.25)
 RELEASE_MOVED_BAR = 0.99
@@ -32,9 +32,9 @@ RELEASE_MOVED_BAR = 0.99
 
 def probe_request(req: dict) -> dict:
     """In-sandbox body of an ``edits`` request: load the program, then probe every parameter."""
-    from ..editability import geometry_changed, geometry_fingerprint
-    from ..errors import CadforgeError
-    from .gates import _mark
+    from cadforge.cad.editability import geometry_changed, geometry_fingerprint
+    from cadforge.errors import CadforgeError
+    from cadforge.evaluation.gates import _mark
 
     result = {"passed": [], "failed_gate": None, "failure_class": None, "message": ""}
     part = _load(req, result)
@@ -139,8 +139,8 @@ def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int =
     import queue
     import threading
 
-    from .report import write_json
-    from .runner import _Appender, side_path
+    from cadforge.evaluation.report import write_json
+    from cadforge.evaluation.runner import _Appender, side_path
 
     if fmt not in FORMATS:
         raise InputError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")

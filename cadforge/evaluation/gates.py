@@ -9,7 +9,7 @@ Gates (a prediction that fails one fails every later one)::
 * ``part_defined``: a program assigns ``part`` at module level (read from the syntax tree,
   not executed); a tree has its ``part`` header and ``features``; an IR its ``PART`` line.
 * ``load``: executing the program leaves a module-level :class:`cadforge.Part` whose recorded
-  history converts to a feature tree that :func:`~cadforge.feature_tree.tree_to_part` accepts.
+  history converts to a feature tree that :func:`~cadforge.cad.feature_tree.tree_to_part` accepts.
 * ``build``: the kernel builds the part; ``solid_valid``: one closed, BRepCheck-valid solid of
   positive volume; ``step_valid``: written as STEP AP214, read back, valid again with the same
   volume (relative 1e-6) and face count; ``point_cloud``: surface points sampled from the
@@ -216,14 +216,14 @@ def _confine(wfd: int, cpu_seconds: int, use_seccomp: bool, supervisor: int) -> 
         except (ValueError, OSError):
             pass
     if use_seccomp:
-        from . import seccomp
+        from cadforge.evaluation import seccomp
 
         seccomp.install_filter()
     return wfd
 
 
 def _untrusted_body(text: str) -> bytes:
-    from ..program import load_program
+    from cadforge.cad.program import load_program
 
     try:
         part = load_program(text, filename="prediction.py")
@@ -329,9 +329,9 @@ def _failed(result: dict, gate: str, cls: str, message: str) -> None:
 
 def _load(req: dict, result: dict):
     """Gates up to ``load``; returns the Part or None (``result`` then holds the failure)."""
-    from ..feature_tree import loads_tree, tree_to_part
-    from ..program import render_program
-    from ..training_ir import ir_to_tree
+    from cadforge.cad.feature_tree import loads_tree, tree_to_part
+    from cadforge.cad.program import render_program
+    from cadforge.cad.training_ir import ir_to_tree
 
     fmt, text = req["format"], req["text"]
     passed = result["passed"]
@@ -378,10 +378,10 @@ def evaluate_request(req: dict) -> dict:
         JSON-ready ``{"passed", "failed_gate", "failure_class", "message", "solid", "points"}``;
         ``points`` is base64 of little-endian float32 ``(point_count, 3)``.
     """
-    from ..errors import CadforgeError
-    from ..pointcloud import sample_surface
-    from ..step_io import read_step, write_step
-    from ..validation import check_solid
+    from cadforge.cad.validity import check_solid
+    from cadforge.errors import CadforgeError
+    from cadforge.geometry.pointcloud import sample_surface
+    from cadforge.geometry.step import read_step, write_step
 
     result: dict[str, Any] = {"passed": [], "failed_gate": None, "failure_class": None, "message": ""}
     _TIMES.clear()

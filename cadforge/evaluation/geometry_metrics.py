@@ -17,7 +17,7 @@ of ``R`` within ``tau`` of ``P``).
 from __future__ import annotations
 
 import math
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 from scipy.spatial import cKDTree

@@ -73,7 +73,7 @@ def parse_program(text: str) -> ProgramInfo:
 
 def token_ops(text: str, fmt: str) -> list[str]:
     """Operation method names of a feature tree (JSON) or training IR, without loading it."""
-    from ..operations import OPERATIONS, ensure_registered
+    from cadforge.cad.registry import OPERATIONS, ensure_registered
 
     ensure_registered()
     tokens: list[str] = []

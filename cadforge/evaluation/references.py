@@ -51,7 +51,7 @@ class Reference:
 
 def release_point_count(release: Path) -> int:
     """The point count of the release's spec (2048 when the manifest does not say)."""
-    from ..release.stats import ManifestError, read_manifest
+    from cadforge.release.stats import ManifestError, read_manifest
 
     try:
         header, _ = read_manifest(release)

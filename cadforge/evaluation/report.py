@@ -11,10 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from .. import fileio
-from .gates import FAILURE_CLASSES, GATES
-from .geometry_metrics import CHAMFER_FORMULA, FSCORE_FORMULA, FSCORE_TAU, summarize
-from .program_metrics import SIMILARITY_MAX_CHARS, SIMILARITY_WORK
+from cadforge import fsio
+from cadforge.evaluation.gates import FAILURE_CLASSES, GATES
+from cadforge.evaluation.geometry_metrics import CHAMFER_FORMULA, FSCORE_FORMULA, FSCORE_TAU, summarize
+from cadforge.evaluation.program_metrics import SIMILARITY_MAX_CHARS, SIMILARITY_WORK
 
 REPORT_SCHEMA = "cadforge-eval-report/1"
 EXAMPLES = 5
@@ -165,9 +165,9 @@ def build_report(rows: list[dict], context: dict) -> dict:
 
 
 def write_json(path: Path, doc: dict) -> None:
-    """Write the report durably (:func:`cadforge.fileio.write_json`: temporary file beside it,
+    """Write the report durably (:func:`cadforge.fsio.write_json`: temporary file beside it,
     fsync, rename, fsync of the folder; mode follows the umask; lone surrogates become U+FFFD)."""
-    fileio.write_json(path, doc)
+    fsio.write_json(path, doc)
 
 
 def render_markdown(report: dict) -> str:

@@ -16,19 +16,28 @@ import queue
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
-from ..fileio import clean_text
-from .gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, static_gates
-from .geometry_metrics import cloud_metrics
-from .program_metrics import ProgramInfo, bounded_similarity, compare, parse_program, token_ops
-from .references import (FORMATS, InputError, InputSummary, Reference, load_references, prediction_key,
-                         read_predictions, release_point_count, summarize_inputs)
-from .sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, static_gates
+from cadforge.evaluation.geometry_metrics import cloud_metrics
+from cadforge.evaluation.program_metrics import ProgramInfo, bounded_similarity, compare, parse_program, token_ops
+from cadforge.evaluation.references import (
+    FORMATS,
+    InputError,
+    InputSummary,
+    Reference,
+    load_references,
+    prediction_key,
+    read_predictions,
+    release_point_count,
+    summarize_inputs,
+)
+from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.fsio import clean_text
 
 EVALUATOR_VERSION = "cadforge-eval/1"
 MAX_ATTEMPTS = 2
@@ -311,7 +320,7 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
         InputError: a missing or malformed release, split or predictions file.
         SandboxUnavailable: ``config.isolation == "bwrap"`` and bubblewrap cannot run here.
     """
-    from .report import build_report, write_json
+    from cadforge.evaluation.report import build_report, write_json
 
     if fmt not in FORMATS:
         raise InputError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")

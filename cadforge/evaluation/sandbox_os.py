@@ -44,7 +44,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..fileio import clean_text
+from cadforge.fsio import clean_text
 
 __all__ = ["PROC_READONLY", "SandboxConfig", "SandboxServer", "SandboxUnavailable", "bwrap_argv", "clean_reply",
            "probe_sandbox", "readonly_paths", "sandbox_uid"]

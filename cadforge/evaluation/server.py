@@ -3,7 +3,7 @@
 Started by :class:`cadforge.evaluation.sandbox_os.SandboxServer` (inside bubblewrap, or bare
 with ``--unsafe-no-sandbox``), it imports cadquery and cadforge once, then answers JSON-line
 requests on its stdin with JSON-line replies on its stdout. Each request runs in a fresh
-forked child (:func:`cadforge.sandbox.run_isolated`: rlimits, wall-clock kill), so a
+forked child (:func:`cadforge.release.sandbox.run_isolated`: rlimits, wall-clock kill), so a
 prediction that crashes the kernel costs that prediction only.
 
 Started by root, the server first drops to the sandbox uid it is given (``--drop-uid``), which
@@ -26,9 +26,9 @@ import signal
 import sys
 import time
 
-PRELOAD = ("numpy", "cadquery", "cadforge", "cadforge.program", "cadforge.feature_tree", "cadforge.training_ir",
-           "cadforge.step_io", "cadforge.pointcloud", "cadforge.validation", "cadforge.editability",
-           "cadforge.sandbox", "cadforge.evaluation.gates", "cadforge.evaluation.seccomp",
+PRELOAD = ("numpy", "cadquery", "cadforge", "cadforge.cad.program", "cadforge.cad.feature_tree", "cadforge.cad.training_ir",
+           "cadforge.geometry.step", "cadforge.geometry.pointcloud", "cadforge.cad.validity", "cadforge.cad.editability",
+           "cadforge.release.sandbox", "cadforge.evaluation.gates", "cadforge.evaluation.seccomp",
            "cadforge.evaluation.editability_eval")
 MAX_REQUEST_BYTES = 64 << 20
 _PROTO: tuple[int, int] | None = None
@@ -87,7 +87,7 @@ def empty_scratch(scratch: str) -> bool:
 
 def _probe_seccomp() -> str | None:
     """None when the seccomp filter installs and denies fork in a throwaway child, else why not."""
-    from . import seccomp
+    from cadforge.evaluation import seccomp
 
     if not seccomp.available():
         return "unsupported platform"
@@ -137,11 +137,11 @@ def _warm_up(scratch: str) -> str | None:
     try:
         import cadquery as cq
 
-        from ..feature_tree import tree_to_part
-        from ..pointcloud import sample_surface
-        from ..program import load_program
-        from ..step_io import read_step, write_step
-        from ..validation import check_solid
+        from cadforge.cad.feature_tree import tree_to_part
+        from cadforge.cad.program import load_program
+        from cadforge.cad.validity import check_solid
+        from cadforge.geometry.pointcloud import sample_surface
+        from cadforge.geometry.step import read_step, write_step
 
         tree_to_part(load_program(_WARM_PROGRAM).to_tree())
         solid = cq.Solid.makeBox(1.0, 2.0, 3.0)
@@ -179,7 +179,7 @@ def _sweep(own_namespace: bool) -> int:
 
 
 def _stage(output: str) -> str | None:
-    from .gates import STAGE_MARK
+    from cadforge.evaluation.gates import STAGE_MARK
 
     at = output.rfind(STAGE_MARK)
     if at < 0:
@@ -188,8 +188,8 @@ def _stage(output: str) -> str | None:
 
 
 def _handle(req: dict, scratch: str, seccomp_ok: bool) -> dict:
-    from ..sandbox import Limits, run_isolated
-    from . import editability_eval, gates
+    from cadforge.evaluation import editability_eval, gates
+    from cadforge.release.sandbox import Limits, run_isolated
 
     kind, rid = req.get("kind"), req.get("id")
     if kind == "ping":

@@ -8,7 +8,7 @@ Parquet FileSet, so the three splits read as one table with a ``split`` column.
 
 from __future__ import annotations
 
-from .spec import ReleaseSpec
+from cadforge.release.spec import ReleaseSpec
 
 CROISSANT_VERSION = "http://mlcommons.org/croissant/1.0"
 
@@ -75,9 +75,9 @@ _DATA_TYPES = {"string": "sc:Text", "int32": "sc:Integer", "int64": "sc:Integer"
 
 def croissant_metadata(spec: ReleaseSpec, manifest: dict, parquet_files: dict) -> dict:
     """The Croissant document. ``parquet_files[split]`` holds ``path`` and ``sha256`` of each file."""
-    from .dataset_card import DATA_LICENSE_URL
-    from .layout import SPLITS
-    from .parquet_tables import PARQUET_COLUMN_DOCS, parquet_schema
+    from cadforge.release.dataset_card import DATA_LICENSE_URL
+    from cadforge.release.layout import SPLITS
+    from cadforge.release.parquet_tables import PARQUET_COLUMN_DOCS, parquet_schema
 
     counts = manifest["counts"]
     versions = manifest["versions"]

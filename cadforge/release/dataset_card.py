@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import json
 
-from .layout import MODALITIES, SPLITS
-from .spec import ReleaseSpec
+from cadforge.release.layout import MODALITIES, SPLITS
+from cadforge.release.spec import ReleaseSpec
 
 DATA_LICENSE = "CC-BY-4.0"
 DATA_LICENSE_URL = "https://creativecommons.org/licenses/by/4.0/"

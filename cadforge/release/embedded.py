@@ -16,19 +16,19 @@ import multiprocessing
 import queue
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
 
-from ..console import stdout_console
-from ..crashpoint import crash_point
-from ..fileio import recover_asides
-from .execution import commit_sample, execute_candidate, preload_pipeline
-from .layout import STAGING_DIR, STATE_FILE, sample_relpath
-from .planner import Planner
-from .sample import produce_sample, sha256_file
-from .spec import ReleaseSpec
-from .state import ReleaseState
+from cadforge.console import stdout_console
+from cadforge.crashpoint import crash_point
+from cadforge.fsio import recover_asides
+from cadforge.release.execution import commit_sample, execute_candidate, preload_pipeline
+from cadforge.release.layout import STAGING_DIR, STATE_FILE, sample_relpath
+from cadforge.release.planner import Planner
+from cadforge.release.sample import produce_sample, sha256_file
+from cadforge.release.spec import ReleaseSpec
+from cadforge.release.state import ReleaseState
 
 
 class ReleaseFolderError(Exception):
@@ -75,7 +75,7 @@ def reconcile(root: Path, state: ReleaseState, planner: Planner) -> tuple[int, i
     """Remove staging leftovers; adopt verified committed folders missing from the state, remove others.
 
     A folder set aside by a replacement that a crash interrupted is first put back or removed
-    (:func:`~cadforge.fileio.recover_asides`), so a sample is never lost between two renames.
+    (:func:`~cadforge.fsio.recover_asides`), so a sample is never lost between two renames.
     """
     shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
     for shard in sorted(root.glob("shard_*")):
@@ -132,7 +132,7 @@ def generate_release(out: Path, spec: ReleaseSpec, workers: int = 1, progress: b
         summary = RunSummary(str(out), spec.samples, {lvl: accepted.get(lvl, 0) for lvl in planner.targets},
                              planner.targets, len(attempts), failures, exhausted, 0.0, complete, adopted, removed)
         if complete and package:
-            from .packager import package_release
+            from cadforge.release.packager import package_release
 
             summary.packaged = package_release(out, spec, state.samples(), attempts, planner.targets)
             crash_point("package.done")  # every packaged file and folder is durable; the release is not yet complete
@@ -149,7 +149,7 @@ def _run(out, spec, spec_json, planner, state, workers, progress, producer) -> N
     pending = state.pending_slots()
     if not pending:
         return
-    from ..templates import get_template
+    from cadforge.templates import get_template
 
     ctx = multiprocessing.get_context("fork")
     results: queue.Queue = queue.Queue()

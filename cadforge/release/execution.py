@@ -9,12 +9,12 @@ from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
-from ..crashpoint import crash_point
-from ..fileio import fsync_tree, make_dirs, replace_folder
-from ..sandbox import Limits, start_isolated
-from .layout import STAGING_DIR, sample_id, sample_relpath
-from .sample import produce_sample
-from .spec import ReleaseSpec
+from cadforge.crashpoint import crash_point
+from cadforge.fsio import fsync_tree, make_dirs, replace_folder
+from cadforge.release.layout import STAGING_DIR, sample_id, sample_relpath
+from cadforge.release.sample import produce_sample
+from cadforge.release.sandbox import Limits, start_isolated
+from cadforge.release.spec import ReleaseSpec
 
 _SANDBOX_REASONS = {"timeout": "timeout", "crash": "crash", "oom": "oom", "error": "exec_error"}
 
@@ -39,9 +39,10 @@ def preload_pipeline(warm: bool = True) -> None:
     """
     import cadquery  # noqa: F401
 
-    from .. import (brep_records, feature_tree, pointcloud, signature, step_io, tessellation,  # noqa: F401
-                    text_descriptions, training_ir, validation, views)
-    from ..templates import all_templates
+    from cadforge.cad import feature_tree, signature, training_ir, validity  # noqa: F401
+    from cadforge.geometry import brep_records, pointcloud, step, tessellation, views  # noqa: F401
+    from cadforge.templates import all_templates
+    from cadforge.text import descriptions  # noqa: F401
 
     all_templates()
     global _WARM
@@ -121,7 +122,7 @@ def commit_sample(root: Path, staging: Path, slot: int) -> Path:
 
     A sample folder therefore appears complete or not at all. A folder already at the slot's path
     (left by an earlier run that died before recording it and was not adopted) is replaced
-    without a moment in which the path is empty (:func:`~cadforge.fileio.replace_folder`).
+    without a moment in which the path is empty (:func:`~cadforge.fsio.replace_folder`).
     """
     final = root / sample_relpath(slot)
     make_dirs(final.parent)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-
-from ..views import VIEW_NAMES
+from cadforge.geometry.views import VIEW_NAMES
 
 SAMPLE_PREFIX = "cf"
 STAGING_DIR = ".staging"

@@ -13,7 +13,7 @@
     README.md                 the dataset card
     croissant.json            Croissant 1.0 metadata
 
-Every file is written through :mod:`cadforge.fileio` (a temporary name beside it, fsynced, moved into
+Every file is written through :mod:`cadforge.fsio` (a temporary name beside it, fsynced, moved into
 place with ``os.replace``, its folder fsynced; new folders are fsynced into their parent), so when
 :func:`package_release` returns every packaged file and folder is durable and the caller may mark
 the release complete. Temporary files that a killed run left are removed first.
@@ -42,19 +42,20 @@ import json
 import os
 import random
 from collections import Counter
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any
 
-from ..crashpoint import crash_point
-from ..fileio import atomic_write, remove_stale_temps, write_bytes
-from .dataset_card import dataset_card
-from .layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS
-from .parquet_tables import _SplitWriters
-from .planner import derive_seed
-from .sample import sha256_file
-from .spec import ReleaseSpec
+from cadforge.crashpoint import crash_point
+from cadforge.fsio import atomic_write, remove_stale_temps, write_bytes
+from cadforge.release.dataset_card import dataset_card
+from cadforge.release.layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES, SPLITS
+from cadforge.release.parquet_tables import _SplitWriters
+from cadforge.release.planner import derive_seed
+from cadforge.release.sample import sha256_file
+from cadforge.release.spec import ReleaseSpec
 
 MANIFEST_HASHES = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
 DUPLICATE_HASHES = ("program", "tree", "ir", "signature", "solid")
@@ -79,7 +80,7 @@ PACKAGED_FOLDERS = ("", "splits", "parquet", "schema", "vocab")
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write one packaged file durably (:func:`cadforge.fileio.write_bytes`); ``str`` is written as UTF-8."""
+    """Write one packaged file durably (:func:`cadforge.fsio.write_bytes`); ``str`` is written as UTF-8."""
     write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
     crash_point("package.file")
 
@@ -304,7 +305,7 @@ def _ordered_map(fn, items: list, workers: int, chunk: int = 64) -> Iterator:
 # reports --------------------------------------------------------------------------------------
 def template_catalog(spec: ReleaseSpec) -> list[dict]:
     """``{name, category, level, description}`` of every family the spec allows (level, name order)."""
-    from ..templates import all_templates
+    from cadforge.templates import all_templates
 
     chosen = set(spec.templates) if spec.templates is not None else None
     return [{"name": t.name, "category": t.category, "level": t.level, "description": t.description}
@@ -314,7 +315,7 @@ def template_catalog(spec: ReleaseSpec) -> list[dict]:
 def scheduler_report(spec: ReleaseSpec, samples: list[dict], attempts: list[dict],
                      targets: dict[int, int]) -> dict:
     """Targets vs accepted, attempts, duplicate retries, failures by reason, exhausted slots."""
-    from .layout import sample_id
+    from cadforge.release.layout import sample_id
 
     accepted = Counter(r["level"] for r in samples)
     per_level = {f"L{lvl}": {"target": int(targets.get(lvl, 0)), "accepted": accepted.get(lvl, 0),
@@ -372,9 +373,9 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
     """
     import time
 
-    from ..operations import OPERATIONS, ensure_registered, feature_labels
-    from ..training_ir import ir_vocabulary
-    from .sample import library_versions
+    from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+    from cadforge.cad.training_ir import ir_vocabulary
+    from cadforge.release.sample import library_versions
 
     started = time.perf_counter()
     root = Path(root)
@@ -524,7 +525,7 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
     write_atomic(root / "vocab" / "feature_labels.txt", "".join(f"{t}\n" for t in labels))
     write_atomic(root / "vocab" / "ir_tokens.txt", "".join(f"{t}\n" for t in ir_vocabulary()))
 
-    from .croissant import croissant_metadata
+    from cadforge.release.croissant import croissant_metadata
 
     parquet_files = {s: {"path": f"parquet/{s}.parquet", "sha256": sha256_file(writers.paths[s]),
                          "bytes": writers.paths[s].stat().st_size, "rows": writers.rows[s]} for s in SPLITS}

@@ -3,7 +3,7 @@
 :func:`parquet_schema` is the Arrow schema of every split's table (its columns are documented in
 :data:`PARQUET_COLUMN_DOCS`, which the Croissant file carries). The packager feeds rows to
 :class:`_SplitWriters`, which buffers them per split and flushes them in row groups of :data:`ROW_GROUP_SIZE`
-(zstd, with statistics), each through :func:`cadforge.fileio.atomic_write` (a temporary file beside it, fsynced,
+(zstd, with statistics), each through :func:`cadforge.fsio.atomic_write` (a temporary file beside it, fsynced,
 renamed into place and its folder fsynced on close).
 """
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from ..fileio import atomic_write, make_dirs
-from .layout import SPLITS
+from cadforge.fsio import atomic_write, make_dirs
+from cadforge.release.layout import SPLITS
 
 ROW_GROUP_SIZE = 256
 

@@ -7,8 +7,8 @@ import random
 from dataclasses import dataclass
 from functools import lru_cache
 
-from ..templates import all_templates
-from .spec import ReleaseSpec
+from cadforge.release.spec import ReleaseSpec
+from cadforge.templates import all_templates
 
 LEVELS = (1, 2, 3, 4)
 

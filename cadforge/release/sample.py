@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..fileio import fsync_path, fsync_tree  # noqa: F401 - their home is cadforge.fileio; kept importable here
-from .layout import SAMPLE_FILES, sample_id, sample_relpath
+from cadforge.fsio import fsync_path, fsync_tree  # noqa: F401 - their home is cadforge.fsio; kept importable here
+from cadforge.release.layout import SAMPLE_FILES, sample_id, sample_relpath
 
 FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "export_error", "timeout",
                    "crash", "oom", "duplicate_signature")
@@ -54,7 +54,7 @@ def library_versions() -> dict[str, str]:
     import numpy
     import OCP
 
-    from .. import __version__
+    from cadforge import __version__
 
     return {"cadforge": __version__, "cadquery": cadquery.__version__,
             "ocp": getattr(OCP, "__version__", "unknown"), "numpy": numpy.__version__,
@@ -74,7 +74,7 @@ def construction_counts(tree: dict) -> dict[str, int]:
 
 def solid_signature(measures: dict) -> str:
     """Hash of a solid's quantized mass properties and topology (exact-duplicate detection)."""
-    from ..signature import quantize
+    from cadforge.cad.signature import quantize
 
     key = [quantize(measures["volume"]), quantize(measures["area"]), measures["faces"], measures["edges"],
            measures["vertices"], [quantize(v) for v in measures["bbox_size"]]]
@@ -90,14 +90,14 @@ def produce_sample(candidate: dict, spec_json: str, staging: str) -> dict[str, A
 
 
 def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
-    from ..errors import CadforgeError
-    from ..feature_tree import dumps_tree
-    from ..signature import construction_signature
-    from ..step_io import read_step, write_step
-    from ..templates import get_template
-    from ..training_ir import tokenize_ir
-    from ..validation import check_solid
-    from .spec import ReleaseSpec
+    from cadforge.cad.feature_tree import dumps_tree
+    from cadforge.cad.signature import construction_signature
+    from cadforge.cad.training_ir import tokenize_ir
+    from cadforge.cad.validity import check_solid
+    from cadforge.errors import CadforgeError
+    from cadforge.geometry.step import read_step, write_step
+    from cadforge.release.spec import ReleaseSpec
+    from cadforge.templates import get_template
 
     spec = ReleaseSpec.model_validate_json(spec_json)
     timings: dict[str, float] = {}
@@ -193,11 +193,11 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
 
 def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, spec, c: dict, family,
              timings: dict) -> None:
-    from ..brep_records import brep_records
-    from ..feature_tree import dumps_tree
-    from ..pointcloud import sample_surface, write_pointcloud_npz
-    from ..tessellation import triangulated_copy
-    from ..views import render_views
+    from cadforge.cad.feature_tree import dumps_tree
+    from cadforge.geometry.brep_records import brep_records
+    from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
+    from cadforge.geometry.tessellation import triangulated_copy
+    from cadforge.geometry.views import render_views
 
     clock = time.perf_counter()
 
@@ -222,7 +222,7 @@ def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, sp
     lap("views")
     write_text(out / "brep.json", json.dumps(brep_records(solid), separators=(",", ":")) + "\n")  # compact: C encoder
     lap("brep")
-    from ..text_descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
+    from cadforge.text.descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
 
     facts = record_facts(tree, solid, level=c["level"], template=family.name, mass=mass)
     write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c["seed"])],

@@ -54,7 +54,7 @@ class ReleaseSpec(BaseModel):
 
     @model_validator(mode="after")
     def _templates_exist(self):
-        from ..templates import all_templates
+        from cadforge.templates import all_templates
 
         known = {t.name: t for t in all_templates()}
         if self.templates is not None:

@@ -47,9 +47,10 @@ import math
 import sys
 from array import array
 from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Sequence
+from typing import Any
 
 MANIFEST_FILE = "dataset_manifest.json"
 QUALITY_FILE = "quality_report.json"
@@ -282,14 +283,14 @@ def _read_all(root: Path, entries: Iterator[dict], threads: int) -> Iterator[dic
 # the statistics ---------------------------------------------------------------------------------
 def compute_stats(root: Path, threads: int = READ_THREADS) -> dict:
     """Statistics of the release at ``root`` (see the module docstring for every key)."""
-    from ..operations import OPERATIONS, ensure_registered, feature_labels
+    from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
 
     root = Path(root)
     header, entries = read_manifest(root)
     ensure_registered()
     catalog = header.get("template_catalog")
     if not isinstance(catalog, list) or not catalog:
-        from ..templates import all_templates
+        from cadforge.templates import all_templates
 
         catalog = [{"name": t.name, "category": t.category, "level": t.level} for t in all_templates()]
     catalog_names = [c["name"] for c in catalog]
@@ -491,18 +492,18 @@ def print_stats(stats: dict, console=None) -> None:
 def write_stats(root: Path, stats: dict) -> dict:
     """Merge ``stats`` into ``<root>/quality_report.json`` under the key ``statistics`` (atomic).
 
-    Uses the packager's :func:`update_quality_report` (lock + :mod:`cadforge.fileio` durable write; other
+    Uses the packager's :func:`update_quality_report` (lock + :mod:`cadforge.fsio` durable write; other
     keys are kept). Returns the merged report.
     """
-    from .packager import update_quality_report
+    from cadforge.release.packager import update_quality_report
 
     return update_quality_report(Path(root), STATS_KEY, stats)
 
 
 # plotting ---------------------------------------------------------------------------------------
 def _save(fig, path: Path) -> None:
-    """Save a figure as PNG with fixed metadata (no Software tag), durably (:func:`cadforge.fileio.atomic_write`)."""
-    from ..fileio import atomic_write
+    """Save a figure as PNG with fixed metadata (no Software tag), durably (:func:`cadforge.fsio.atomic_write`)."""
+    from cadforge.fsio import atomic_write
 
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=100, metadata={"Software": None})
@@ -599,7 +600,7 @@ def stats_command(root: Path, plot: Path | None = None, as_json: bool = False) -
     """
     from rich.console import Console
 
-    from ..console import stdout_console
+    from cadforge.console import stdout_console
 
     root = Path(root)
     err = Console(stderr=True)

@@ -32,14 +32,14 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .layout import CONTENT_HASH_FILES, SAMPLE_FILES, STAGING_DIR
+from cadforge.release.layout import CONTENT_HASH_FILES, SAMPLE_FILES, STAGING_DIR
 
 MAX_PROBLEMS = 50
 HASH_KEYS = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
 SPLITS = ("train", "val", "test")
 PARALLEL_MIN_SAMPLES = 256
 _SHARD_RE = re.compile(r"^shard_\d{4}$")
-_TMP_RE = re.compile(r"^\..+\.tmp-\d+(?:-\d+-\d+)?$")  # cadforge.fileio.temp_name
+_TMP_RE = re.compile(r"^\..+\.tmp-\d+(?:-\d+-\d+)?$")  # cadforge.fsio.temp_name
 
 
 class _Report:
@@ -252,7 +252,14 @@ def _map_samples(root: Path, entries: list[dict], workers: int):
 
 def verify_release(root: Path, workers: int | None = None) -> dict:
     """Check a packaged release; ``{"ok": bool, "samples": n, "problems": [...], "checks": {...}}``."""
-    from .packager import CROISSANT_FILE, MANIFEST_FILE, QUALITY_FILE, README_FILE, RELEASE_SCHEMAS, SCHEDULER_FILE
+    from cadforge.release.packager import (
+        CROISSANT_FILE,
+        MANIFEST_FILE,
+        QUALITY_FILE,
+        README_FILE,
+        RELEASE_SCHEMAS,
+        SCHEDULER_FILE,
+    )
 
     root = Path(root)
     rep = _Report()
@@ -402,7 +409,7 @@ def _check_splits(root: Path, entries: list[dict], rep: _Report) -> dict[str, se
 def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) -> None:
     import pyarrow.parquet as pq
 
-    from .parquet_tables import parquet_schema
+    from cadforge.release.parquet_tables import parquet_schema
 
     expected = parquet_schema().names
     for split in SPLITS:
@@ -429,7 +436,7 @@ def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) ->
 
 
 def _check_croissant(path: Path, rep: _Report) -> None:
-    from .croissant import check_croissant_structure
+    from cadforge.release.croissant import check_croissant_structure
 
     try:
         doc = _load_json(path)

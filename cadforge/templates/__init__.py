@@ -1,4 +1,4 @@
-"""Parametric template families: seeded programs that build a :class:`~cadforge.part.Part`.
+"""Parametric template families: seeded programs that build a :class:`~cadforge.cad.part.Part`.
 
 A family is a function decorated with :func:`template`; it receives a :class:`Sampler` (seeded
 random choices that also declare parameters) and a fresh ``Part``, and records the construction.
@@ -11,13 +11,13 @@ Families vary feature counts, operation order and roles with the seed, not only 
 from __future__ import annotations
 
 import random
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
-from ..errors import OperationError
-from ..expressions import Name
-from ..parameters import Parameters
-from ..part import Part
+from cadforge.cad.expressions import Name
+from cadforge.cad.parameters import Parameters
+from cadforge.cad.part import Part
+from cadforge.errors import OperationError
 
 LEVELS = (1, 2, 3, 4)
 
@@ -30,7 +30,7 @@ class Template:
     level: int
     category: str
     description: str
-    build: Callable[["Sampler", Part], None]
+    build: Callable[[Sampler, Part], None]
 
     def generate(self, seed: int, name: str | None = None) -> Part:
         """Build the family's part for a seed (deterministic)."""
@@ -46,7 +46,7 @@ TEMPLATES: dict[str, Template] = {}
 def template(name: str, *, level: int, category: str):
     """Register a family build function under ``name`` (decorator)."""
 
-    def decorate(fn: Callable[["Sampler", Part], None]):
+    def decorate(fn: Callable[[Sampler, Part], None]):
         if name in TEMPLATES:
             raise OperationError(f"template {name!r} registered twice")
         if level not in LEVELS:

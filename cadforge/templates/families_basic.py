@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Sampler, template
+from cadforge.templates import Sampler, template
 
 
 @template("rect_stock", level=1, category="stock")

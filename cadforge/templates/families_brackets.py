@@ -7,8 +7,8 @@ so that any combination inside them keeps walls, webs and margins positive.
 
 from __future__ import annotations
 
-from . import Sampler, template
-from .placement import CORNERS, scaled
+from cadforge.templates import Sampler, template
+from cadforge.templates.placement import CORNERS, scaled
 
 
 @template("gusset_plate", level=2, category="bracket")

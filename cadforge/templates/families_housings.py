@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Sampler, template
+from cadforge.templates import Sampler, template
 
 
 def _thread(s: Sampler, prefix: str, lo: float, hi: float):

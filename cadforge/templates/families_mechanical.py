@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Sampler, template
+from cadforge.templates import Sampler, template
 
 
 @template("circular_flange", level=3, category="flange")

@@ -7,8 +7,8 @@ so that any combination inside them keeps walls, webs and margins positive.
 
 from __future__ import annotations
 
-from . import Sampler, template
-from .placement import CORNERS, polar, scaled
+from cadforge.templates import Sampler, template
+from cadforge.templates.placement import CORNERS, polar, scaled
 
 
 # level 1 ---------------------------------------------------------------------------------------

@@ -7,9 +7,9 @@ so that any combination inside them keeps walls, webs and margins positive.
 
 from __future__ import annotations
 
-from . import Sampler, template
-from .placement import polar
-from .turned_features import HEX_CORNER, cut_flat, groove_rect, keyway_box, v_groove
+from cadforge.templates import Sampler, template
+from cadforge.templates.placement import polar
+from cadforge.templates.turned_features import HEX_CORNER, cut_flat, groove_rect, keyway_box, v_groove
 
 
 @template("keyed_shaft", level=3, category="shaft")

@@ -26,7 +26,8 @@ from datetime import datetime, timedelta, timezone
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
-from fastapi import Depends, FastAPI, HTTPException, Path as PathParam, Query, Request, Response
+from fastapi import Depends, FastAPI, HTTPException, Query, Request, Response
+from fastapi import Path as PathParam
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
@@ -34,8 +35,8 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import text
 
+from cadforge.geometry.views import VIEW_NAMES
 from cadforge.release.layout import STAGING_DIR
-from cadforge.views import VIEW_NAMES
 from services.common import store
 from services.common.broker import redis_client
 from services.common.db import engine_for
@@ -43,8 +44,17 @@ from services.common.settings import ApiSettings
 
 from .limits import KEY_REQUIRED, RequestGuard, TokenBuckets, key_matches
 from .metrics import make_registry
-from .schemas import (Health, LevelProgress, RecentSample, ReleaseCreated, ReleaseDetail, ReleaseList, ReleaseRequest,
-                      ReleaseSummary, ThroughputPoint)
+from .schemas import (
+    Health,
+    LevelProgress,
+    RecentSample,
+    ReleaseCreated,
+    ReleaseDetail,
+    ReleaseList,
+    ReleaseRequest,
+    ReleaseSummary,
+    ThroughputPoint,
+)
 
 log = logging.getLogger("cadforge.api")
 STATIC = Path(__file__).parent / "static"

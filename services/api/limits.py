@@ -23,7 +23,8 @@ import math
 import threading
 import time
 from collections import OrderedDict
-from typing import Callable, Optional
+from collections.abc import Callable
+from typing import Optional
 
 from starlette.datastructures import Headers
 from starlette.responses import JSONResponse

@@ -14,8 +14,26 @@ It mirrors the embedded SQLite state (:mod:`cadforge.release.state`) for many wr
 
 from __future__ import annotations
 
-from sqlalchemy import (BigInteger, Boolean, CheckConstraint, Column, DateTime, Float, ForeignKey, ForeignKeyConstraint,
-                        Identity, Index, Integer, MetaData, SmallInteger, Table, Text, UniqueConstraint, func, true)
+from sqlalchemy import (
+    BigInteger,
+    Boolean,
+    CheckConstraint,
+    Column,
+    DateTime,
+    Float,
+    ForeignKey,
+    ForeignKeyConstraint,
+    Identity,
+    Index,
+    Integer,
+    MetaData,
+    SmallInteger,
+    Table,
+    Text,
+    UniqueConstraint,
+    func,
+    true,
+)
 from sqlalchemy.dialects.postgresql import JSONB
 
 RELEASE_STATUSES = ("pending", "running", "packaging", "complete", "incomplete", "cancelled", "failed")

@@ -5,7 +5,7 @@ reconciliation (every slot is done, so any folder without a row is removed and s
 cleared), streams the sample and attempt rows out of PostgreSQL in the shapes of the embedded
 state, and calls the library's :func:`~cadforge.release.packager.package_release` (manifest,
 quality and scheduler reports, splits, Parquet, dataset card, Croissant; every file written
-atomically and deterministically through :mod:`cadforge.fileio`, and fsynced with its folder before
+atomically and deterministically through :mod:`cadforge.fsio`, and fsynced with its folder before
 ``package_release`` returns, so nothing is marked complete before its files are durable; temporary
 files of a killed run are removed). The split of every sample is written back to its row in the
 transaction that marks the release complete. Killed at any point, a re-run gives the same files.

@@ -39,7 +39,8 @@ from services.common.models import FINAL_ATTEMPT_STATUSES
 from services.common.reconcile import adopt_or_remove
 from services.common.settings import WorkerSettings
 
-from .app import app, settings as _settings
+from .app import app
+from .app import settings as _settings
 from .deferred_commit import DeferredCommit
 
 log = logging.getLogger("cadforge.worker")

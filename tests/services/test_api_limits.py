@@ -243,7 +243,7 @@ def _raw_request(url: str, head: str, chunks, timeout: float = 20.0) -> tuple[in
             if first is None:
                 first, sent_then = time.perf_counter() - started, sent[0]
             reply += part
-    except (ConnectionResetError, socket.timeout):
+    except (TimeoutError, ConnectionResetError):
         pass
     finally:
         with contextlib.suppress(OSError):

@@ -37,7 +37,7 @@ def test_migration_matches_the_models(engine):
     assert version == "0001"
 
 
-def _scheduler(database, redis_url, **kw) -> "Scheduler":  # noqa: F821
+def _scheduler(database, redis_url, **kw) -> Scheduler:  # noqa: F821
     from services.scheduler.service import Scheduler
 
     settings = SchedulerSettings(database_url=database, broker_url=redis_url, queue=f"cf-state-{uuid.uuid4().hex[:8]}",

@@ -1,0 +1,120 @@
+"""Editability probe: move each declared parameter and check the part rebuilds and changes.
+
+Each independent parameter is moved by -25%, -10%, +10% and +25% of its value, clamped to its
+[min, max]. An edit is classified as
+
+* ``moved``: rebuilt into a valid solid whose geometry changed;
+* ``no_change``: rebuilt valid, geometry identical (the parameter did nothing there);
+* ``broke``: failed to build or to validate (the gate and message are kept);
+* ``clamped_noop``: clamping gave back the original value, so nothing was edited (not counted).
+
+A parameter is *dead* when none of its edits moved the geometry. Geometry change is judged on a
+fingerprint (volume, area, bounding box, centre of mass and the volume inertia tensor), each
+component compared relative to its own scale with tolerance :data:`CHANGE_TOLERANCE`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from OCP.Bnd import Bnd_Box
+from OCP.BRepBndLib import BRepBndLib
+from OCP.BRepGProp import BRepGProp
+from OCP.GProp import GProp_GProps
+
+from cadforge.cad.part import Part
+from cadforge.errors import CadforgeError
+
+EDIT_FRACTIONS = (-0.25, -0.10, 0.10, 0.25)
+CHANGE_TOLERANCE = 1e-7
+
+
+def geometry_fingerprint(shape) -> dict[str, np.ndarray]:
+    """Volume, area, bbox, centre of mass and inertia tensor of a solid."""
+    vol, area = GProp_GProps(), GProp_GProps()
+    BRepGProp.VolumeProperties_s(shape.wrapped, vol)
+    BRepGProp.SurfaceProperties_s(shape.wrapped, area)
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape.wrapped, box, False)  # fast and deterministic; exact enough to see change
+    bb = dict(zip(("xmin", "ymin", "zmin", "xmax", "ymax", "zmax"), box.Get()))
+    com = vol.CentreOfMass()
+    mat = vol.MatrixOfInertia()
+    inertia = np.array([[mat.Value(i, j) for j in (1, 2, 3)] for i in (1, 2, 3)])
+    return {"volume": np.array([vol.Mass()]), "area": np.array([area.Mass()]),
+            "bbox": np.array([bb["xmin"], bb["ymin"], bb["zmin"], bb["xmax"], bb["ymax"], bb["zmax"]]),
+            "centre": np.array([com.X(), com.Y(), com.Z()]), "inertia": inertia.ravel()}
+
+
+def geometry_changed(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    """True when two fingerprints differ beyond the tolerance."""
+    diag = float(np.linalg.norm(a["bbox"][3:] - a["bbox"][:3])) or 1.0
+    scales = {"volume": abs(a["volume"][0]) or 1.0, "area": abs(a["area"][0]) or 1.0, "bbox": diag,
+              "centre": diag, "inertia": float(np.abs(a["inertia"]).max()) or 1.0}
+    return any(np.abs(a[k] - b[k]).max() > CHANGE_TOLERANCE * scales[k] for k in scales)
+
+
+@dataclass
+class EditResult:
+    parameter: str
+    fraction: float
+    old: float
+    new: float
+    outcome: str
+    message: str = ""
+
+
+@dataclass
+class EditReport:
+    edits: list[EditResult] = field(default_factory=list)
+
+    @property
+    def counted(self) -> list[EditResult]:
+        return [e for e in self.edits if e.outcome != "clamped_noop"]
+
+    def count(self, outcome: str) -> int:
+        return sum(e.outcome == outcome for e in self.edits)
+
+    @property
+    def moved_rate(self) -> float:
+        counted = self.counted
+        return sum(e.outcome == "moved" for e in counted) / len(counted) if counted else 1.0
+
+    @property
+    def dead_parameters(self) -> list[str]:
+        names = list(dict.fromkeys(e.parameter for e in self.edits))
+        return [n for n in names if not any(e.parameter == n and e.outcome == "moved" for e in self.edits)]
+
+    def to_dict(self) -> dict:
+        return {"edits": [asdict(e) for e in self.edits], "moved": self.count("moved"),
+                "no_change": self.count("no_change"), "broke": self.count("broke"),
+                "clamped_noop": self.count("clamped_noop"), "moved_rate": self.moved_rate,
+                "dead_parameters": self.dead_parameters}
+
+
+def probe_edits(part: Part, fractions=EDIT_FRACTIONS) -> EditReport:
+    """Run the editability probe on a part (its parameters are restored afterwards)."""
+    reference = geometry_fingerprint(part.build())
+    report = EditReport()
+    for param in part.params.independent():
+        original = param.value
+        for frac in fractions:
+            new = min(max(original * (1 + frac), param.min), param.max)
+            new = round(new, 9)
+            if new == original:
+                report.edits.append(EditResult(param.name, frac, original, new, "clamped_noop"))
+                continue
+            try:
+                part.params.set(param.name, new)
+                ok = part.validate()
+                if not ok:
+                    outcome, message = "broke", part.last_validation.get("message", "")
+                else:
+                    changed = geometry_changed(reference, geometry_fingerprint(part.build()))
+                    outcome, message = ("moved" if changed else "no_change"), ""
+            except CadforgeError as exc:
+                outcome, message = "broke", str(exc)
+            finally:
+                part.params.set(param.name, original)
+            report.edits.append(EditResult(param.name, frac, original, new, outcome, message))
+    return report

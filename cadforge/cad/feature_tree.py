@@ -1,0 +1,142 @@
+"""The feature tree: the JSON form of a part's construction history.
+
+``part_to_tree`` writes it, ``tree_to_part`` reads it back through the same checked operation
+calls a program makes, so every tree that loads is a valid construction.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from importlib import resources
+from typing import Any
+
+import jsonschema
+
+from cadforge.cad.expressions import parse_expression
+from cadforge.cad.handles import EdgeSelection, FaceSelection
+from cadforge.cad.parameters import Parameters
+from cadforge.cad.part import SCHEMA_VERSION, Part
+from cadforge.cad.registry import OPERATIONS, ensure_registered
+from cadforge.errors import DependencyError, FormatError, OperationError
+
+
+@cache
+def load_schema(name: str = "feature_tree") -> dict:
+    """A JSON Schema shipped in ``cadforge/schema/``."""
+    return json.loads(resources.files("cadforge.schema").joinpath(f"{name}.schema.json").read_text())
+
+
+def _path(error: jsonschema.ValidationError) -> str:
+    out = "$"
+    for item in error.absolute_path:
+        out += f"[{item}]" if isinstance(item, int) else f".{item}"
+    return out
+
+
+def validate_tree(tree: Any) -> None:
+    """Validate a feature tree against its JSON Schema.
+
+    Raises:
+        FormatError: naming the JSON path of the first violation.
+    """
+    validator = jsonschema.Draft202012Validator(load_schema())
+    errors = sorted(validator.iter_errors(tree), key=lambda e: (len(list(e.absolute_path)), str(e.absolute_path)))
+    if errors:
+        best = jsonschema.exceptions.best_match(errors)
+        raise FormatError(f"schema violation: {best.message[:300]}", field=_path(best))
+
+
+def part_to_tree(part: Part) -> dict:
+    """The feature tree of a part."""
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "part": {"name": part.name, "category": part.category, "units": part.units, "seed": part.seed},
+        "parameters": [{"name": p.name, "value": p.value, "min": p.min, "max": p.max,
+                        "semantic_type": p.semantic_type, "expr": p.expr.to_text() if p.expr else None}
+                       for p in part.params],
+        "features": [json.loads(json.dumps(n.to_dict())) for n in part.nodes],
+        "result": part.result_id if part.nodes else "",
+    }
+
+
+def _decode(data: Any, part: Part, ids: set[str], where: str) -> Any:
+    if isinstance(data, list):
+        return [_decode(v, part, ids, f"{where}[{i}]") for i, v in enumerate(data)]
+    if not isinstance(data, dict):
+        return data
+    if "param" in data:
+        return part.params[data["param"]]
+    if "expr" in data:
+        return parse_expression(data["expr"], known={p.name: p for p in part.params})
+    ref = data["ref"]
+    if ref not in ids:
+        raise DependencyError(f"{where} refers to {ref!r}, which is not an earlier feature")
+    handle = part.handle(ref)
+    if "faces" in data:
+        return FaceSelection(handle, data["faces"]) if handle.kind == "solid" else handle.faces(data["faces"])
+    if "edges" in data:
+        return EdgeSelection(handle, data["edges"]) if handle.kind == "solid" else handle.edges(data["edges"])
+    return handle
+
+
+def part_shell(tree: dict) -> Part:
+    """A Part with the tree's header and parameters and no features yet (schema not checked)."""
+    params = Parameters()
+    for i, p in enumerate(tree["parameters"]):
+        try:
+            if p["expr"] is not None:
+                expr = parse_expression(p["expr"], known={q.name: q for q in params})
+                params.add(p["name"], expr, min=p["min"], max=p["max"], semantic_type=p["semantic_type"])
+            else:
+                params.add(p["name"], p["value"], min=p["min"], max=p["max"], semantic_type=p["semantic_type"])
+        except FormatError as exc:
+            raise FormatError(str(exc), field=f"$.parameters[{i}]") from None
+    info = tree["part"]
+    return Part(info["name"], params=params, category=info["category"], units=info["units"], seed=info["seed"])
+
+
+def add_feature(part: Part, node: dict, where: str) -> None:
+    """Record one tree node on ``part`` through the checked operation call, and check its deps."""
+    spec = OPERATIONS.get(node["op"])
+    if spec is None:
+        raise OperationError(f"{where}: unknown operation {node['op']!r}")
+    ids = {n.id for n in part.nodes}
+    kwargs = {name: _decode(data, part, ids, f"{where} argument {name!r}") for name, data in node["args"].items()}
+    handle = part._record(spec, dict(kwargs, label=node["label"], role=node["role"]), node_id=node["id"])
+    recorded = part.nodes[handle.index]
+    if recorded.deps != node["deps"]:
+        raise DependencyError(f"{where}: deps {node['deps']} do not match the arguments' references {recorded.deps}")
+    if "selectors" in node and recorded.selectors != node["selectors"]:
+        raise DependencyError(f"{where}: selectors {node['selectors']} do not match the arguments' {recorded.selectors}")
+
+
+def tree_to_part(tree: Any) -> Part:
+    """Rebuild a :class:`Part` from a feature tree.
+
+    Raises:
+        FormatError: schema violations, with the JSON path.
+        OperationError, DependencyError, ParameterError, ArgumentTypeError: a semantic problem,
+            naming the feature and field.
+    """
+    ensure_registered()
+    validate_tree(tree)
+    part = part_shell(tree)
+    for i, node in enumerate(tree["features"]):
+        add_feature(part, node, f"$.features[{i}] ({node['id']})")
+    if tree["features"] and tree["result"] != part.result_id:
+        raise FormatError(f"result {tree['result']!r} is not the last solid feature {part.result_id!r}", field="$.result")
+    return part
+
+
+def dumps_tree(tree: dict) -> str:
+    """Canonical JSON text of a tree (stable key order from construction, 2-space indent)."""
+    return json.dumps(tree, indent=2, ensure_ascii=False) + "\n"
+
+
+def loads_tree(text: str) -> dict:
+    """Parse tree JSON text; malformed JSON is a FormatError with the line."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"malformed JSON: {exc.msg} (column {exc.colno})", line=exc.lineno) from None

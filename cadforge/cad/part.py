@@ -1,0 +1,360 @@
+"""``Part``: a construction history recorded from operation calls, and its kernel replay.
+
+Each operation method (``part.box(...)``, ``part.hole(...)``, see ``cadforge ops``) checks its
+arguments, records one :class:`Feature` and returns a :class:`~cadforge.cad.handles.Handle`. Nothing
+touches the kernel until :meth:`Part.build`, which replays the history with the current
+parameter values; so a parameter edit is simply ``params.set(...)`` followed by ``build()``.
+"""
+
+from __future__ import annotations
+
+import inspect
+import keyword
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cadforge.cad.expressions import parse_expression
+from cadforge.cad.handles import Handle
+from cadforge.cad.parameters import RESERVED_NAMES, Parameters
+from cadforge.cad.registry import BY_METHOD, OpSpec, ensure_registered
+from cadforge.errors import BuildError, CadforgeError, DependencyError, OperationError, SelectorError
+
+SCHEMA_VERSION = "1.0"
+_TOKEN_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass
+class Feature:
+    """One recorded modeling step (a node of the feature tree)."""
+
+    id: str
+    op: str
+    label: str
+    role: str
+    args: dict[str, Any]
+    deps: list[str]
+    selectors: list[dict[str, str]] = field(default_factory=list)
+
+    @property
+    def spec(self) -> OpSpec:
+        from cadforge.cad.registry import OPERATIONS
+
+        return OPERATIONS[self.op]
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "op": self.op, "label": self.label, "role": self.role,
+                "args": self.args, "deps": list(self.deps), "selectors": list(self.selectors)}
+
+
+def _walk_refs(data: Any):
+    if isinstance(data, list):
+        for item in data:
+            yield from _walk_refs(item)
+    elif isinstance(data, dict) and "ref" in data:
+        yield data
+
+
+class _BuildContext:
+    def __init__(self, part: Part):
+        self.part = part
+        self.params = part.params
+        self.values: dict[str, Any] = {}
+        self.current = ""
+        self._exprs: dict[str, Any] = {}
+
+    def expression(self, text: str):
+        if text not in self._exprs:
+            self._exprs[text] = parse_expression(text)
+        return self._exprs[text]
+
+    def value(self, ref: str):
+        return self.values[ref]
+
+    def select(self, ref: str, entity: str, selector: str) -> list:
+        import cadquery as cq
+
+        shape = self.values[ref]
+        try:
+            found = getattr(cq.Workplane().add(shape), entity)(selector).vals()
+        except Exception as exc:  # a malformed selector string
+            raise SelectorError(f"{self.current}: selector {ref}.{entity}({selector!r}) failed: {exc}") from None
+        if not found:
+            raise SelectorError(f"{self.current}: selector {ref}.{entity}({selector!r}) resolved to no {entity}")
+        return found
+
+
+class Part:
+    """A parametric part: parameters plus an ordered construction history.
+
+    Args:
+        name: part name (letters, digits, ``_ . -``).
+        params: the declared parameters (a new empty set when omitted).
+        category: part category, e.g. ``'bracket'``.
+        units: length units, ``'mm'`` by default.
+        seed: the seed the part was sampled from (recorded, not used by the kernel).
+    """
+
+    def __init__(self, name: str, params: Parameters | None = None, category: str = "generic",
+                 units: str = "mm", seed: int = 0):
+        for what, value in (("name", name), ("category", category), ("units", units)):
+            if not isinstance(value, str) or not _TOKEN_RE.match(value):
+                raise OperationError(f"Part {what} {value!r} must be a non-empty word of letters, digits, _ . -")
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise OperationError(f"Part seed must be an int, got {seed!r}")
+        self.name, self.category, self.units, self.seed = name, category, units, seed
+        self.params = params if params is not None else Parameters()
+        self.nodes: list[Feature] = []
+        self._counters: dict[str, int] = {}
+        self._node_cache: dict[str, tuple[tuple, Any]] = {}
+        self._reads_cache: dict[tuple, list[str]] = {}
+        self.last_validation: dict[str, Any] = {}
+
+    # recording --------------------------------------------------------------------------------
+    def _new_id(self, method: str) -> str:
+        taken = {n.id for n in self.nodes}
+        k = self._counters.get(method, 0)
+        while True:
+            k += 1
+            candidate = f"{method}_{k}"
+            if candidate not in taken:
+                self._counters[method] = k
+                return candidate
+
+    def _record(self, spec: OpSpec, kwargs: dict[str, Any], node_id: str | None = None) -> Handle:
+        label = kwargs.pop("label", None)
+        role = kwargs.pop("role", None)
+        known = {a.name for a in spec.args}
+        node_id = node_id or self._new_id(spec.method)
+        where = f"{node_id} ({spec.token})"
+        for name in kwargs:
+            if name not in known:
+                raise OperationError(f"{where}: unexpected keyword argument {name!r}; "
+                                     f"{spec.method} takes {', '.join(a.name for a in spec.args)}")
+        args: dict[str, Any] = {}
+        deps: list[str] = []
+        selectors: list[dict[str, str]] = []
+        for arg in spec.args:
+            if arg.name in kwargs:
+                value = kwargs[arg.name]
+            elif arg.required:
+                raise OperationError(f"{where}: missing required argument {arg.name!r}")
+            else:
+                value = arg.default
+            data = arg.kind.encode(value, f"{where} argument {arg.name!r}", self)
+            args[arg.name] = data
+            for ref in arg.kind.refs(data):
+                if ref not in deps:
+                    deps.append(ref)
+            selectors += [dict(d) for d in _walk_refs(data) if len(d) == 2]
+        label = spec.default_label if label is None else label
+        if label not in spec.labels:
+            raise OperationError(f"{where}: label {label!r} is not one of {', '.join(spec.labels)}")
+        from cadforge.cad.registry import ROLES
+
+        role = spec.role if role is None else role
+        if role not in ROLES:
+            raise OperationError(f"{where}: role {role!r} is not one of {', '.join(ROLES)}")
+        self._check_id(node_id)
+        self.nodes.append(Feature(node_id, spec.token, label, role, args, deps, selectors))
+        return Handle(self, len(self.nodes) - 1, spec.returns)
+
+    def _check_id(self, node_id: str) -> None:
+        if not node_id.isidentifier() or keyword.iskeyword(node_id) or node_id in RESERVED_NAMES:
+            raise OperationError(f"feature id {node_id!r} is not a valid identifier")
+        if node_id in self.params:
+            raise OperationError(f"feature id {node_id!r} clashes with a parameter name")
+        if any(n.id == node_id for n in self.nodes):
+            raise OperationError(f"feature id {node_id!r} is used twice")
+
+    def rename(self, index: int, new_id: str) -> None:
+        """Rename a feature, updating every reference to it."""
+        old = self.nodes[index].id
+        if new_id == old:
+            return
+        self._check_id(new_id)
+        self.nodes[index].id = new_id
+        self._node_cache.clear()
+        for node in self.nodes[index + 1:]:
+            node.deps = [new_id if d == old else d for d in node.deps]
+            for ref in list(_walk_refs(list(node.args.values()))) + node.selectors:
+                if ref["ref"] == old:
+                    ref["ref"] = new_id
+
+    def handle(self, node_id: str) -> Handle:
+        """The handle of an existing feature."""
+        for i, node in enumerate(self.nodes):
+            if node.id == node_id:
+                return Handle(self, i, node.spec.returns)
+        raise DependencyError(f"no feature {node_id!r}")
+
+    @property
+    def result_id(self) -> str:
+        """Id of the feature whose solid is the part (the last solid-producing feature)."""
+        for node in reversed(self.nodes):
+            if node.spec.returns == "solid":
+                return node.id
+        raise BuildError(f"part {self.name!r} has no solid feature")
+
+    # kernel -----------------------------------------------------------------------------------
+    def build_features(self) -> dict[str, Any]:
+        """Replay the history; returns every feature's value by id (solids, sketches, planes, paths).
+
+        Replay is incremental: a feature is rebuilt only when a parameter it reads, or a feature it
+        depends on, changed since the last build (so a parameter edit re-runs only its downstream).
+        """
+        ctx = _BuildContext(self)
+        stamps: dict[str, tuple] = {}
+        for node in self.nodes:
+            spec = node.spec
+            ctx.current = f"{node.id} ({node.op})"
+            stamp = (tuple(self.params.value(n) for n in self._reads(node)), tuple(stamps[d] for d in node.deps))
+            stamps[node.id] = stamp
+            cached = self._node_cache.get(node.id)
+            if cached is not None and cached[0] == stamp:
+                ctx.values[node.id] = cached[1]
+                continue
+            resolved = {a.name: a.kind.resolve(node.args[a.name], ctx) for a in spec.args}
+            try:
+                value = spec.kernel(**resolved)
+            except CadforgeError as exc:
+                if isinstance(exc, SelectorError) or str(exc).startswith(node.id):
+                    raise
+                raise BuildError(f"{ctx.current}: {exc}") from None
+            except Exception as exc:  # OCCT raises Standard_Failure subclasses and others
+                raise BuildError(f"{ctx.current}: kernel error {type(exc).__name__}: {exc}") from None
+            if spec.returns == "solid" and (value is None or value.isNull() or not value.Solids()):
+                raise BuildError(f"{ctx.current}: produced no solid")
+            ctx.values[node.id] = value
+            self._node_cache[node.id] = (stamp, value)
+        return ctx.values
+
+    def clear_cache(self) -> None:
+        """Forget built feature values (the next build replays everything)."""
+        self._node_cache.clear()
+
+    def _reads(self, node: Feature) -> list[str]:
+        """Names of the parameters a feature's arguments read (cached per feature)."""
+        key = (node.id, id(node.args))
+        if key not in self._reads_cache:
+            names: list[str] = []
+
+            def walk(data):
+                if isinstance(data, list):
+                    for item in data:
+                        walk(item)
+                elif isinstance(data, dict):
+                    if "param" in data:
+                        names.append(data["param"])
+                    elif "expr" in data:
+                        names.extend(parse_expression(data["expr"]).names())
+
+            walk(list(node.args.values()))
+            self._reads_cache[key] = sorted(set(names))
+        return self._reads_cache[key]
+
+    def build(self):
+        """Build the part and return its solid (a cadquery ``Shape``)."""
+        return self.build_features()[self.result_id]
+
+    def validate(self) -> bool:
+        """True when the part builds into exactly one valid, closed solid of positive volume.
+
+        Details of the last check are in :attr:`last_validation`.
+        """
+        from cadforge.cad.validity import check_solid
+
+        try:
+            shape = self.build()
+        except CadforgeError as exc:
+            self.last_validation = {"ok": False, "reason": "build_error", "message": str(exc)}
+            return False
+        self.last_validation = check_solid(shape)
+        return self.last_validation["ok"]
+
+    def export_step(self, path: str | os.PathLike) -> Path:
+        """Write the solid as STEP AP214 (atomically; deterministic header)."""
+        from cadforge.geometry.step import write_step
+
+        return write_step(self.build(), path, product=self.name)
+
+    def export_pointcloud(self, path: str | os.PathLike, point_count: int = 2048, normals: bool = True,
+                          face_ids: bool = True, seed: int = 0) -> Path:
+        """Sample the solid's surface and write ``points`` / ``normals`` / ``face_ids`` to an npz."""
+        from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
+
+        cloud = sample_surface(self.build(), point_count=point_count, seed=seed)
+        write_pointcloud_npz(path, cloud, normals=normals, face_ids=face_ids)
+        return Path(path)
+
+    # conversions ------------------------------------------------------------------------------
+    def to_tree(self) -> dict:
+        """The feature tree (JSON-ready dict, see ``cadforge/schema/feature_tree.schema.json``)."""
+        from cadforge.cad.feature_tree import part_to_tree
+
+        return part_to_tree(self)
+
+    @classmethod
+    def from_tree(cls, tree: dict) -> Part:
+        """Rebuild a Part from a feature tree (validated against the schema first)."""
+        from cadforge.cad.feature_tree import tree_to_part
+
+        return tree_to_part(tree)
+
+    def to_program(self) -> str:
+        """The canonical Python program of this part."""
+        from cadforge.cad.program import render_program
+
+        return render_program(self.to_tree())
+
+    def to_ir(self) -> str:
+        """The training IR of this part."""
+        from cadforge.cad.training_ir import tree_to_ir
+
+        return tree_to_ir(self.to_tree())
+
+    def signature(self) -> str:
+        """The canonical construction signature (see :mod:`cadforge.cad.signature`)."""
+        from cadforge.cad.signature import construction_signature
+
+        return construction_signature(self.to_tree())
+
+    def __repr__(self) -> str:
+        return f"Part({self.name!r}, {len(self.params)} parameters, {len(self.nodes)} features)"
+
+
+def _make_method(spec: OpSpec):
+    def method(self: Part, **kwargs):
+        return self._record(spec, kwargs)
+
+    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    for arg in spec.args:
+        default = inspect.Parameter.empty if arg.required else arg.default
+        params.append(inspect.Parameter(arg.name, inspect.Parameter.KEYWORD_ONLY, default=default,
+                                        annotation=arg.kind.python_type))
+    params.append(inspect.Parameter("label", inspect.Parameter.KEYWORD_ONLY, default=None, annotation="str | None"))
+    params.append(inspect.Parameter("role", inspect.Parameter.KEYWORD_ONLY, default=None, annotation="str | None"))
+    method.__signature__ = inspect.Signature(params, return_annotation="Handle")
+    method.__name__ = method.__qualname__ = spec.method
+    lines = [spec.doc, "", f"Token ``{spec.token}``; returns a {spec.returns} handle; labels: "
+             f"{', '.join(spec.labels)}.", "", "Args:"]
+    lines += [f"    {a.name} ({a.kind.name}): {a.doc or ''}" for a in spec.args]
+    method.__doc__ = "\n".join(lines)
+    return method
+
+
+def _install_methods() -> None:
+    ensure_registered()
+    for method_name, spec in BY_METHOD.items():
+        if hasattr(Part, method_name) and not getattr(getattr(Part, method_name), "_cadforge_op", False):
+            raise OperationError(f"operation {method_name} clashes with a Part attribute")
+        fn = _make_method(spec)
+        fn._cadforge_op = True  # type: ignore[attr-defined]
+        setattr(Part, method_name, fn)
+
+
+_install_methods()
+
+__all__ = ["Part", "Feature", "SCHEMA_VERSION"]

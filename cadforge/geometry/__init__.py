@@ -1,0 +1,1 @@
+"""Exporters and measures of a built solid: STEP, tessellation, point cloud, views, B-Rep records."""

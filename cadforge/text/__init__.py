@@ -1,0 +1,1 @@
+"""Text of a sample: deterministic descriptions, faithfulness checks and the LLM client."""

@@ -1,0 +1,97 @@
+"""The template library: every family builds, edits and varies; the library covers the vocabulary.
+
+Per family (parametrized, so ``pytest -n 2`` spreads them): seeds ``0 .. CADFORGE_LIBRARY_SEEDS-1``
+(default 4) each build one valid solid with a construction signature of their own, and the
+editability probe on ``CADFORGE_LIBRARY_EDIT_SEEDS`` seeds (default 1) finds no dead parameter.
+
+Library-wide: at least :data:`MIN_FAMILIES` families, every level 1-4 present, every OP token of
+the vocabulary used by some family and at least :data:`MIN_FEATURE_LABELS` feature labels in use
+(collected from the recorded constructions of :data:`COVERAGE_SEEDS` seeds per family; recording
+does not build, so this is cheap). These are the paper's figures; they fail until the library is
+complete, by design.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from cadforge.cad.editability import probe_edits
+from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+from cadforge.templates import LEVELS, all_templates
+
+LIBRARY_SEEDS = range(int(os.environ.get("CADFORGE_LIBRARY_SEEDS", "4")))
+EDIT_SEEDS = range(int(os.environ.get("CADFORGE_LIBRARY_EDIT_SEEDS", "1")))
+COVERAGE_SEEDS = range(int(os.environ.get("CADFORGE_COVERAGE_SEEDS", "16")))
+MIN_FAMILIES = 53
+MIN_FEATURE_LABELS = 60
+
+FAMILIES = all_templates()
+NAMES = [t.name for t in FAMILIES]
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    """``{family: [(op, label) of every node, for every coverage seed]}`` (recorded, not built)."""
+    out = {}
+    for t in FAMILIES:
+        out[t.name] = [(node.op, node.label) for seed in COVERAGE_SEEDS for node in t.generate(seed).nodes]
+    return out
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=NAMES)
+def test_family_builds_valid_distinct_solids(family):
+    failures, signatures = [], {}
+    for seed in LIBRARY_SEEDS:
+        part = family.generate(seed)
+        if not part.validate():
+            failures.append(f"seed {seed}: {part.last_validation.get('reason', 'invalid')}: "
+                            f"{part.last_validation.get('message', '')[:200]}")
+        sig = part.signature()
+        assert sig not in signatures, f"seeds {signatures[sig]} and {seed} share a construction signature"
+        signatures[sig] = seed
+        assert part.seed == seed and part.category == family.category
+    assert not failures, "\n".join(failures)
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=NAMES)
+def test_family_has_no_dead_parameters(family):
+    for seed in EDIT_SEEDS:
+        part = family.generate(seed)
+        assert part.validate(), f"seed {seed} does not build a valid solid"
+        assert part.params.independent(), "the family declares no editable parameter"
+        report = probe_edits(part)
+        assert not report.dead_parameters, (
+            f"seed {seed}: parameters {report.dead_parameters} never move the geometry "
+            f"({report.count('no_change')} no-change, {report.count('broke')} broke of {len(report.counted)} edits)")
+
+
+def test_family_metadata():
+    for t in FAMILIES:
+        assert t.level in LEVELS
+        assert t.category and t.category == t.category.strip()
+        assert t.description, f"{t.name} has no docstring description"
+    assert len(set(NAMES)) == len(NAMES)
+
+
+def test_library_size_and_levels():
+    assert len(FAMILIES) >= MIN_FAMILIES, f"{len(FAMILIES)} families, want >= {MIN_FAMILIES}"
+    levels = {t.level for t in FAMILIES}
+    assert levels == set(LEVELS), f"levels present: {sorted(levels)}"
+
+
+def test_every_op_token_is_used(recorded):
+    ensure_registered()
+    used = {op for nodes in recorded.values() for op, _ in nodes}
+    unknown = used - set(OPERATIONS)
+    assert not unknown, f"families use tokens outside the vocabulary: {sorted(unknown)}"
+    unused = [t for t in OPERATIONS if t not in used]
+    assert not unused, f"{len(unused)} of {len(OPERATIONS)} OP tokens used by no family: {unused}"
+
+
+def test_feature_labels_in_use(recorded):
+    vocabulary = set(feature_labels())
+    used = {label for nodes in recorded.values() for _, label in nodes}
+    assert used <= vocabulary, f"labels outside the vocabulary: {sorted(used - vocabulary)}"
+    assert len(used) >= MIN_FEATURE_LABELS, f"{len(used)} feature labels in use, want >= {MIN_FEATURE_LABELS}"
