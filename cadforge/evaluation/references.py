@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from cadforge.errors import InputError
+
 FORMATS = ("program", "tree", "ir")
 REFERENCE_FILES = {"program": "program.py", "tree": "feature_tree.json", "ir": "training_ir.txt"}
 SPLITS = ("train", "val", "test")
 
 
-class InputError(ValueError):
-    """A release, split or predictions file that cannot be evaluated (exit code 2)."""
 
 
 @dataclass

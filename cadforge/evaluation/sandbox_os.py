@@ -44,6 +44,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cadforge.errors import SandboxUnavailable
 from cadforge.fsio import clean_text
 
 __all__ = ["PROC_READONLY", "SandboxConfig", "SandboxServer", "SandboxUnavailable", "bwrap_argv", "clean_reply",
@@ -55,8 +56,6 @@ SCRATCH = "/scratch"
 _SERVER_CODE = "import sys; from cadforge.evaluation.server import main; sys.exit(main())"
 
 
-class SandboxUnavailable(RuntimeError):
-    """The OS sandbox cannot run here (no bubblewrap, or the kernel refuses its namespaces)."""
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from cadforge.console import stdout_console
 from cadforge.crashpoint import crash_point
+from cadforge.errors import ReleaseFolderError
 from cadforge.fsio import recover_asides
 from cadforge.release.execution import commit_sample, execute_candidate, preload_pipeline
 from cadforge.release.layout import STAGING_DIR, STATE_FILE, sample_relpath
@@ -29,10 +30,6 @@ from cadforge.release.planner import Planner
 from cadforge.release.sample import produce_sample, sha256_file
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.state import ReleaseState
-
-
-class ReleaseFolderError(Exception):
-    """The output folder cannot hold this release (it holds something else)."""
 
 
 @dataclass

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from cadforge.errors import SampleFailure
 from cadforge.fsio import fsync_path, fsync_tree  # noqa: F401 - their home is cadforge.fsio; kept importable here
 from cadforge.release.layout import SAMPLE_FILES, sample_id, sample_relpath
 
@@ -25,10 +26,6 @@ FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "
 STEP_VOLUME_TOLERANCE = 1e-6
 
 
-class SampleFailure(Exception):
-    def __init__(self, reason: str, message: str):
-        super().__init__(message)
-        self.reason = reason
 
 
 def sha256_file(path: Path) -> str:

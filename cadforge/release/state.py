@@ -15,6 +15,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from cadforge.errors import SpecMismatch
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS release (
     id INTEGER PRIMARY KEY CHECK (id = 1),
@@ -60,8 +62,6 @@ CREATE TABLE IF NOT EXISTS samples (
 """
 
 
-class SpecMismatch(Exception):
-    """The folder holds a different release."""
 
 
 class ReleaseState:

@@ -52,6 +52,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from cadforge.errors import ManifestError
+
 MANIFEST_FILE = "dataset_manifest.json"
 QUALITY_FILE = "quality_report.json"
 STATS_KEY = "statistics"
@@ -180,8 +182,6 @@ def _pct(part: float, whole: float) -> float:
 
 
 # reading the release ----------------------------------------------------------------------------
-class ManifestError(Exception):
-    """The folder holds no readable dataset manifest."""
 
 
 def read_manifest(root: Path) -> tuple[dict, Iterator[dict]]:

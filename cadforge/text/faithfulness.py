@@ -34,6 +34,7 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from cadforge.errors import MalformedAnswer
 from cadforge.text.descriptions import HOLE_OPS, PATTERN_OPS, allowed_numbers
 
 CHECKER_VERSION = 1
@@ -58,8 +59,6 @@ class Mismatch:
         return f"{self.field}: {self.detail}"
 
 
-class MalformedAnswer(ValueError):
-    """The answer's content is not a JSON object."""
 
 
 def mismatch_types(mismatches: Iterable[Mismatch]) -> list[str]:

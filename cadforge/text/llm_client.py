@@ -32,6 +32,7 @@ from pydantic import Field, SecretStr, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
 from tenacity import Retrying, retry_if_exception_type, stop_after_attempt, wait_exponential, wait_random
 
+from cadforge.errors import EnrichError, PermanentError, TransientError
 from cadforge.text.faithfulness import (
     MISMATCH_TYPES,
     MalformedAnswer,
@@ -71,22 +72,6 @@ RETRY_PROMPT = ("Your answer was rejected because it does not match the record:\
 PROMPT_TEMPLATE_SHA256 = hashlib.sha256("\0".join((SYSTEM_PROMPT, USER_PROMPT, RETRY_PROMPT)).encode()).hexdigest()
 
 IR_CHARS = 6000
-
-
-class EnrichError(Exception):
-    """Bad input: not a packaged release, no endpoint or model, bad settings."""
-
-
-class TransientError(Exception):
-    """A request that may succeed if repeated (timeout, 429, 5xx, connection error, unreadable body)."""
-
-    def __init__(self, message: str, kind: str, retry_after: float | None = None):
-        super().__init__(message)
-        self.kind, self.retry_after = kind, retry_after
-
-
-class PermanentError(Exception):
-    """A request the endpoint refuses for good (wrong model, key or request)."""
 
 
 # settings ---------------------------------------------------------------------------------------

@@ -30,6 +30,8 @@ from starlette.datastructures import Headers
 from starlette.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from cadforge.errors import BodyTooLarge
+
 MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 OPEN_PATHS = frozenset({"/healthz", "/", "/openapi.json", "/docs", "/docs/oauth2-redirect", "/redoc"})
 OPEN_PREFIXES = ("/static/",)
@@ -96,8 +98,6 @@ class TokenBuckets:
         return len(self._buckets)
 
 
-class BodyTooLarge(Exception):
-    pass
 
 
 async def read_body(receive: Receive, limit: int) -> Optional[bytes]:

@@ -6,7 +6,6 @@ import pytest
 
 from cadforge.cad.editability import geometry_changed, geometry_fingerprint, probe_edits
 from cadforge.templates import get_template
-
 from tests.conftest import EDIT_SEEDS, STARTERS
 
 

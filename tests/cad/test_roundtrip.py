@@ -9,7 +9,6 @@ from cadforge.cad.program import load_program, render_program
 from cadforge.cad.training_ir import ir_to_tree, tree_to_ir
 from cadforge.cad.validity import mass_properties, topology_counts
 from cadforge.templates import all_templates
-
 from tests.conftest import STARTER_SEEDS, STARTERS
 
 # starters over many seeds, every other family over two

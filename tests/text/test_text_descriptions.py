@@ -26,9 +26,8 @@ from cadforge.text.descriptions import (
     text_numbers,
     write_text_files,
 )
-
-from tests.conftest import STARTERS as _STARTERS
 from tests.cad.test_operations import BASE, CASES, _part
+from tests.conftest import STARTERS as _STARTERS
 
 KEYS = ["caption", "short_caption", "summary", "description", "deterministic_caption", "construction_steps"]
 TEXT_KEYS = KEYS[:5]

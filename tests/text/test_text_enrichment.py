@@ -44,7 +44,6 @@ from cadforge.text.llm_client import (
     enrich_settings,
     strip_ir_ranges,
 )
-
 from tests.llm_peer import ScriptedPeer, good_answer, record_of
 
 ROOT = Path(__file__).resolve().parents[2]

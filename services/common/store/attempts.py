@@ -1,84 +1,21 @@
-"""Release operations on the PostgreSQL state, shared by the API, scheduler, worker and packager.
+"""Attempt rows and their outcomes (``attempts``, ``samples``, ``failures``, ``signatures``).
 
-Every function that changes state runs inside the caller's transaction (a ``Connection`` in a
-``begin()`` block) and conditions its updates on the current status, so a duplicate or late
-caller changes nothing. The accepting transaction inserts the sample row and increments the
-level's quota with ``WHERE accepted < target``; the CHECK constraint ``accepted <= target`` and
-the unique constraints on (release, slot) and (release, signature) back it up.
+The accepting transaction inserts the sample row and increments the level's quota with
+``WHERE accepted < target``; the CHECK constraint ``accepted <= target`` and the unique constraints
+on (release, slot) and (release, signature) back it up. Every update is conditioned on the
+attempt's current status, so a duplicate or late caller changes nothing.
 """
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 from sqlalchemy import Connection, Engine, text
 
-from cadforge.release.planner import Planner, level_targets, planner_for
-from cadforge.release.spec import ReleaseSpec
-
-from .db import notify_release
-from .models import FINAL_ATTEMPT_STATUSES
+from services.common.store.releases import hand_off_if_quotas_met
 
 
-class ReleaseNotFound(LookupError):
-    pass
-
-
-def release_dir(storage: Path, root: str) -> Path:
-    return Path(storage) / root
-
-
-def create_release(conn: Connection, spec: ReleaseSpec) -> int:
-    """Insert a pending release with its per-level quotas; returns its id."""
-    spec_json = spec.canonical_json()
-    rid = conn.execute(text(
-        "INSERT INTO releases (name, spec, spec_json, samples, status, root) "
-        "VALUES (:name, CAST(:spec AS jsonb), :spec_json, :samples, 'pending', '') RETURNING id"),
-        {"name": spec.name, "spec": spec_json, "spec_json": spec_json, "samples": spec.samples}).scalar_one()
-    conn.execute(text("UPDATE releases SET root = :root WHERE id = :id"), {"root": f"release-{rid:06d}", "id": rid})
-    targets = level_targets(spec.samples, spec.quotas)
-    conn.execute(text("INSERT INTO quotas (release_id, level, target) VALUES (:r, :l, :t)"),
-                 [{"r": rid, "l": lvl, "t": n} for lvl, n in targets.items()])
-    notify_release(conn, rid)
-    return int(rid)
-
-
-def get_release(conn: Connection, release_id: int) -> dict[str, Any]:
-    row = conn.execute(text("SELECT * FROM releases WHERE id = :id"), {"id": release_id}).mappings().first()
-    if row is None:
-        raise ReleaseNotFound(release_id)
-    return dict(row)
-
-
-def start_release(conn: Connection, release_id: int) -> bool:
-    """pending -> running: create the slots (levels from the deterministic planner). False if already started."""
-    row = conn.execute(text("UPDATE releases SET status = 'running', started_at = now(), updated_at = now() "
-                            "WHERE id = :id AND status = 'pending' RETURNING spec_json"), {"id": release_id}).first()
-    if row is None:
-        return False
-    planner = planner_for(row[0])
-    conn.execute(text("INSERT INTO slots (release_id, slot, level) "
-                      "SELECT :r, t.slot, t.level FROM unnest(CAST(:levels AS smallint[])) WITH ORDINALITY AS t(level, slot)"),
-                 {"r": release_id, "levels": list(planner.slot_levels)})
-    return True
-
-
-def cancel_release(conn: Connection, release_id: int) -> str | None:
-    """Cancel a pending or running release; returns the new status, or None when it cannot be cancelled."""
-    row = conn.execute(text("UPDATE releases SET status = 'cancelled', updated_at = now() "
-                            "WHERE id = :id AND status IN ('pending', 'running') RETURNING status"),
-                       {"id": release_id}).first()
-    if row is None:
-        return None
-    notify_release(conn, release_id)
-    conn.execute(text("UPDATE attempts SET status = 'cancelled', outcome = 'cancelled', finished_at = now() "
-                      "WHERE release_id = :id AND status = 'queued'"), {"id": release_id})
-    return row[0]
-
-
-# attempts -----------------------------------------------------------------------------------------
 def lock_attempt(conn: Connection, attempt_id: int) -> dict[str, Any] | None:
     """The attempt row joined with its release and slot, locked (FOR UPDATE of the attempt and slot)."""
     row = conn.execute(text(
@@ -133,14 +70,6 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
     # (the same call) catches it on its next tick.
     hand_off_if_quotas_met(conn, attempt["release_id"])
     return "accepted"
-
-
-def hand_off_if_quotas_met(conn: Connection, release_id: int) -> bool:
-    """running -> packaging when every level's quota is met; True when this call moved it."""
-    return conn.execute(text(
-        "UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
-        "WHERE id = :r AND status = 'running' AND (SELECT sum(accepted) = sum(target) AND sum(target) > 0 "
-        "FROM quotas WHERE release_id = :r) RETURNING id"), {"r": release_id}).first() is not None
 
 
 def record_failure(conn: Connection, attempt: dict, reason: str, message: str, worker: str | None,
@@ -247,22 +176,3 @@ def attempt_rows(engine: Engine, release_id: int, batch: int = 2000) -> list[dic
             rec["seed"] = int(rec["seed"])
             out.append(rec)
     return out
-
-
-def targets_of(conn: Connection, release_id: int) -> dict[int, int]:
-    return {int(lvl): int(t) for lvl, t in conn.execute(
-        text("SELECT level, target FROM quotas WHERE release_id = :r ORDER BY level"), {"r": release_id})}
-
-
-def spec_of(release: dict) -> ReleaseSpec:
-    return ReleaseSpec.model_validate_json(release["spec_json"])
-
-
-def planner_of(release: dict) -> Planner:
-    return planner_for(release["spec_json"])
-
-
-__all__ = ["FINAL_ATTEMPT_STATUSES", "ReleaseNotFound", "attempt_rows", "cancel_release", "candidate_of",
-           "create_release", "get_release", "in_doubt", "lock_attempt", "record_accepted", "record_failure",
-           "record_lost_delivery", "release_dir", "running_attempts", "sample_rows", "slots_in_doubt", "spec_of",
-           "start_release", "targets_of"]
