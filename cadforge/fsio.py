@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import hashlib
 import itertools
 import json
 import os
@@ -32,8 +33,9 @@ from typing import IO, Any
 
 from cadforge.crashpoint import crash_point
 
-__all__ = ["atomic_write", "clean_text", "exchange_paths", "fsync_path", "fsync_tree", "make_dirs", "recover_asides",
-           "remove_stale_temps", "replace_folder", "temp_name", "write_bytes", "write_json", "write_text"]
+__all__ = ["atomic_write", "clean_text", "exchange_paths", "file_digest", "fsync_path", "fsync_tree", "make_dirs", "read_json",
+           "recover_asides", "remove_stale_temps", "replace_folder", "sha256_file", "sha256_text", "temp_name", "write_bytes",
+           "write_json", "write_text"]
 
 _COUNTER = itertools.count()
 _SURROGATES = re.compile("[\ud800-\udfff]")
@@ -277,3 +279,31 @@ def remove_stale_temps(folder: str | os.PathLike, names: set[str] | None = None)
             os.unlink(os.path.join(folder, entry))
             removed.append(entry)
     return removed
+
+
+# reading and hashing ------------------------------------------------------------------------------
+def file_digest(path: str | os.PathLike) -> tuple[str, int]:
+    """The SHA-256 (hex) and the size in bytes of a file, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+            size += len(block)
+    return h.hexdigest(), size
+
+
+def sha256_file(path: str | os.PathLike) -> str:
+    """The SHA-256 (hex) of a file."""
+    return file_digest(path)[0]
+
+
+def sha256_text(text: str) -> str:
+    """The SHA-256 (hex) of a text's UTF-8 bytes."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    """The JSON document in a UTF-8 file (``OSError`` / ``ValueError`` when unreadable)."""
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
