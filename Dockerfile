@@ -16,7 +16,7 @@ COPY pyproject.toml README.md alembic.ini ./
 COPY cadforge ./cadforge
 COPY services ./services
 COPY migrations ./migrations
-RUN pip install -e '.[service]' && python -c "import cadquery, services.worker.tasks" >/dev/null
+RUN pip install -e '.[service]' && python -c "import cadquery, services.worker.tasks" >/dev/null && cadforge scheduler --help >/dev/null
 
 RUN useradd --create-home --uid 10001 cadforge && mkdir -p /data/releases && chown cadforge:cadforge /data/releases
 USER cadforge

@@ -8,10 +8,11 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, NoReturn, Optional
 
 import typer
 
+from cadforge.errors import CadforgeError, ReleaseError
 from cadforge.fsio import fsync_path, write_text
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
@@ -20,7 +21,7 @@ app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_
 USAGE_ERROR = 2
 
 
-def fail(message: str, code: int = USAGE_ERROR) -> None:
+def fail(message: str, code: int = USAGE_ERROR) -> NoReturn:
     """Print an error to stderr and exit (2: bad input)."""
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code)
@@ -33,7 +34,6 @@ def _read(path: Path) -> str:
         fail(f"{path}: no such file")
     except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
         fail(f"{path}: cannot read ({exc})")
-    raise AssertionError  # unreachable
 
 
 def refuse_untrusted_program(path: Path, trust: bool) -> None:
@@ -53,7 +53,6 @@ def load_part_file(path: Path, *, trust: bool = False):
     from cadforge.cad.feature_tree import loads_tree, tree_to_part
     from cadforge.cad.program import load_program
     from cadforge.cad.training_ir import ir_to_tree
-    from cadforge.errors import CadforgeError
 
     refuse_untrusted_program(path, trust)
     text = _read(path)
@@ -101,8 +100,6 @@ def replay(tree: TreeArg,
            seed: Annotated[int, typer.Option(help="point sampling seed")] = 0,
            trust: TrustOpt = False) -> None:
     """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz."""
-    from cadforge.errors import CadforgeError
-
     part = load_part_file(tree, trust=trust)
     if out.exists() and not out.is_dir():
         fail(f"--out {out} exists and is not a folder")
@@ -176,7 +173,6 @@ def sample(name: Annotated[str, typer.Argument(help="template family")],
                                                        "training_ir.txt here (else print the program)")] = None) -> None:
     """Instantiate a template family for a seed."""
     from cadforge.cad.feature_tree import dumps_tree
-    from cadforge.errors import CadforgeError
     from cadforge.templates import get_template
 
     try:
@@ -220,9 +216,8 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
     """Generate a complete, verified release on this machine (resumable: re-run the same command)."""
     from pydantic import ValidationError
 
-    from cadforge.release.embedded import ReleaseFolderError, generate_release
+    from cadforge.release.embedded import generate_release
     from cadforge.release.spec import ReleaseSpec
-    from cadforge.release.state import SpecMismatch
 
     if samples < 1:
         fail(f"--samples must be at least 1, got {samples}")
@@ -239,7 +234,7 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
         fail(f"invalid release spec: {field}: {first['msg']}")
     try:
         summary = generate_release(out, spec, workers=workers, progress=progress)
-    except (ReleaseFolderError, SpecMismatch) as exc:
+    except ReleaseError as exc:  # the folder or its state holds another release
         fail(str(exc))
     from dataclasses import asdict
 
@@ -328,50 +323,21 @@ def evaluate_edits_cmd(release: Annotated[Path, typer.Option("--release", help="
                                             timeout_s=timeout, limit=limit, progress=progress, echo=typer.echo))
 
 
-@app.command("api")
-def api(host: Annotated[Optional[str], typer.Option(help="bind address (env CADFORGE_API_HOST)")] = None,
-        port: Annotated[Optional[int], typer.Option(help="port (env CADFORGE_API_PORT)")] = None) -> None:
-    """Run the REST API and live dashboard (FastAPI + uvicorn)."""
-    from services.cli import api_command
-
-    api_command(host=host, port=port)
+COMMANDS_GROUP = "cadforge.commands"
 
 
-@app.command("scheduler")
-def scheduler(once: Annotated[bool, typer.Option(help="one planning pass, then exit")] = False) -> None:
-    """Run the Postgres scheduler: plan, claim signatures, enqueue Celery tasks, hand off to the packager."""
-    from services.cli import scheduler_command
+def register_plugin_commands(target: typer.Typer) -> None:
+    """Add the commands of installed packages (the ``cadforge.commands`` entry points, e.g. the services').
 
-    scheduler_command(once=once)
+    Each entry point names a ``register(app)`` function; the library itself imports none of them by name.
+    """
+    from importlib.metadata import entry_points
 
-
-@app.command("worker")
-def worker(concurrency: Annotated[Optional[int], typer.Option(help="worker processes")] = None,
-           queue: Annotated[Optional[str], typer.Option(help="Celery queue name")] = None,
-           hostname: Annotated[Optional[str], typer.Option(help="Celery node name")] = None,
-           loglevel: Annotated[Optional[str], typer.Option(help="log level")] = None,
-           max_tasks_per_child: Annotated[Optional[int], typer.Option(help="recycle a process after N tasks")] = None) -> None:
-    """Run a Celery worker that executes candidates in the pipeline's sandbox."""
-    from services.cli import worker_command
-
-    worker_command(concurrency=concurrency, queue=queue, hostname=hostname, loglevel=loglevel,
-                   max_tasks_per_child=max_tasks_per_child)
+    for point in sorted(entry_points(group=COMMANDS_GROUP), key=lambda p: p.name):
+        point.load()(target)
 
 
-@app.command("packager")
-def packager(once: Annotated[bool, typer.Option(help="one pass, then exit")] = False) -> None:
-    """Run the packager service: package releases whose quotas are met and mark them complete."""
-    from services.cli import packager_command
-
-    packager_command(once=once)
-
-
-@app.command("migrate")
-def migrate(revision: Annotated[str, typer.Option(help="Alembic revision")] = "head") -> None:
-    """Apply the database migrations (Alembic)."""
-    from services.cli import migrate_command
-
-    migrate_command(revision=revision)
+register_plugin_commands(app)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -1,15 +1,18 @@
-"""Entry points of the services (wired into ``cadforge api|scheduler|worker|packager``).
+"""The service commands of the ``cadforge`` CLI: ``api``, ``scheduler``, ``worker``, ``packager``, ``migrate``.
 
-Each reads its settings from the environment (``CADFORGE_*``, see
-:mod:`services.common.settings`); arguments override them. ``python -m services.cli <command>``
-runs the same functions without the ``cadforge`` wrapper.
+The library never imports :mod:`services`: ``cadforge/cli.py`` (the one typer app) loads
+:func:`register` through the ``cadforge.commands`` entry-point group of ``pyproject.toml``. Each
+command reads its settings from the environment (``CADFORGE_*``, see :mod:`services.common.settings`);
+options override them. ``python -m services.cli <command>`` runs the same app as ``cadforge <command>``.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-from typing import Optional
+from typing import Annotated, Optional
+
+import typer
 
 
 def _logging(level: str) -> None:
@@ -17,8 +20,9 @@ def _logging(level: str) -> None:
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
 
 
-def api_command(host: Optional[str] = None, port: Optional[int] = None) -> None:
-    """Serve the REST API and the dashboard with uvicorn (``CADFORGE_API_HOST``/``CADFORGE_API_PORT``)."""
+def api(host: Annotated[Optional[str], typer.Option(help="bind address (env CADFORGE_API_HOST)")] = None,
+        port: Annotated[Optional[int], typer.Option(help="port (env CADFORGE_API_PORT)")] = None) -> None:
+    """Run the REST API and live dashboard (FastAPI + uvicorn)."""
     import uvicorn
 
     from services.api.app import create_app
@@ -30,32 +34,32 @@ def api_command(host: Optional[str] = None, port: Optional[int] = None) -> None:
                 log_level=settings.log_level.lower(), access_log=False)
 
 
-def scheduler_command(once: bool = False) -> None:
-    """Run the scheduler loop (``once``: a single tick, for cron-style use and tests)."""
+def scheduler(once: Annotated[bool, typer.Option(help="one planning pass, then exit")] = False) -> None:
+    """Run the Postgres scheduler: plan, claim signatures, enqueue Celery tasks, hand off to the packager."""
     from services.common.settings import SchedulerSettings
     from services.scheduler.service import Scheduler
 
     settings = SchedulerSettings()
     _logging(settings.log_level)
-    scheduler = Scheduler(settings)
+    service = Scheduler(settings)
     if once:
-        scheduler.tick()
+        service.tick()
     else:
-        scheduler.run()
+        service.run()
 
 
-def worker_command(concurrency: Optional[int] = None, queue: Optional[str] = None, hostname: Optional[str] = None,
-                   loglevel: Optional[str] = None, max_tasks_per_child: Optional[int] = None) -> None:
-    """Start a Celery worker (prefork pool) consuming the release queue.
-
-    Equivalent to ``celery -A services.worker.app worker --pool prefork -c N -Q QUEUE -n HOST``.
-    """
-    if concurrency is not None:
-        os.environ["CADFORGE_CONCURRENCY"] = str(concurrency)
-    if queue is not None:
-        os.environ["CADFORGE_QUEUE"] = queue
-    if max_tasks_per_child is not None:
-        os.environ["CADFORGE_MAX_TASKS_PER_CHILD"] = str(max_tasks_per_child)
+def worker(concurrency: Annotated[Optional[int], typer.Option(help="worker processes")] = None,
+           queue: Annotated[Optional[str], typer.Option(help="Celery queue name")] = None,
+           hostname: Annotated[Optional[str], typer.Option(help="Celery node name")] = None,
+           loglevel: Annotated[Optional[str], typer.Option(help="log level")] = None,
+           max_tasks_per_child: Annotated[Optional[int], typer.Option(help="recycle a process after N tasks")] = None) -> None:
+    """Run a Celery worker that executes candidates in the pipeline's sandbox."""
+    # equivalent to ``celery -A services.worker.app worker --pool prefork -c N -Q QUEUE -n HOST``; the
+    # settings are read when services.worker.app is imported, so the options go through the environment
+    for name, value in (("CADFORGE_CONCURRENCY", concurrency), ("CADFORGE_QUEUE", queue),
+                        ("CADFORGE_MAX_TASKS_PER_CHILD", max_tasks_per_child)):
+        if value is not None:
+            os.environ[name] = str(value)
     from services.worker.app import app, settings
 
     argv = ["worker", "--pool", "prefork", "--concurrency", str(settings.concurrency), "--queues", settings.queue,
@@ -66,22 +70,22 @@ def worker_command(concurrency: Optional[int] = None, queue: Optional[str] = Non
     app.worker_main(argv=argv)
 
 
-def packager_command(once: bool = False) -> None:
-    """Run the packager loop (``once``: package what is ready, then return)."""
+def packager(once: Annotated[bool, typer.Option(help="one pass, then exit")] = False) -> None:
+    """Run the packager service: package releases whose quotas are met and mark them complete."""
     from services.common.settings import PackagerSettings
     from services.packager.service import Packager
 
     settings = PackagerSettings()
     _logging(settings.log_level)
-    packager = Packager(settings)
+    service = Packager(settings)
     if once:
-        packager.tick()
+        service.tick()
     else:
-        packager.run()
+        service.run()
 
 
-def migrate_command(revision: str = "head") -> None:
-    """``alembic upgrade`` the database of ``CADFORGE_DATABASE_URL``."""
+def migrate(revision: Annotated[str, typer.Option(help="Alembic revision")] = "head") -> None:
+    """Apply the database migrations (Alembic)."""
     from services.common.db import upgrade
     from services.common.settings import CommonSettings
 
@@ -90,49 +94,21 @@ def migrate_command(revision: str = "head") -> None:
     upgrade(settings.database_url, revision)
 
 
-COMMANDS = {"api": api_command, "scheduler": scheduler_command, "worker": worker_command,
-            "packager": packager_command, "migrate": migrate_command}
+COMMANDS = {"api": api, "scheduler": scheduler, "worker": worker, "packager": packager, "migrate": migrate}
 
 
-def _typer_app():
-    import typer
-
-    app = typer.Typer(no_args_is_help=True, add_completion=False, help="cadforge services")
-
-    @app.command("api")
-    def api(host: Optional[str] = typer.Option(None, help="bind address (CADFORGE_API_HOST)"),
-            port: Optional[int] = typer.Option(None, help="port (CADFORGE_API_PORT)")) -> None:
-        """REST API and dashboard."""
-        api_command(host, port)
-
-    @app.command("scheduler")
-    def scheduler(once: bool = typer.Option(False, help="one tick, then exit")) -> None:
-        """Scheduler: plans, claims signatures, dispatches Celery tasks, hands off to the packager."""
-        scheduler_command(once)
-
-    @app.command("worker")
-    def worker(concurrency: Optional[int] = typer.Option(None, help="pool processes (CADFORGE_CONCURRENCY)"),
-               queue: Optional[str] = typer.Option(None, help="queue (CADFORGE_QUEUE)"),
-               hostname: Optional[str] = typer.Option(None, help="Celery node name, e.g. w1@%h"),
-               loglevel: Optional[str] = typer.Option(None, help="log level")) -> None:
-        """Celery worker running candidates in the pipeline's sandbox."""
-        worker_command(concurrency, queue, hostname, loglevel)
-
-    @app.command("packager")
-    def packager(once: bool = typer.Option(False, help="package what is ready, then exit")) -> None:
-        """Packager: manifests, reports, splits, Parquet, card, Croissant; marks releases complete."""
-        packager_command(once)
-
-    @app.command("migrate")
-    def migrate(revision: str = typer.Argument("head")) -> None:
-        """alembic upgrade the database."""
-        migrate_command(revision)
-
-    return app
+def register(app: typer.Typer) -> None:
+    """Add the service commands to the ``cadforge`` app (the ``cadforge.commands`` entry point)."""
+    for name, command in COMMANDS.items():
+        app.command(name)(command)
 
 
-def main() -> None:  # pragma: no cover
-    _typer_app()()
+def main() -> None:  # pragma: no cover - ``python -m services.cli``
+    from cadforge.cli import app
+
+    if not any(info.name in COMMANDS for info in app.registered_commands):  # not installed: no entry points
+        register(app)
+    app()
 
 
 if __name__ == "__main__":  # pragma: no cover

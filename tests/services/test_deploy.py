@@ -8,7 +8,6 @@ import importlib
 import re
 import shlex
 
-import pytest
 import yaml
 
 from .conftest import ROOT
@@ -31,11 +30,12 @@ def _manifests() -> list[dict]:
 
 
 def _typer_commands():
+    """The commands of the one ``cadforge`` app, the service commands included (through the entry point)."""
     import typer
 
-    from services.cli import _typer_app
+    from cadforge.cli import app
 
-    return typer.main.get_command(_typer_app()).commands
+    return typer.main.get_command(app).commands
 
 
 def _check_command(argv: list[str], where: str) -> None:
@@ -47,7 +47,7 @@ def _check_command(argv: list[str], where: str) -> None:
         from services.cli import COMMANDS
 
         sub, *opts = rest
-        assert sub in COMMANDS, f"{where}: cadforge {sub} is not a service command"
+        assert sub in COMMANDS and sub in _typer_commands(), f"{where}: cadforge {sub} is not a service command"
         known = {o for p in _typer_commands()[sub].params for o in p.opts}
         for opt in opts:
             if opt.startswith("--"):
@@ -202,18 +202,31 @@ def test_kubernetes_manifests():
     assert listed == {p.name for p in (ROOT / "deploy").glob("*.yaml")} - {"kustomization.yaml"}
 
 
-def _cadforge_cli_commands() -> set[str]:
-    try:
-        import typer
+def test_the_one_cli_registers_the_service_commands_through_the_entry_point():
+    """``cadforge`` and ``python -m services.cli`` are one app; the library names no ``services`` module."""
+    import subprocess
+    import sys
+    from importlib.metadata import entry_points
 
-        from cadforge.cli import app
-    except Exception:  # noqa: BLE001
-        return set()
-    return set(typer.main.get_command(app).commands)
+    from cadforge.cli import COMMANDS_GROUP
+    from services.cli import COMMANDS, register
 
+    (point,) = [p for p in entry_points(group=COMMANDS_GROUP) if p.name == "services"]
+    assert point.load() is register  # pip install -e . registered it
+    from cadforge.cli import app
 
-@pytest.mark.xfail(not set(CADFORGE_SERVICES) <= _cadforge_cli_commands(), strict=True,
-                   reason="cadforge api|scheduler|worker|packager are wired in cadforge/cli.py by its owner")
-def test_cadforge_cli_wires_the_service_commands():
-    commands = _cadforge_cli_commands()
-    assert set(CADFORGE_SERVICES) <= commands
+    registered = {info.name: info.callback for info in app.registered_commands}
+    assert {name: registered.get(name) for name in COMMANDS} == COMMANDS  # once each, from services.cli
+    assert len(app.registered_commands) == len(registered)
+    commands = _typer_commands()
+    assert {"generate", "verify", *CADFORGE_SERVICES, "migrate"} <= set(commands)
+    for path in sorted((ROOT / "cadforge").rglob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"^\s*(from|import)\s+services\b", text, re.M), f"{path} imports services"
+    for argv in (["-m", "cadforge.cli", "scheduler", "--help"], ["-m", "services.cli", "scheduler", "--help"]):
+        done = subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0 and "--once" in done.stdout, (argv, done.stderr)
+    used = set()
+    for path in sorted((ROOT / "bench").glob("*.py")):  # the benchmarks start services with python -m services.cli
+        used |= set(re.findall(r'"-m", "services\.cli", "(\w+)"', path.read_text(encoding="utf-8")))
+    assert used and used <= set(COMMANDS), used
