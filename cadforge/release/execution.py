@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import shutil
 import socket
+from collections.abc import Callable
 from contextlib import suppress
 from pathlib import Path
 from typing import Any
@@ -12,9 +13,13 @@ from typing import Any
 from cadforge.crashpoint import crash_point
 from cadforge.fsio import fsync_tree, make_dirs, replace_folder
 from cadforge.release.layout import STAGING_DIR, sample_id, sample_relpath
+from cadforge.release.records import AttemptOutcome, Candidate
 from cadforge.release.sample import produce_sample
 from cadforge.release.sandbox import Limits, start_isolated
 from cadforge.release.spec import ReleaseSpec
+
+Producer = Callable[[Candidate, str, str], AttemptOutcome]
+"""Runs one candidate into a staging folder (:func:`~cadforge.release.sample.produce_sample`)."""
 
 _SANDBOX_REASONS = {"timeout": "timeout", "crash": "crash", "oom": "oom", "error": "exec_error"}
 
@@ -50,8 +55,8 @@ def preload_pipeline(warm: bool = True) -> None:
         _WARM = True
         import tempfile
 
-        spec = ReleaseSpec(samples=1, seed=0)
-        candidate = {"slot": 1, "attempt": 0, "level": 3, "template": "circular_flange", "seed": 0}
+        spec = ReleaseSpec.model_validate({"samples": 1, "seed": 0})
+        candidate = Candidate(slot=1, attempt=0, level=3, template="circular_flange", seed=0)
         with tempfile.TemporaryDirectory(prefix="cadforge-warm-") as tmp, suppress(Exception):
             produce_sample(candidate, spec.canonical_json(), str(Path(tmp) / "sample"))
 
@@ -73,33 +78,33 @@ def staging_path(root: Path, slot: int, attempt: int) -> Path:
     return root / STAGING_DIR / f"{sample_id(slot)}.a{attempt}"
 
 
-def execute_candidate(candidate: dict, spec_json: str, root: str, producer=produce_sample) -> dict[str, Any]:
+def execute_candidate(candidate: Candidate, spec_json: str, root: str,
+                      producer: Producer = produce_sample) -> AttemptOutcome:
     """Run one candidate in a forked, resource-limited child; never raises for a candidate's failure.
 
-    Returns the producer's summary plus ``wall_s``, ``worker`` and ``staging``; a failed attempt's
-    staging folder is removed.
+    Returns the producer's outcome with ``wall_s``, ``worker`` and ``staging`` set; a failed
+    attempt's staging folder is removed.
     """
     return start_candidate(candidate, spec_json, root, producer).result()
 
 
 class RunningCandidate:
-    """A candidate whose child is running (:func:`start_candidate`); :meth:`result` waits for its summary."""
+    """A candidate whose child is running (:func:`start_candidate`); :meth:`result` waits for its outcome."""
 
-    def __init__(self, child, staging: Path):
+    def __init__(self, child: Any, staging: Path):
         self.child, self.staging = child, staging
 
-    def result(self) -> dict[str, Any]:
+    def result(self) -> AttemptOutcome:
         outcome = self.child.wait()
-        if outcome.status == "ok" and isinstance(outcome.value, dict):
-            result = dict(outcome.value)
+        if outcome.status == "ok" and isinstance(outcome.value, AttemptOutcome):
+            result = outcome.value
         else:
             reason = _SANDBOX_REASONS.get(outcome.status, "crash")
             detail = f"{outcome.error_type}: {outcome.message}" if outcome.error_type else outcome.message
-            result = {"status": "failed", "reason": reason, "message": detail[:2000]}
-        if result.get("status") != "ok":
+            result = AttemptOutcome.failed(reason, detail)
+        if not result.accepted:
             shutil.rmtree(self.staging, ignore_errors=True)
-        result.update(wall_s=outcome.wall_s, worker=f"{socket.gethostname()}:{os.getpid()}", staging=str(self.staging))
-        return result
+        return result.ran(outcome.wall_s, f"{socket.gethostname()}:{os.getpid()}", str(self.staging))
 
     def abandon(self) -> None:
         """Kill the child and remove its staging folder (the caller will not wait for it)."""
@@ -107,10 +112,11 @@ class RunningCandidate:
         shutil.rmtree(self.staging, ignore_errors=True)
 
 
-def start_candidate(candidate: dict, spec_json: str, root: str, producer=produce_sample) -> RunningCandidate:
+def start_candidate(candidate: Candidate, spec_json: str, root: str,
+                    producer: Producer = produce_sample) -> RunningCandidate:
     """Fork the candidate's child and return at once, so the caller can work while it runs."""
     spec = ReleaseSpec.model_validate_json(spec_json)
-    staging = staging_path(Path(root), candidate["slot"], candidate["attempt"])
+    staging = staging_path(Path(root), candidate.slot, candidate.attempt)
     shutil.rmtree(staging, ignore_errors=True)
     staging.parent.mkdir(parents=True, exist_ok=True)
     return RunningCandidate(start_isolated(producer, candidate, spec_json, str(staging), limits=limits_for(spec)),

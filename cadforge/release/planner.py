@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import hashlib
 import random
-from dataclasses import dataclass
+from collections.abc import Sequence
 from functools import lru_cache
 
+from cadforge.release.records import Candidate
 from cadforge.release.spec import ReleaseSpec
-from cadforge.templates import all_templates
+from cadforge.templates import LEVELS, all_templates
 
-LEVELS = (1, 2, 3, 4)
+__all__ = ["Candidate", "Planner", "derive_seed", "level_targets", "planner_for"]
 
 
-def level_targets(samples: int, quotas) -> dict[int, int]:
+def level_targets(samples: int, quotas: Sequence[float]) -> dict[int, int]:
     """Samples per level by largest-remainder rounding (ties go to the lower level)."""
     exact = [samples * q / 100.0 for q in quotas]
     counts = [int(x) for x in exact]
@@ -23,21 +24,10 @@ def level_targets(samples: int, quotas) -> dict[int, int]:
     return {LEVELS[i]: counts[i] for i in range(4)}
 
 
-def derive_seed(*parts) -> int:
+def derive_seed(*parts: object) -> int:
     """A 31-bit seed from any parts (stable across platforms and Python versions)."""
     digest = hashlib.sha256(":".join(map(str, parts)).encode()).digest()
     return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One attempt at filling a slot."""
-
-    slot: int
-    attempt: int
-    level: int
-    template: str
-    seed: int
 
 
 class Planner:

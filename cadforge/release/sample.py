@@ -1,9 +1,9 @@
 """The per-sample pipeline: execute -> validate -> export, into a staging folder.
 
 :func:`produce_sample` runs inside a sandboxed child (see :mod:`cadforge.release.execution`).
-It writes every file of the sample into ``staging`` and returns a summary; failures return
-``{"status": "failed", "reason": <FAILURE_REASONS>, "message": ...}``. Crashes, timeouts and
-memory exhaustion are classified by the parent from the sandbox outcome.
+It writes every file of the sample into ``staging`` and returns an :class:`AttemptOutcome`: its
+:class:`SampleSummary`, or a failure reason (one of :data:`FAILURE_REASONS`) and message. Crashes,
+timeouts and memory exhaustion are classified by the parent from the sandbox outcome.
 """
 
 from __future__ import annotations
@@ -16,8 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from cadforge.errors import SampleFailure
-from cadforge.fsio import fsync_path, fsync_tree  # noqa: F401 - their home is cadforge.fsio; kept importable here
+from cadforge.fsio import fsync_path, fsync_tree, sha256_file, sha256_text  # noqa: F401 - importable here too
+from cadforge.fsio import write_text as _write_durably
 from cadforge.release.layout import SAMPLE_FILES, sample_id, sample_relpath
+from cadforge.release.records import AttemptOutcome, Candidate, SampleSummary
+
+__all__ = ["FAILURE_REASONS", "produce_sample", "sha256_file", "sha256_text"]
 
 FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "export_error", "timeout",
                    "crash", "oom", "duplicate_signature")
@@ -26,24 +30,9 @@ FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "
 STEP_VOLUME_TOLERANCE = 1e-6
 
 
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def sha256_text(text: str) -> str:
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
 def write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write(text)
+    """A file of the staging folder (the commit fsyncs the folder as a whole)."""
+    _write_durably(path, text, fsync=False)
 
 
 def library_versions() -> dict[str, str]:
@@ -58,7 +47,7 @@ def library_versions() -> dict[str, str]:
             "python": platform.python_version()}
 
 
-def construction_counts(tree: dict) -> dict[str, int]:
+def construction_counts(tree: dict[str, Any]) -> dict[str, int]:
     """Features (non-construction nodes), tree nodes, history depth, dependency edges, parameters."""
     depth: dict[str, int] = {}
     for node in tree["features"]:
@@ -69,7 +58,7 @@ def construction_counts(tree: dict) -> dict[str, int]:
             "parameters": len(tree["parameters"])}
 
 
-def solid_signature(measures: dict) -> str:
+def solid_signature(measures: dict[str, Any]) -> str:
     """Hash of a solid's quantized mass properties and topology (exact-duplicate detection)."""
     from cadforge.cad.signature import quantize
 
@@ -78,37 +67,35 @@ def solid_signature(measures: dict) -> str:
     return hashlib.sha256(json.dumps(key).encode()).hexdigest()
 
 
-def produce_sample(candidate: dict, spec_json: str, staging: str) -> dict[str, Any]:
+def produce_sample(candidate: Candidate, spec_json: str, staging: str) -> AttemptOutcome:
     """Run one candidate through the pipeline, writing its files into ``staging``."""
     try:
-        return _produce(candidate, spec_json, Path(staging))
+        return AttemptOutcome(_produce(candidate, spec_json, Path(staging)))
     except SampleFailure as exc:
-        return {"status": "failed", "reason": exc.reason, "message": str(exc)[:2000]}
+        return AttemptOutcome.failed(exc.reason, str(exc))
 
 
-def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
-    from cadforge.cad.feature_tree import dumps_tree
-    from cadforge.cad.signature import construction_signature
-    from cadforge.cad.training_ir import tokenize_ir
+class _Laps:
+    """Stage timings: each call records the seconds since the previous one (or since the start)."""
+
+    def __init__(self, timings: dict[str, float]):
+        self.timings, self.clock = timings, time.perf_counter()
+
+    def __call__(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.timings[stage] = round(now - self.clock, 6)
+        self.clock = now
+
+
+def _model(c: Candidate, lap: _Laps) -> tuple[Any, dict[str, Any], str, str, Any, dict[str, Any]]:
+    """Execute the family's program, build and validate the solid: (family, tree, program, ir, shape, report)."""
     from cadforge.cad.validity import check_solid
     from cadforge.errors import CadforgeError
-    from cadforge.geometry.step import read_step, write_step
-    from cadforge.release.spec import ReleaseSpec
     from cadforge.templates import get_template
 
-    spec = ReleaseSpec.model_validate_json(spec_json)
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = round(now - clock, 6)
-        clock = now
-
     try:
-        family = get_template(c["template"])
-        part = family.generate(c["seed"])
+        family = get_template(c.template)
+        part: Any = family.generate(c.seed)  # the modeling core is typed loosely
         tree = part.to_tree()
         program, ir = part.to_program(), part.to_ir()
     except Exception as exc:
@@ -123,9 +110,16 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
     if not report["ok"]:
         raise SampleFailure("invalid_solid", report["message"])
     lap("validate")
-    out.mkdir(parents=True, exist_ok=True)
+    return family, tree, program, ir, shape, report
+
+
+def _step_roundtrip(out: Path, shape: Any, report: dict[str, Any], product: str) -> tuple[Any, dict[str, Any], float]:
+    """Write ``model.step`` and read it back: (the re-read solid, its check, the volume's relative difference)."""
+    from cadforge.cad.validity import check_solid
+    from cadforge.geometry.step import read_step, write_step
+
     try:
-        step_path = write_step(shape, out / "model.step", product=family.name, fsync=False)
+        step_path = write_step(shape, out / "model.step", product=product, fsync=False)
         reread = read_step(step_path)
         recheck = check_solid(reread)
         rel = abs(recheck["volume"] - report["volume"]) / report["volume"]
@@ -137,6 +131,18 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
         raise
     except Exception as exc:
         raise SampleFailure("step_error", f"{type(exc).__name__}: {exc}") from None
+    return reread, recheck, rel
+
+
+def _produce(c: Candidate, spec_json: str, out: Path) -> SampleSummary:
+    from cadforge.release.spec import ReleaseSpec
+
+    spec = ReleaseSpec.model_validate_json(spec_json)
+    timings: dict[str, float] = {}
+    lap = _Laps(timings)
+    family, tree, program, ir, shape, report = _model(c, lap)
+    out.mkdir(parents=True, exist_ok=True)
+    reread, recheck, rel = _step_roundtrip(out, shape, report, family.name)
     lap("step")
     try:
         _exports(out, tree, program, ir, reread, recheck, spec, c, family, timings)
@@ -144,31 +150,46 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
         raise
     except Exception as exc:
         raise SampleFailure("export_error", f"{type(exc).__name__}: {exc}") from None
+    metadata = _metadata(out, c, spec, family, tree, program, ir, reread, report, recheck, rel, timings)
+    write_text(out / "metadata.json", json.dumps(metadata, indent=2) + "\n")
+    return SampleSummary(sample_id=metadata["sample_id"], relpath=metadata["relpath"], level=c.level,
+                         template=family.name, category=family.category, hashes=metadata["hashes"],
+                         timings=metadata["timings"])
+
+
+def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, Any], program: str, ir: str,
+              reread: Any, report: dict[str, Any], recheck: dict[str, Any], rel: float,
+              timings: dict[str, float]) -> dict[str, Any]:
+    """The ``metadata.json`` document of a sample whose other files are written."""
+    from cadforge.cad.feature_tree import dumps_tree
+    from cadforge.cad.signature import construction_signature
+    from cadforge.cad.training_ir import tokenize_ir
+
     clock = time.perf_counter()
     bb = reread.BoundingBox()
     size = [bb.xlen, bb.ylen, bb.zlen]
-    measures = {"volume": recheck["volume"], "area": recheck["area"], "faces": reread_faces, "edges": len(reread.Edges()),
-                "vertices": len(reread.Vertices()), "bbox_size": size}
+    measures = {"volume": recheck["volume"], "area": recheck["area"], "faces": len(reread.Faces()),
+                "edges": len(reread.Edges()), "vertices": len(reread.Vertices()), "bbox_size": size}
     counts = construction_counts(tree)
     counts.update({"faces": measures["faces"], "edges": measures["edges"], "vertices": measures["vertices"],
                    "program_lines": program.count("\n"), "ir_tokens": len(tokenize_ir(ir))})
     op_counts: dict[str, int] = {}
     for node in tree["features"]:
         op_counts[node["op"]] = op_counts.get(node["op"], 0) + 1
-    index = c["slot"]
+    index = c.slot
     files = [{"path": rel_path, "sha256": sha256_file(out / rel_path), "bytes": (out / rel_path).stat().st_size}
              for rel_path in SAMPLE_FILES]
     hashes = {"program": sha256_text(program), "tree": sha256_text(dumps_tree(tree)), "ir": sha256_text(ir),
               "step": files[3]["sha256"], "pointcloud": files[4]["sha256"],
               "signature": construction_signature(tree), "solid": solid_signature(measures)}
     smallest = min(v for v in size if v > 0)
-    metadata = {
+    return {
         "schema_version": "1.0",
         "sample_id": sample_id(index), "index": index, "relpath": sample_relpath(index),
         "release": {"name": spec.name, "seed": spec.seed},
-        "level": c["level"], "complexity_level": f"L{c['level']}",
+        "level": c.level, "complexity_level": f"L{c.level}",
         "template": family.name, "template_family": family.name, "category": family.category,
-        "seed": c["seed"], "attempt": c["attempt"],
+        "seed": c.seed, "attempt": c.attempt,
         "parameters": {p["name"]: p["value"] for p in tree["parameters"]},
         "operations": [n["op"] for n in tree["features"]], "op_counts": op_counts,
         "num_features": counts["features"], "counts": counts,
@@ -182,28 +203,17 @@ def _produce(c: dict, spec_json: str, out: Path) -> dict[str, Any]:
         "versions": library_versions(),
         "files": files,
     }
-    write_text(out / "metadata.json", json.dumps(metadata, indent=2) + "\n")
-    return {"status": "ok", "sample_id": metadata["sample_id"], "relpath": metadata["relpath"],
-            "level": c["level"], "template": family.name, "category": family.category, "hashes": hashes,
-            "timings": metadata["timings"]}
 
 
-def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, spec, c: dict, family,
-             timings: dict) -> None:
+def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any, mass: dict[str, Any], spec: Any,
+             c: Candidate, family: Any, timings: dict[str, float]) -> None:
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.geometry.brep_records import brep_records
     from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
     from cadforge.geometry.tessellation import triangulated_copy
     from cadforge.geometry.views import render_views
 
-    clock = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = round(now - clock, 6)
-        clock = now
-
+    lap = _Laps(timings)
     write_text(out / "program.py", program)
     write_text(out / "feature_tree.json", dumps_tree(tree))
     write_text(out / "training_ir.txt", ir)
@@ -212,7 +222,7 @@ def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, sp
     # One triangulation serves the point sampler and the views; the commit fsyncs every file.
     meshed = triangulated_copy(solid)
     lap("mesh")
-    cloud = sample_surface(solid, point_count=spec.point_count, seed=c["seed"], meshed=meshed)
+    cloud = sample_surface(solid, point_count=spec.point_count, seed=c.seed, meshed=meshed)
     write_pointcloud_npz(out / "point_cloud.npz", cloud, atomic=False)
     lap("pointcloud")
     render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed, atomic=False)
@@ -221,7 +231,7 @@ def _exports(out: Path, tree: dict, program: str, ir: str, solid, mass: dict, sp
     lap("brep")
     from cadforge.text.descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
 
-    facts = record_facts(tree, solid, level=c["level"], template=family.name, mass=mass)
-    write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c["seed"])],
+    facts = record_facts(tree, solid, level=c.level, template=family.name, mass=mass)
+    write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c.seed)],
                      fsync=False)
     lap("text")

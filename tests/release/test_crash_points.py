@@ -36,7 +36,7 @@ import pytest
 from bench.stack import proc_stats
 from cadforge import fsio
 from cadforge.crashpoint import ENV
-from cadforge.release.embedded import verified_metadata
+from cadforge.release.engine import verified_metadata
 from cadforge.release.verify import verify_release
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -243,14 +243,14 @@ def test_packaging_fsyncs_every_file_and_folder(tmp_path, references, monkeypatc
     from cadforge.release.packager import package_release
     from cadforge.release.planner import Planner
     from cadforge.release.spec import ReleaseSpec
-    from cadforge.release.state import ReleaseState
+    from cadforge.release.sqlite_store import SqliteReleaseStore
 
     root = tmp_path / "release"
     shutil.copytree(references(SEEDS[0]), root)
     for name in ("dataset_manifest.json", "quality_report.json", "splits", "parquet", "schema", "vocab"):
         path = root / name
         shutil.rmtree(path) if path.is_dir() else path.unlink()
-    state = ReleaseState(root / ".cadforge" / "state.sqlite")
+    state = SqliteReleaseStore(root / ".cadforge" / "state.sqlite")
     try:
         spec = ReleaseSpec.model_validate_json(state.stored_spec())
         samples, attempts = state.samples(), state.attempts()

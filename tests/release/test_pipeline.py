@@ -17,6 +17,7 @@ import pytest
 
 from cadforge.release.embedded import generate_release
 from cadforge.release.planner import level_targets
+from cadforge.release.records import AttemptOutcome, Candidate
 from cadforge.release.sample import produce_sample
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.verify import verify_release
@@ -130,18 +131,18 @@ def test_kill_and_resume(tmp_path):
     assert [s["hashes"] for s in _manifest(clean)["samples"]] == [s["hashes"] for s in manifest["samples"]]
 
 
-def hostile_producer(candidate: dict, spec_json: str, staging: str) -> dict:
+def hostile_producer(candidate: Candidate, spec_json: str, staging: str) -> AttemptOutcome:
     """Test producer: slots 2, 3 and 4 misbehave on their first attempt like a broken kernel would."""
-    if candidate["attempt"] == 0:
-        if candidate["slot"] == 2:
+    if candidate.attempt == 0:
+        if candidate.slot == 2:
             import ctypes
 
             ctypes.string_at(0)  # segfault
-        if candidate["slot"] == 3:
+        if candidate.slot == 3:
             signal.signal(signal.SIGALRM, signal.SIG_IGN)
             while True:
                 pass
-        if candidate["slot"] == 4:
+        if candidate.slot == 4:
             block = bytearray(10 * 1024**3)  # 10 GB
             block[-1] = 1
     return produce_sample(candidate, spec_json, staging)
@@ -152,9 +153,9 @@ def test_sandbox_contains_crash_hang_and_memory(tmp_path):
     out = tmp_path / "hostile"
     summary = generate_release(out, spec, workers=2, progress=False, producer=hostile_producer)
     assert summary.complete, summary
-    from cadforge.release.state import ReleaseState
+    from cadforge.release.sqlite_store import SqliteReleaseStore
 
-    state = ReleaseState(out / ".cadforge" / "state.sqlite")
+    state = SqliteReleaseStore(out / ".cadforge" / "state.sqlite")
     reasons = {(a["slot"], a["attempt"]): a["outcome"] for a in state.attempts()}
     state.close()
     assert reasons[(2, 0)] == "crash"
