@@ -43,7 +43,7 @@ from sqlalchemy import create_engine, text  # noqa: E402
 from bench.stack import proc_stats, purge_queue  # noqa: E402
 from cadforge.release.embedded import generate_release  # noqa: E402
 from cadforge.release.spec import ReleaseSpec  # noqa: E402
-from cadforge.release.state import ReleaseState  # noqa: E402
+from cadforge.release.sqlite_store import SqliteReleaseStore  # noqa: E402
 
 
 def embedded(spec: ReleaseSpec, workers: int, out: Path) -> tuple[float, dict]:
@@ -51,7 +51,7 @@ def embedded(spec: ReleaseSpec, workers: int, out: Path) -> tuple[float, dict]:
     summary = generate_release(out, spec, workers=workers, progress=False, package=False)
     seconds = time.perf_counter() - started
     assert summary.complete, summary
-    state = ReleaseState(out / ".cadforge" / "state.sqlite")
+    state = SqliteReleaseStore(out / ".cadforge" / "state.sqlite")
     try:
         hashes = {r["slot"]: {**r["hashes"], "attempt": r["attempt"], "template": r["template"]} for r in state.samples()}
         attempts = state.attempts()

@@ -20,7 +20,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 from cadforge.cad.validity import check_solid
@@ -67,12 +66,12 @@ def main() -> None:
         start = time.perf_counter()
         ok = 0
         for c in candidates:
-            result = execute_candidate(asdict(c), spec.canonical_json(), str(tmp / "whole"))
-            if result.get("status") == "ok":
+            result = execute_candidate(c, spec.canonical_json(), str(tmp / "whole"))
+            if result.summary is not None:
                 ok += 1
-                for stage, secs in result["timings"].items():
+                for stage, secs in result.summary.timings.items():
                     stage_totals[stage] = stage_totals.get(stage, 0.0) + secs
-                shutil.rmtree(result["staging"], ignore_errors=True)
+                shutil.rmtree(result.staging or "", ignore_errors=True)
         whole = time.perf_counter() - start
         floor = kernel_floor(candidates, tmp)
         n = len(candidates)

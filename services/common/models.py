@@ -1,6 +1,6 @@
 """The PostgreSQL schema (SQLAlchemy 2 Core); ``migrations/`` creates exactly these tables.
 
-It mirrors the embedded SQLite state (:mod:`cadforge.release.state`) for many writers:
+It mirrors the embedded SQLite state (:mod:`cadforge.release.sqlite_store`) for many writers:
 
 * ``releases``   spec (JSONB and its canonical text), status, timestamps
 * ``quotas``     per-level target and accepted count; ``accepted <= target`` is a CHECK constraint
@@ -13,6 +13,8 @@ It mirrors the embedded SQLite state (:mod:`cadforge.release.state`) for many wr
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from sqlalchemy import (
     BigInteger,
@@ -36,15 +38,15 @@ from sqlalchemy import (
 )
 from sqlalchemy.dialects.postgresql import JSONB
 
+from cadforge.release.layout import SPLITS
+
 RELEASE_STATUSES = ("pending", "running", "packaging", "complete", "incomplete", "cancelled", "failed")
 """pending (created) -> running (scheduled) -> packaging (quotas met) -> complete; or incomplete
 (a slot exhausted its attempts), cancelled (by the API) or failed (the packager raised)."""
-ACTIVE_RELEASE_STATUSES = ("pending", "running")
 SLOT_STATUSES = ("pending", "active", "done", "exhausted")
 """pending: needs an attempt; active: its attempt is queued or running; done; exhausted."""
 ATTEMPT_STATUSES = ("queued", "running", "accepted", "failed", "cancelled")
 FINAL_ATTEMPT_STATUSES = ("accepted", "failed", "cancelled")
-SPLITS = ("train", "val", "test")
 
 metadata = MetaData(naming_convention={
     "ix": "ix_%(table_name)s_%(column_0_N_name)s",
@@ -55,11 +57,11 @@ metadata = MetaData(naming_convention={
 })
 
 
-def _in(column: str, values) -> str:
+def _in(column: str, values: tuple[str, ...]) -> str:
     return f"{column} IN ({', '.join(repr(v) for v in values)})"
 
 
-def _now() -> Column:
+def _now() -> Column[Any]:
     return Column("created_at", DateTime(timezone=True), nullable=False, server_default=func.now())
 
 

@@ -11,23 +11,22 @@ reconciler never touches an attempt in progress.
 from __future__ import annotations
 
 import logging
-import re
-import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
-from sqlalchemy import Connection, Engine, text
+from sqlalchemy import Connection, Engine
 
-from cadforge.release.embedded import verified_metadata
-from cadforge.release.layout import STAGING_DIR, sample_relpath
+from cadforge.release.engine import STAGING_FOLDER_RE, Adoption, remove_path, unrecorded_folders
+from cadforge.release.engine import adopt_or_remove as adopt_folder
+from cadforge.release.layout import STAGING_DIR
 
-from . import store
 from .db import slot_lock
-from .models import FINAL_ATTEMPT_STATUSES
+from .store import attempts as attempt_rows
+from .store.release_store import PgReleaseStore
+from .store.releases import release_dir
 
 log = logging.getLogger("cadforge.reconcile")
-_SAMPLE_RE = re.compile(r"^cf_(\d{7,})$")
-_STAGING_RE = re.compile(r"^cf_(\d{7,})\.a\d+$")
 RESTART_GRACE_S = 660.0
 """Default of :func:`reconcile_release`'s ``restart_grace_s`` (the workers' default hard time limit)."""
 
@@ -39,49 +38,50 @@ class ReconcileReport:
     staging_removed: int = 0
     busy: int = 0
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, int]:
         return asdict(self)
 
 
-def _remove(path: Path) -> None:
-    if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path, ignore_errors=True)
-    else:
-        path.unlink(missing_ok=True)
-
-
-def adopt_or_remove(conn: Connection, attempt: dict, root: Path, folder: Path) -> str:
-    """Adopt ``folder`` for the live attempt ``attempt`` if it verifies, else remove it.
+def adopt_or_remove(conn: Connection, attempt: dict[str, Any], folder: Path, worker: str = "reconciler") -> Adoption:
+    """Adopt ``folder`` for the live attempt ``attempt`` (a row) if it verifies, else remove it.
 
     The caller holds the slot's lock on ``conn`` (outside a transaction). Returns ``"adopted"``
     or ``"removed"`` (``"recorded"``: the slot turned out to hold a sample; nothing was touched).
     """
-    slot = attempt["slot"]
-    meta = verified_metadata(folder)
-    relpath = sample_relpath(slot)
-    fits = (meta is not None and meta.get("index") == slot and meta.get("relpath") == relpath
-            and meta.get("attempt") == attempt["attempt"] and meta.get("template") == attempt["template"]
-            and attempt.get("signature") in (None, meta.get("hashes", {}).get("signature")))
-    if fits:
-        summary = {"sample_id": meta["sample_id"], "relpath": relpath, "level": meta["level"],
-                   "template": meta["template"], "category": meta["category"], "hashes": meta["hashes"],
-                   "timings": meta.get("timings", {})}
-        with conn.begin():
-            live = store.lock_attempt(conn, attempt["id"])
-            if live is not None and live["status"] not in FINAL_ATTEMPT_STATUSES and live["slot_status"] != "done":
-                outcome = store.record_accepted(conn, live, summary, "reconciler", None,
-                                                f"{live['root']}/{relpath}")
-                if outcome == "accepted":
-                    log.info("adopted %s (attempt %s)", relpath, attempt["id"])
-                    return "adopted"
-                if outcome == "duplicate":
-                    return "recorded"  # the slot holds a sample (this folder): never remove it
-    log.info("removing %s: %s", folder, "it does not verify" if meta is None else "not the live attempt's folder")
-    _remove(folder)
-    return "removed"
+    done = adopt_folder(PgReleaseStore(conn, int(attempt["release_id"])), folder, int(attempt["slot"]),
+                        attempt_rows.planned_of(attempt), worker)
+    if done == "adopted":
+        log.info("adopted %s (attempt %s)", folder, attempt["id"])
+    elif done == "removed":
+        log.info("removed %s: it does not verify or is not the live attempt's folder", folder)
+    return done
 
 
-def reconcile_release(engine: Engine, release: dict, storage: Path,
+def _staging(engine: Engine, rid: int, root: Path, restart_grace_s: float, report: ReconcileReport) -> None:
+    """Remove the staging leftovers of attempts whose slot lock is free (none in doubt after a restart)."""
+    staging = root / STAGING_DIR
+    if not staging.is_dir():
+        return
+    with engine.connect() as conn:
+        in_doubt = attempt_rows.slots_in_doubt(conn, rid, restart_grace_s)
+    for entry in sorted(staging.iterdir()):
+        m = STAGING_FOLDER_RE.match(entry.name)
+        if m is None:
+            remove_path(entry)
+            report.staging_removed += 1
+            continue
+        if int(m.group(1)) in in_doubt:
+            report.busy += 1
+            continue
+        with slot_lock(engine, rid, int(m.group(1))) as conn:
+            if conn is None:
+                report.busy += 1
+                continue
+            remove_path(entry)
+            report.staging_removed += 1
+
+
+def reconcile_release(engine: Engine, release: dict[str, Any], storage: Path,
                       restart_grace_s: float = RESTART_GRACE_S) -> ReconcileReport:
     """One pass over a release folder: staging leftovers, then shard folders without a sample row.
 
@@ -90,75 +90,40 @@ def reconcile_release(engine: Engine, release: dict, storage: Path,
     """
     report = ReconcileReport()
     rid = int(release["id"])
-    root = store.release_dir(storage, release["root"])
+    root = release_dir(storage, release["root"])
     if not root.is_dir():
         return report
-    staging = root / STAGING_DIR
-    if staging.is_dir():
-        with engine.connect() as conn:
-            in_doubt = store.slots_in_doubt(conn, rid, restart_grace_s)
-        for entry in sorted(staging.iterdir()):
-            m = _STAGING_RE.match(entry.name)
-            if m is None:
-                _remove(entry)
-                report.staging_removed += 1
-                continue
-            if int(m.group(1)) in in_doubt:
-                report.busy += 1
-                continue
-            with slot_lock(engine, rid, int(m.group(1))) as conn:
-                if conn is None:
-                    report.busy += 1
-                    continue
-                _remove(entry)
-                report.staging_removed += 1
+    _staging(engine, rid, root, restart_grace_s, report)
     with engine.connect() as conn:
-        recorded = {r[0] for r in conn.execute(text("SELECT relpath FROM samples WHERE release_id = :r"), {"r": rid})}
-    for shard in sorted(root.glob("shard_*")):
-        if not shard.is_dir():
-            _remove(shard)
+        recorded = attempt_rows.recorded_relpaths(conn, rid)
+    for slot, folder in unrecorded_folders(root, recorded):
+        if slot is None:
+            remove_path(folder)
             report.removed += 1
             continue
-        for folder in sorted(shard.iterdir()):
-            rel = f"{shard.name}/{folder.name}"
-            if rel in recorded:
+        with slot_lock(engine, rid, slot) as conn:
+            if conn is None:
+                report.busy += 1
                 continue
-            m = _SAMPLE_RE.match(folder.name)
-            if m is None or not folder.is_dir() or sample_relpath(int(m.group(1))) != rel:
-                _remove(folder)
-                report.removed += 1
-                continue
-            slot = int(m.group(1))
-            with slot_lock(engine, rid, slot) as conn:
-                if conn is None:
-                    report.busy += 1
-                    continue
-                with conn.begin():
-                    row = conn.execute(text(
-                        "SELECT s.status AS slot_status, s.attempt_id, "
-                        "  EXISTS (SELECT 1 FROM samples x WHERE x.release_id = s.release_id AND x.slot = s.slot) AS has "
-                        "FROM slots s WHERE s.release_id = :r AND s.slot = :s"), {"r": rid, "s": slot}).mappings().first()
-                    live = None
-                    if row is not None and row["has"]:
-                        continue  # recorded meanwhile
-                    if row is not None and row["attempt_id"] is not None:
-                        live = conn.execute(text("SELECT a.*, r.root FROM attempts a JOIN releases r ON r.id = a.release_id "
-                                                 "WHERE a.id = :id"), {"id": row["attempt_id"]}).mappings().first()
-                        live = dict(live) if live and live["status"] not in FINAL_ATTEMPT_STATUSES else None
-                if live is not None and adopt_or_remove(conn, live, root, folder) == "adopted":
-                    report.adopted += 1
-                    continue
-                _remove(folder)
+            with conn.begin():
+                has_sample, live = attempt_rows.live_attempt(conn, rid, slot)
+            if has_sample:
+                continue  # recorded meanwhile
+            done = adopt_or_remove(conn, live, folder) if live is not None else None
+            if done == "adopted":
+                report.adopted += 1
+            elif done != "recorded":  # a recorded folder (a sample row appeared meanwhile) is kept
+                remove_path(folder)
                 report.removed += 1
     return report
 
 
-def orphans(engine: Engine, release: dict, storage: Path) -> dict:
+def orphans(engine: Engine, release: dict[str, Any], storage: Path) -> dict[str, list[str]]:
     """Partial folders (staging entries) and orphans (shard entries without a row; rows without a folder)."""
     rid = int(release["id"])
-    root = store.release_dir(storage, release["root"])
+    root = release_dir(storage, release["root"])
     with engine.connect() as conn:
-        recorded = {r[0] for r in conn.execute(text("SELECT relpath FROM samples WHERE release_id = :r"), {"r": rid})}
+        recorded = attempt_rows.recorded_relpaths(conn, rid)
     on_disk = {f"{f.parent.name}/{f.name}" for f in root.glob("shard_*/*")}
     staging = root / STAGING_DIR
     return {"partial": sorted(p.name for p in staging.iterdir()) if staging.is_dir() else [],

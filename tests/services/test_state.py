@@ -4,6 +4,7 @@ quota condition and constraints, concurrent dispatchers, duplicate deliveries an
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import threading
 import time
@@ -16,6 +17,7 @@ from sqlalchemy.exc import IntegrityError
 
 from cadforge.release.execution import commit_sample, execute_candidate
 from cadforge.release.layout import sample_relpath
+from cadforge.release.records import SampleSummary
 from services.common import store
 from services.common.settings import SchedulerSettings, WorkerSettings
 
@@ -112,12 +114,12 @@ def planned(database, engine, redis_url, tmp_path):
         store.cancel_release(conn, rid)
 
 
-def _produce(attempt: dict, storage: Path) -> tuple[Path, dict]:
+def _produce(attempt: dict, storage: Path) -> tuple[Path, SampleSummary]:
     """Run an attempt's candidate in the sandbox and commit its folder, without recording it."""
     root = store.release_dir(storage, attempt["root"])
     result = execute_candidate(store.candidate_of(attempt), attempt["spec_json"], str(root))
-    assert result["status"] == "ok", result
-    return commit_sample(root, Path(result["staging"]), attempt["slot"]), result
+    assert result.summary is not None and result.staging is not None, result
+    return commit_sample(root, Path(result.staging), attempt["slot"]), result.summary
 
 
 def test_accepting_is_conditional_and_constrained(engine, planned):
@@ -126,7 +128,7 @@ def test_accepting_is_conditional_and_constrained(engine, planned):
     _, result = _produce(first, storage)
     with engine.begin() as conn:
         assert store.record_accepted(conn, store.lock_attempt(conn, first["id"]), result, "w", 1.0,
-                                     f"{first['root']}/{result['relpath']}") == "accepted"
+                                     f"{first['root']}/{result.relpath}") == "accepted"
     with engine.begin() as conn:  # the same delivery again: the slot is done, nothing changes
         assert store.record_accepted(conn, store.lock_attempt(conn, first["id"]), result, "w", 1.0, "x") == "duplicate"
     level = first["level"]
@@ -134,8 +136,8 @@ def test_accepting_is_conditional_and_constrained(engine, planned):
         conn.execute(text("UPDATE quotas SET target = accepted WHERE release_id = :r AND level = :l"),
                      {"r": rid, "l": level})
     other = next(a for a in attempts[1:] if a["level"] == level)
-    fake = {**result, "sample_id": "cf_x", "relpath": sample_relpath(other["slot"]),
-            "hashes": {**result["hashes"], "signature": "f" * 64}}
+    fake = dataclasses.replace(result, sample_id="cf_x", relpath=sample_relpath(other["slot"]),
+                               hashes={**result.hashes, "signature": "f" * 64})
     with engine.begin() as conn:
         assert store.record_accepted(conn, store.lock_attempt(conn, other["id"]), fake, "w", 1.0, "x") == "quota_full"
     with engine.connect() as conn:
@@ -205,11 +207,11 @@ def test_reconciler_adopts_verified_folders_and_removes_others(database, engine,
 
     # the same spec generated embedded (cadforge generate) gives the same samples
     from cadforge.release.embedded import generate_release
-    from cadforge.release.state import ReleaseState
+    from cadforge.release.sqlite_store import SqliteReleaseStore
 
     out = storage / "embedded"
     assert generate_release(out, store.spec_of(release), workers=1, progress=False, package=False).complete
-    state = ReleaseState(out / ".cadforge" / "state.sqlite")
+    state = SqliteReleaseStore(out / ".cadforge" / "state.sqlite")
     try:
         assert {r["slot"]: r["hashes"] for r in state.samples()} == distributed
     finally:

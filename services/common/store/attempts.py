@@ -13,26 +13,47 @@ from typing import Any
 
 from sqlalchemy import Connection, Engine, text
 
+from cadforge.release.records import Candidate, Planned, SampleSummary
+from services.common.models import FINAL_ATTEMPT_STATUSES
 from services.common.store.releases import hand_off_if_quotas_met
 
+Row = dict[str, Any]
 
-def lock_attempt(conn: Connection, attempt_id: int) -> dict[str, Any] | None:
+_LOCKED = ("SELECT a.*, s.status AS slot_status, s.attempt_id AS live_attempt_id, r.status AS release_status, "
+           "       r.spec_json, r.root "
+           "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
+           "JOIN releases r ON r.id = a.release_id WHERE {where} FOR UPDATE OF a, s")
+
+
+def lock_attempt(conn: Connection, attempt_id: int) -> Row | None:
     """The attempt row joined with its release and slot, locked (FOR UPDATE of the attempt and slot)."""
-    row = conn.execute(text(
-        "SELECT a.*, s.status AS slot_status, s.attempt_id AS live_attempt_id, r.status AS release_status, "
-        "       r.spec_json, r.root "
-        "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
-        "JOIN releases r ON r.id = a.release_id WHERE a.id = :id FOR UPDATE OF a, s"), {"id": attempt_id}).mappings().first()
+    row = conn.execute(text(_LOCKED.format(where="a.id = :id")), {"id": attempt_id}).mappings().first()
     return dict(row) if row else None
 
 
-def candidate_of(attempt: dict) -> dict[str, Any]:
-    """The planner candidate (``asdict(Candidate)``) an attempt row carries."""
-    return {"slot": attempt["slot"], "attempt": attempt["attempt"], "level": attempt["level"],
-            "template": attempt["template"], "seed": int(attempt["seed"])}
+def lock_attempt_at(conn: Connection, release_id: int, slot: int, attempt: int) -> Row | None:
+    """:func:`lock_attempt` of the attempt (release, slot, attempt number)."""
+    row = conn.execute(text(_LOCKED.format(where="a.release_id = :r AND a.slot = :s AND a.attempt = :a")),
+                       {"r": release_id, "s": slot, "a": attempt}).mappings().first()
+    return dict(row) if row else None
 
 
-def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str | None, wall_s: float | None,
+def is_final(attempt: Row) -> bool:
+    return attempt["status"] in FINAL_ATTEMPT_STATUSES
+
+
+def candidate_of(attempt: Row) -> Candidate:
+    """The planner candidate an attempt row carries."""
+    return Candidate(slot=int(attempt["slot"]), attempt=int(attempt["attempt"]), level=int(attempt["level"]),
+                     template=str(attempt["template"]), seed=int(attempt["seed"]))
+
+
+def planned_of(attempt: Row) -> Planned:
+    """The candidate and claimed signature of an attempt row."""
+    return Planned(candidate_of(attempt), attempt.get("signature"))
+
+
+def record_accepted(conn: Connection, attempt: Row, summary: SampleSummary, worker: str | None, wall_s: float | None,
                     storage_path: str) -> str:
     """Record a committed sample: sample row + quota + attempt + slot, conditioned on the attempt still live.
 
@@ -47,7 +68,7 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
         return "duplicate"
     bumped = conn.execute(text("UPDATE quotas SET accepted = accepted + 1 "
                                "WHERE release_id = :r AND level = :l AND accepted < target RETURNING accepted"),
-                          {"r": attempt["release_id"], "l": summary["level"]}).first()
+                          {"r": attempt["release_id"], "l": summary.level}).first()
     if bumped is None:
         return "quota_full"
     conn.execute(text(
@@ -55,10 +76,10 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
         "  seed, signature, hashes, timings, storage_path, worker, wall_s) "
         "VALUES (:r, :s, :sid, :rel, :lvl, :tpl, :cat, :a, :aid, :seed, :sig, CAST(:hashes AS jsonb), "
         "  CAST(:timings AS jsonb), :path, :worker, :wall)"),
-        {"r": attempt["release_id"], "s": attempt["slot"], "sid": summary["sample_id"], "rel": summary["relpath"],
-         "lvl": summary["level"], "tpl": summary["template"], "cat": summary["category"], "a": attempt["attempt"],
-         "aid": attempt["id"], "seed": int(attempt["seed"]), "sig": summary["hashes"]["signature"],
-         "hashes": json.dumps(summary["hashes"], sort_keys=True), "timings": json.dumps(summary.get("timings", {})),
+        {"r": attempt["release_id"], "s": attempt["slot"], "sid": summary.sample_id, "rel": summary.relpath,
+         "lvl": summary.level, "tpl": summary.template, "cat": summary.category, "a": attempt["attempt"],
+         "aid": attempt["id"], "seed": int(attempt["seed"]), "sig": summary.signature,
+         "hashes": json.dumps(summary.hashes, sort_keys=True), "timings": json.dumps(summary.timings),
          "path": storage_path, "worker": worker, "wall": wall_s})
     conn.execute(text("UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :w, "
                       "wall_s = :wall, finished_at = now() WHERE id = :id"),
@@ -72,7 +93,7 @@ def record_accepted(conn: Connection, attempt: dict, summary: dict, worker: str 
     return "accepted"
 
 
-def record_failure(conn: Connection, attempt: dict, reason: str, message: str, worker: str | None,
+def record_failure(conn: Connection, attempt: Row, reason: str, message: str, worker: str | None,
                    wall_s: float | None, max_attempts: int) -> bool:
     """Record a failed attempt and move its slot on (re-planned by the scheduler with the next attempt).
 
@@ -134,17 +155,77 @@ def slots_in_doubt(conn: Connection, release_id: int, restart_grace_s: float) ->
         {"r": release_id, "grace": float(restart_grace_s)})}
 
 
-def record_lost_delivery(conn: Connection, attempt: dict, message: str, worker: str | None) -> None:
+def record_lost_delivery(conn: Connection, attempt: Row, message: str, worker: str | None) -> None:
     """A delivery of the attempt died with its worker: log it (the attempt itself is retried)."""
     _failure_row(conn, attempt, "worker_lost", message, worker, final=False)
 
 
-def _failure_row(conn: Connection, attempt: dict, reason: str, message: str, worker: str | None, final: bool) -> None:
+def _failure_row(conn: Connection, attempt: Row, reason: str, message: str, worker: str | None, final: bool) -> None:
     conn.execute(text("INSERT INTO failures (release_id, slot, attempt, attempt_id, template, seed, reason, message, "
                       "worker, final) VALUES (:r, :s, :a, :aid, :tpl, :seed, :reason, :msg, :w, :final)"),
                  {"r": attempt["release_id"], "s": attempt["slot"], "a": attempt["attempt"], "aid": attempt["id"],
                   "tpl": attempt["template"], "seed": int(attempt["seed"]), "reason": reason,
                   "msg": (message or "")[:2000], "w": worker, "final": final})
+
+
+def mark_running(conn: Connection, attempt_id: int, worker: str) -> None:
+    """A delivery starts the attempt (the caller holds the slot's lock)."""
+    conn.execute(text("UPDATE attempts SET status = 'running', deliveries = deliveries + 1, started_at = now(), "
+                      "worker = :w WHERE id = :id"), {"id": attempt_id, "w": worker})
+
+
+def requeue(conn: Connection, attempt_id: int) -> None:
+    """A running attempt whose worker is gone goes back to the queue (to be published again)."""
+    conn.execute(text("UPDATE attempts SET status = 'queued', dispatched_at = NULL WHERE id = :id"), {"id": attempt_id})
+
+
+def insert_queued(conn: Connection, release_id: int, planned: Planned, dispatched_by: str) -> int:
+    """The attempt row of a planned candidate, queued and counted as published once; returns its id."""
+    c = planned.candidate
+    return int(conn.execute(text(
+        "INSERT INTO attempts (release_id, slot, attempt, level, template, seed, signature, status, "
+        "  dispatched_at, dispatches, dispatched_by) "
+        "VALUES (:r, :slot, :attempt, :level, :template, :seed, :sig, 'queued', now(), 1, :me) RETURNING id"),
+        {"r": release_id, "slot": c.slot, "attempt": c.attempt, "level": c.level, "template": c.template,
+         "seed": c.seed, "sig": planned.signature, "me": dispatched_by}).scalar_one())
+
+
+def insert_unplanned_failure(conn: Connection, release_id: int, candidate: Candidate, signature: str | None,
+                             reason: str, message: str) -> None:
+    """An attempt that failed in the scheduler (never dispatched): its row and its failure row."""
+    row = {"release_id": release_id, "slot": candidate.slot, "attempt": candidate.attempt, "level": candidate.level,
+           "template": candidate.template, "seed": candidate.seed}
+    aid = conn.execute(text(
+        "INSERT INTO attempts (release_id, slot, attempt, level, template, seed, signature, status, outcome, "
+        "  message, worker, finished_at) "
+        "VALUES (:release_id, :slot, :attempt, :level, :template, :seed, :sig, 'failed', :reason, :msg, :w, now()) "
+        "RETURNING id"), {**row, "sig": signature, "reason": reason, "msg": message[:2000], "w": "scheduler"}
+    ).scalar_one()
+    conn.execute(text("INSERT INTO failures (release_id, slot, attempt, attempt_id, template, seed, reason, message, "
+                      "worker, final) VALUES (:release_id, :slot, :attempt, :aid, :template, :seed, :reason, :msg, "
+                      "'scheduler', true)"), {**row, "aid": aid, "reason": reason, "msg": message[:2000]})
+
+
+def live_attempt(conn: Connection, release_id: int, slot: int) -> tuple[bool, Row | None]:
+    """(whether the slot holds a sample, its live attempt unless that attempt is final)."""
+    row = conn.execute(text(
+        "SELECT s.status AS slot_status, s.attempt_id, "
+        "  EXISTS (SELECT 1 FROM samples x WHERE x.release_id = s.release_id AND x.slot = s.slot) AS has "
+        "FROM slots s WHERE s.release_id = :r AND s.slot = :s"), {"r": release_id, "s": slot}).mappings().first()
+    if row is None:
+        return False, None
+    if row["has"]:
+        return True, None
+    if row["attempt_id"] is None:
+        return False, None
+    live = conn.execute(text("SELECT a.*, r.root FROM attempts a JOIN releases r ON r.id = a.release_id "
+                             "WHERE a.id = :id"), {"id": row["attempt_id"]}).mappings().first()
+    return False, (dict(live) if live is not None and not is_final(dict(live)) else None)
+
+
+def recorded_relpaths(conn: Connection, release_id: int) -> set[str]:
+    return {str(r[0]) for r in conn.execute(text("SELECT relpath FROM samples WHERE release_id = :r"),
+                                            {"r": release_id})}
 
 
 # reading in the embedded state's shapes (what package_release takes) ----------------------------------
@@ -157,7 +238,7 @@ def sample_rows(engine: Engine, release_id: int, batch: int = 2000) -> list[dict
         result = conn.execution_options(stream_results=True, yield_per=batch).execute(
             text(f"SELECT {', '.join(cols)} FROM samples WHERE release_id = :r ORDER BY slot"), {"r": release_id})
         for row in result:
-            rec = dict(zip(cols, row))
+            rec = dict(zip(cols, row, strict=True))
             rec["seed"] = int(rec["seed"])
             out.append(rec)
     return out
@@ -172,7 +253,7 @@ def attempt_rows(engine: Engine, release_id: int, batch: int = 2000) -> list[dic
             text(f"SELECT {', '.join(cols)} FROM attempts WHERE release_id = :r AND status IN ('accepted', 'failed') "
                  "ORDER BY slot, attempt"), {"r": release_id})
         for row in result:
-            rec = dict(zip(cols, row))
+            rec = dict(zip(cols, row, strict=True))
             rec["seed"] = int(rec["seed"])
             out.append(rec)
     return out

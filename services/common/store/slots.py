@@ -1,0 +1,38 @@
+"""Slot rows (``slots``): pending slots to plan, their activation, exhaustion and open/exhausted counts.
+
+Updates are conditioned on the slot's status, so a second scheduler that planned the same slot
+concurrently changes nothing (pending slots are taken ``FOR UPDATE SKIP LOCKED`` in the first place).
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import Connection, text
+
+
+def pending_for_update(conn: Connection, release_id: int, limit: int) -> list[tuple[int, int]]:
+    """(slot, next_attempt) of up to ``limit`` pending slots in slot order, locked; slots another
+    transaction holds are skipped."""
+    rows = conn.execute(text(
+        "SELECT slot, next_attempt FROM slots WHERE release_id = :r AND status = 'pending' "
+        "ORDER BY slot LIMIT :n FOR UPDATE SKIP LOCKED"), {"r": release_id, "n": limit}).all()
+    return [(int(s), int(n)) for s, n in rows]
+
+
+def activate(conn: Connection, release_id: int, slot: int, attempt_id: int, next_attempt: int) -> None:
+    """A pending slot's attempt is queued: the slot is active with that live attempt."""
+    conn.execute(text("UPDATE slots SET status = 'active', attempt_id = :aid, next_attempt = :n, "
+                      "updated_at = now() WHERE release_id = :r AND slot = :s AND status = 'pending'"),
+                 {"aid": attempt_id, "n": next_attempt, "r": release_id, "s": slot})
+
+
+def exhaust(conn: Connection, release_id: int, slot: int, next_attempt: int) -> None:
+    conn.execute(text("UPDATE slots SET status = 'exhausted', next_attempt = :n, updated_at = now() "
+                      "WHERE release_id = :r AND slot = :s"), {"n": next_attempt, "r": release_id, "s": slot})
+
+
+def open_and_exhausted(conn: Connection, release_id: int) -> tuple[int, int]:
+    """(slots still pending or active, slots exhausted) of a release."""
+    open_, exhausted = conn.execute(text(
+        "SELECT count(*) FILTER (WHERE status IN ('pending', 'active')), count(*) FILTER (WHERE status = 'exhausted') "
+        "FROM slots WHERE release_id = :r"), {"r": release_id}).one()
+    return int(open_), int(exhausted)
