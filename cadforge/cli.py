@@ -100,6 +100,9 @@ def replay(tree: TreeArg,
            seed: Annotated[int, typer.Option(help="point sampling seed")] = 0,
            trust: TrustOpt = False) -> None:
     """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz."""
+    from cadforge.geometry.pointcloud import export_pointcloud
+    from cadforge.geometry.step import export_step
+
     part = load_part_file(tree, trust=trust)
     if out.exists() and not out.is_dir():
         fail(f"--out {out} exists and is not a folder")
@@ -109,8 +112,8 @@ def replay(tree: TreeArg,
         out.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=".replay-", dir=out))
         try:
-            part.export_step(staging / "model.step")
-            part.export_pointcloud(staging / "point_cloud.npz", point_count=points, seed=seed)
+            export_step(part, staging / "model.step")
+            export_pointcloud(part, staging / "point_cloud.npz", point_count=points, seed=seed)
             for name in ("model.step", "point_cloud.npz"):  # each already fsynced by its writer
                 os.replace(staging / name, out / name)
             fsync_path(out)
@@ -126,9 +129,8 @@ def replay(tree: TreeArg,
 @app.command("ops")
 def ops(as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
     """List the operation vocabulary with arguments and defaults."""
-    from cadforge.cad.registry import OPERATIONS, ensure_registered
+    from cadforge.cad.vocabulary import OPERATIONS
 
-    ensure_registered()
     specs = [spec.describe() for spec in OPERATIONS.values()]
     if as_json:
         typer.echo(json.dumps(specs, indent=2))

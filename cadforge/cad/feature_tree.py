@@ -1,6 +1,6 @@
 """The feature tree: the JSON form of a part's construction history.
 
-``part_to_tree`` writes it, ``tree_to_part`` reads it back through the same checked operation
+``Part.to_tree`` writes it, ``tree_to_part`` reads it back through the same checked operation
 calls a program makes, so every tree that loads is a valid construction.
 """
 
@@ -16,8 +16,8 @@ import jsonschema
 from cadforge.cad.expressions import parse_expression
 from cadforge.cad.handles import EdgeSelection, FaceSelection
 from cadforge.cad.parameters import Parameters
-from cadforge.cad.part import SCHEMA_VERSION, Part
-from cadforge.cad.registry import OPERATIONS, ensure_registered
+from cadforge.cad.part import Part
+from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.errors import DependencyError, FormatError, OperationError
 
 
@@ -45,19 +45,6 @@ def validate_tree(tree: Any) -> None:
     if errors:
         best = jsonschema.exceptions.best_match(errors)
         raise FormatError(f"schema violation: {best.message[:300]}", field=_path(best))
-
-
-def part_to_tree(part: Part) -> dict:
-    """The feature tree of a part."""
-    return {
-        "schema_version": SCHEMA_VERSION,
-        "part": {"name": part.name, "category": part.category, "units": part.units, "seed": part.seed},
-        "parameters": [{"name": p.name, "value": p.value, "min": p.min, "max": p.max,
-                        "semantic_type": p.semantic_type, "expr": p.expr.to_text() if p.expr else None}
-                       for p in part.params],
-        "features": [json.loads(json.dumps(n.to_dict())) for n in part.nodes],
-        "result": part.result_id if part.nodes else "",
-    }
 
 
 def _decode(data: Any, part: Part, ids: set[str], where: str) -> Any:
@@ -119,7 +106,6 @@ def tree_to_part(tree: Any) -> Part:
         OperationError, DependencyError, ParameterError, ArgumentTypeError: a semantic problem,
             naming the feature and field.
     """
-    ensure_registered()
     validate_tree(tree)
     part = part_shell(tree)
     for i, node in enumerate(tree["features"]):

@@ -8,18 +8,21 @@ parameter values; so a parameter edit is simply ``params.set(...)`` followed by 
 
 from __future__ import annotations
 
-import inspect
+import json
 import keyword
-import os
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from cadforge.cad.expressions import parse_expression
 from cadforge.cad.handles import Handle
 from cadforge.cad.parameters import RESERVED_NAMES, Parameters
-from cadforge.cad.registry import BY_METHOD, OpSpec, ensure_registered
+from cadforge.cad.part_operations import PartOperations
+from cadforge.cad.registry import ROLES, OpSpec
+from cadforge.cad.render import render_program, tree_to_ir
+from cadforge.cad.signature import construction_signature
+from cadforge.cad.validity import check_solid
+from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.errors import BuildError, CadforgeError, DependencyError, OperationError, SelectorError
 
 SCHEMA_VERSION = "1.0"
@@ -40,8 +43,6 @@ class Feature:
 
     @property
     def spec(self) -> OpSpec:
-        from cadforge.cad.registry import OPERATIONS
-
         return OPERATIONS[self.op]
 
     def to_dict(self) -> dict:
@@ -86,7 +87,7 @@ class _BuildContext:
         return found
 
 
-class Part:
+class Part(PartOperations):
     """A parametric part: parameters plus an ordered construction history.
 
     Args:
@@ -152,8 +153,6 @@ class Part:
         label = spec.default_label if label is None else label
         if label not in spec.labels:
             raise OperationError(f"{where}: label {label!r} is not one of {', '.join(spec.labels)}")
-        from cadforge.cad.registry import ROLES
-
         role = spec.role if role is None else role
         if role not in ROLES:
             raise OperationError(f"{where}: role {role!r} is not one of {', '.join(ROLES)}")
@@ -264,8 +263,6 @@ class Part:
 
         Details of the last check are in :attr:`last_validation`.
         """
-        from cadforge.cad.validity import check_solid
-
         try:
             shape = self.build()
         except CadforgeError as exc:
@@ -274,87 +271,36 @@ class Part:
         self.last_validation = check_solid(shape)
         return self.last_validation["ok"]
 
-    def export_step(self, path: str | os.PathLike) -> Path:
-        """Write the solid as STEP AP214 (atomically; deterministic header)."""
-        from cadforge.geometry.step import write_step
-
-        return write_step(self.build(), path, product=self.name)
-
-    def export_pointcloud(self, path: str | os.PathLike, point_count: int = 2048, normals: bool = True,
-                          face_ids: bool = True, seed: int = 0) -> Path:
-        """Sample the solid's surface and write ``points`` / ``normals`` / ``face_ids`` to an npz."""
-        from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
-
-        cloud = sample_surface(self.build(), point_count=point_count, seed=seed)
-        write_pointcloud_npz(path, cloud, normals=normals, face_ids=face_ids)
-        return Path(path)
-
     # conversions ------------------------------------------------------------------------------
-    def to_tree(self) -> dict:
-        """The feature tree (JSON-ready dict, see ``cadforge/schema/feature_tree.schema.json``)."""
-        from cadforge.cad.feature_tree import part_to_tree
+    def to_tree(self) -> dict[str, Any]:
+        """The feature tree (JSON-ready dict, see ``cadforge/schema/feature_tree.schema.json``).
 
-        return part_to_tree(self)
-
-    @classmethod
-    def from_tree(cls, tree: dict) -> Part:
-        """Rebuild a Part from a feature tree (validated against the schema first)."""
-        from cadforge.cad.feature_tree import tree_to_part
-
-        return tree_to_part(tree)
+        :func:`cadforge.cad.feature_tree.tree_to_part` reads it back.
+        """
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "part": {"name": self.name, "category": self.category, "units": self.units, "seed": self.seed},
+            "parameters": [{"name": p.name, "value": p.value, "min": p.min, "max": p.max,
+                            "semantic_type": p.semantic_type, "expr": p.expr.to_text() if p.expr else None}
+                           for p in self.params],
+            "features": [json.loads(json.dumps(n.to_dict())) for n in self.nodes],
+            "result": self.result_id if self.nodes else "",
+        }
 
     def to_program(self) -> str:
         """The canonical Python program of this part."""
-        from cadforge.cad.program import render_program
-
         return render_program(self.to_tree())
 
     def to_ir(self) -> str:
         """The training IR of this part."""
-        from cadforge.cad.training_ir import tree_to_ir
-
         return tree_to_ir(self.to_tree())
 
     def signature(self) -> str:
         """The canonical construction signature (see :mod:`cadforge.cad.signature`)."""
-        from cadforge.cad.signature import construction_signature
-
         return construction_signature(self.to_tree())
 
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {len(self.params)} parameters, {len(self.nodes)} features)"
 
-
-def _make_method(spec: OpSpec):
-    def method(self: Part, **kwargs):
-        return self._record(spec, kwargs)
-
-    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
-    for arg in spec.args:
-        default = inspect.Parameter.empty if arg.required else arg.default
-        params.append(inspect.Parameter(arg.name, inspect.Parameter.KEYWORD_ONLY, default=default,
-                                        annotation=arg.kind.python_type))
-    params.append(inspect.Parameter("label", inspect.Parameter.KEYWORD_ONLY, default=None, annotation="str | None"))
-    params.append(inspect.Parameter("role", inspect.Parameter.KEYWORD_ONLY, default=None, annotation="str | None"))
-    method.__signature__ = inspect.Signature(params, return_annotation="Handle")
-    method.__name__ = method.__qualname__ = spec.method
-    lines = [spec.doc, "", f"Token ``{spec.token}``; returns a {spec.returns} handle; labels: "
-             f"{', '.join(spec.labels)}.", "", "Args:"]
-    lines += [f"    {a.name} ({a.kind.name}): {a.doc or ''}" for a in spec.args]
-    method.__doc__ = "\n".join(lines)
-    return method
-
-
-def _install_methods() -> None:
-    ensure_registered()
-    for method_name, spec in BY_METHOD.items():
-        if hasattr(Part, method_name) and not getattr(getattr(Part, method_name), "_cadforge_op", False):
-            raise OperationError(f"operation {method_name} clashes with a Part attribute")
-        fn = _make_method(spec)
-        fn._cadforge_op = True  # type: ignore[attr-defined]
-        setattr(Part, method_name, fn)
-
-
-_install_methods()
 
 __all__ = ["Part", "Feature", "SCHEMA_VERSION"]

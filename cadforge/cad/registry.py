@@ -3,7 +3,9 @@
 An operation is declared once, next to its kernel code, with :func:`operation`. The
 declaration gives its ``OP_*`` token, what it returns, the feature labels and default semantic
 role it may carry, and its keyword arguments in their one fixed order. :class:`cadforge.Part`
-exposes every registered operation as a method with exactly that signature.
+exposes every registered operation as a method with exactly that signature (generated from this
+registry into :mod:`cadforge.cad.part_operations` by ``python -m cadforge.cad.codegen``).
+Importing :mod:`cadforge.cad.vocabulary` registers the whole vocabulary, in its fixed order.
 
 Arguments are stored in the feature tree as JSON:
 
@@ -21,15 +23,19 @@ Arguments are stored in the feature tree as JSON:
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Container
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar, cast
 
-from cadforge.cad.expressions import Expr, Name, parse_expression
-from cadforge.cad.handles import EdgeSelection, FaceSelection, Handle
+from cadforge.cad.expressions import Expr, Name, format_number, parse_expression
+from cadforge.cad.handles import FACE_NAMES, EdgeSelection, FaceSelection, Handle
 from cadforge.errors import ArgumentTypeError, OperationError, ParameterError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from cadforge.cad.parameters import Parameters
 
 REQUIRED = object()
 
@@ -38,17 +44,47 @@ ROLES = ("base_feature", "primary_feature", "secondary_feature", "detail_feature
 """Semantic roles a feature may play in the construction."""
 
 
+class Scope(Protocol):
+    """What checking an argument needs of the part that records it: its declared parameter names."""
+
+    @property
+    def params(self) -> Container[str]: ...
+
+
+class Resolver(Protocol):
+    """What resolving a stored argument needs of a build: parameter values and earlier features."""
+
+    @property
+    def params(self) -> Parameters: ...
+
+    def expression(self, text: str) -> Expr: ...
+
+    def value(self, ref: str) -> Any: ...
+
+    def select(self, ref: str, entity: str, selector: str) -> list[Any]: ...
+
+
+@dataclass(frozen=True)
+class _NoParameters:
+    """The scope a default value is checked in (defaults are literals: no parameter, no feature)."""
+
+    params: frozenset[str] = frozenset()
+
+
 # argument kinds -------------------------------------------------------------------------------
 class Kind:
-    """How one kind of argument is checked, stored, rendered and resolved for the kernel."""
+    """How one kind of argument is checked, stored, rendered and resolved for the kernel.
+
+    ``python_type`` is the annotation of the argument in :mod:`cadforge.cad.part_operations`.
+    """
 
     name = "value"
     python_type = "object"
 
-    def encode(self, value: Any, where: str, part) -> Any:  # pragma: no cover - abstract
+    def encode(self, value: Any, where: str, part: Scope) -> Any:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def resolve(self, data: Any, ctx) -> Any:
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         return data
 
     def refs(self, data: Any) -> list[str]:
@@ -58,11 +94,11 @@ class Kind:
         return render_value(data)
 
 
-def _is_number(value) -> bool:
+def _is_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _encode_scalar(value, where: str, part, literal_ok: Callable[[float], bool], what: str):
+def _encode_scalar(value: Any, where: str, part: Scope, literal_ok: Callable[[float], bool], what: str) -> Any:
     if isinstance(value, Expr):
         for name in value.names():
             if name not in part.params:
@@ -82,7 +118,7 @@ def _encode_scalar(value, where: str, part, literal_ok: Callable[[float], bool],
                             f"got {type(value).__name__} {value!r}")
 
 
-def _resolve_scalar(data, ctx) -> float:
+def _resolve_scalar(data: Any, ctx: Resolver) -> float:
     if isinstance(data, dict):
         if "param" in data:
             return ctx.params.value(data["param"])
@@ -94,21 +130,21 @@ class Length(Kind):
     """A dimension, offset or coordinate: must come from parameters (the literal 0 is allowed)."""
 
     name = "length"
-    python_type = "float"
+    python_type = "Expr | float"
 
     def __init__(self, optional: bool = False, positive: bool = False):
         self.optional = optional
         self.positive = positive
         if optional:
             self.name = "length|None"
-            self.python_type = "float | None"
+            self.python_type = "Expr | float | None"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if value is None and self.optional:
             return None
         return _encode_scalar(value, where, part, lambda v: v == 0, "dimension")
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         if data is None:
             return None
         return _resolve_scalar(data, ctx)
@@ -118,12 +154,12 @@ class Scalar(Kind):
     """A dimensionless number or an angle in degrees: literals allowed, parameters too."""
 
     name = "scalar"
-    python_type = "float"
+    python_type = "Expr | float"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         return _encode_scalar(value, where, part, lambda v: True, "number")
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         return _resolve_scalar(data, ctx)
 
 
@@ -136,7 +172,7 @@ class Count(Kind):
     def __init__(self, minimum: int = 1):
         self.minimum = minimum
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ArgumentTypeError(f"{where}: expected an int count, got {type(value).__name__} {value!r}")
         if value < self.minimum:
@@ -153,7 +189,7 @@ class Choice(Kind):
         self.options = options
         self.name = "|".join(options)
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if value not in self.options:
             raise ArgumentTypeError(f"{where}: expected one of {', '.join(map(repr, self.options))}, got {value!r}")
         return value
@@ -165,7 +201,7 @@ class Flag(Kind):
     name = "bool"
     python_type = "bool"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if not isinstance(value, bool):
             raise ArgumentTypeError(f"{where}: expected True or False, got {value!r}")
         return value
@@ -177,17 +213,17 @@ class Point(Kind):
     def __init__(self, dims: int):
         self.dims = dims
         self.name = f"point{dims}"
-        self.python_type = f"tuple[{', '.join(['float'] * dims)}]"
+        self.python_type = "Sequence[Expr | float]"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if not isinstance(value, (tuple, list)) or len(value) != self.dims:
             raise ArgumentTypeError(f"{where}: expected a tuple of {self.dims} coordinates, got {value!r}")
         return [LENGTH.encode(v, f"{where}[{i}]", part) for i, v in enumerate(value)]
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         return tuple(_resolve_scalar(v, ctx) for v in data)
 
-    def render(self, data):
+    def render(self, data: Any) -> str:
         return "(" + ", ".join(render_value(v) for v in data) + ")"
 
 
@@ -195,20 +231,20 @@ class PointList(Kind):
     """A list of 2D points (a polyline or spline profile)."""
 
     name = "points2"
-    python_type = "list[tuple[float, float]]"
+    python_type = "Sequence[Sequence[Expr | float]]"
 
     def __init__(self, minimum: int = 2):
         self.minimum = minimum
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if not isinstance(value, (list, tuple)) or len(value) < self.minimum:
             raise ArgumentTypeError(f"{where}: expected a list of at least {self.minimum} points, got {value!r}")
         return [POINT2.encode(p, f"{where}[{i}]", part) for i, p in enumerate(value)]
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         return [POINT2.resolve(p, ctx) for p in data]
 
-    def render(self, data):
+    def render(self, data: Any) -> str:
         return "[" + ", ".join(POINT2.render(p) for p in data) + "]"
 
 
@@ -220,17 +256,17 @@ class FeatureRef(Kind):
         self.name = kind
         self.python_type = "Handle"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if not isinstance(value, Handle) or value.part is not part:
             raise ArgumentTypeError(f"{where}: expected a {self.kind} feature of this part, got {value!r}")
         if value.kind != self.kind:
             raise ArgumentTypeError(f"{where}: expected a {self.kind} feature, {value.id} is a {value.kind}")
         return {"ref": value.id}
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         return ctx.value(data["ref"])
 
-    def refs(self, data):
+    def refs(self, data: Any) -> list[str]:
         return [data["ref"]]
 
 
@@ -241,20 +277,20 @@ class FeatureList(Kind):
         self.item = FeatureRef(kind)
         self.minimum = minimum
         self.name = f"list[{kind}]"
-        self.python_type = "list[Handle]"
+        self.python_type = "Sequence[Handle]"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if not isinstance(value, (list, tuple)) or len(value) < self.minimum:
             raise ArgumentTypeError(f"{where}: expected a list of at least {self.minimum} {self.item.kind} features")
         return [self.item.encode(v, f"{where}[{i}]", part) for i, v in enumerate(value)]
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         return [ctx.value(d["ref"]) for d in data]
 
-    def refs(self, data):
+    def refs(self, data: Any) -> list[str]:
         return [d["ref"] for d in data]
 
-    def render(self, data):
+    def render(self, data: Any) -> str:
         return "[" + ", ".join(render_value(d) for d in data) + "]"
 
 
@@ -265,21 +301,21 @@ class PlaneRef(Kind):
     python_type = "str | Handle"
     NAMES = ("XY", "XZ", "YZ")
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         if isinstance(value, str):
             if value not in self.NAMES:
                 raise ArgumentTypeError(f"{where}: plane name must be one of {', '.join(self.NAMES)}, got {value!r}")
             return value
         return FeatureRef("plane").encode(value, where, part)
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         import cadquery as cq
 
         if isinstance(data, str):
             return cq.Plane.named(data)
         return ctx.value(data["ref"])
 
-    def refs(self, data):
+    def refs(self, data: Any) -> list[str]:
         return [] if isinstance(data, str) else [data["ref"]]
 
 
@@ -292,20 +328,20 @@ class Selection(Kind):
         self.name = "face" if single else entity
         self.python_type = "FaceSelection" if entity == "faces" else "EdgeSelection"
 
-    def encode(self, value, where, part):
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
         expected = FaceSelection if self.entity == "faces" else EdgeSelection
         if not isinstance(value, expected) or value.handle.part is not part:
             hint = "base.top_face() or base.faces('>Z')" if self.entity == "faces" else "base.edges('|Z')"
             raise ArgumentTypeError(f"{where}: expected a {self.entity[:-1]} selector such as {hint}, got {value!r}")
         return {"ref": value.handle.id, self.entity: value.selector}
 
-    def resolve(self, data, ctx):
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
         found = ctx.select(data["ref"], self.entity, data[self.entity])
         if self.single:
             return max(found, key=lambda f: (round(f.Area(), 9), tuple(round(c, 9) for c in f.Center().toTuple())))
         return found
 
-    def refs(self, data):
+    def refs(self, data: Any) -> list[str]:
         return [data["ref"]]
 
 
@@ -318,9 +354,6 @@ POINT3 = Point(3)
 
 def render_value(data: Any) -> str:
     """Canonical Python text of a stored argument value."""
-    from cadforge.cad.expressions import format_number
-    from cadforge.cad.handles import FACE_NAMES
-
     if data is None or isinstance(data, bool):
         return repr(data)
     if _is_number(data):
@@ -333,7 +366,7 @@ def render_value(data: Any) -> str:
         return f"params[{data['param']!r}]"
     if "expr" in data:
         return parse_expression(data["expr"]).to_python()
-    ref = data["ref"]
+    ref = cast(str, data["ref"])
     if "faces" in data:
         named = FACE_NAMES.get(data["faces"])
         return f"{ref}.{named}()" if named else f"{ref}.faces({data['faces']!r})"
@@ -356,6 +389,10 @@ class Arg:
     def required(self) -> bool:
         return self.default is REQUIRED
 
+    def default_data(self) -> Any:
+        """The stored form of the default value (an argument equal to it is left out of programs and IRs)."""
+        return self.kind.encode(self.default, "default", _NoParameters())
+
 
 @dataclass(frozen=True)
 class OpSpec:
@@ -367,7 +404,7 @@ class OpSpec:
     labels: tuple[str, ...]
     role: str
     args: tuple[Arg, ...]
-    kernel: Callable = field(repr=False, compare=False)
+    kernel: Callable[..., Any] = field(repr=False, compare=False)
     doc: str = ""
 
     @property
@@ -380,7 +417,7 @@ class OpSpec:
                 return a
         raise OperationError(f"{self.method} has no argument {name!r}")
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """JSON-ready description (for ``cadforge ops`` and the vocabulary file)."""
         return {
             "token": self.token, "method": self.method, "returns": self.returns,
@@ -392,20 +429,23 @@ class OpSpec:
 
 
 OPERATIONS: dict[str, OpSpec] = {}
-"""Registered operations by token."""
+"""Registered operations by token (complete once :mod:`cadforge.cad.vocabulary` is imported)."""
 
 BY_METHOD: dict[str, OpSpec] = {}
 """Registered operations by Part method name."""
 
+KernelFn = TypeVar("KernelFn", bound=Callable[..., Any])
 
-def operation(token: str, *, returns: str, labels: tuple[str, ...], role: str, args: list[Arg]):
+
+def operation(token: str, *, returns: str, labels: tuple[str, ...], role: str,
+              args: list[Arg]) -> Callable[[KernelFn], KernelFn]:
     """Register a kernel function as a modeling operation (decorator).
 
     The decorated function receives resolved keyword arguments (floats, cadquery objects) and
     returns the feature's value. Its name becomes the Part method name.
     """
 
-    def decorate(fn: Callable) -> Callable:
+    def decorate(fn: KernelFn) -> KernelFn:
         method = fn.__name__
         if token in OPERATIONS or method in BY_METHOD:
             raise OperationError(f"operation {token} / {method} registered twice")
@@ -420,29 +460,36 @@ def operation(token: str, *, returns: str, labels: tuple[str, ...], role: str, a
     return decorate
 
 
-def ensure_registered() -> None:
-    """Import the operation modules so that every operation is registered."""
-    from cadforge.cad import (  # noqa: F401
-        ops_feature,  # noqa: F401  (registered last: the vocabulary order)
-        ops_primitive,
-        ops_sketch,
-        ops_solid,
-    )
+class Recorder(Protocol):
+    """A part that records operation calls (what an operation method of :class:`Part` calls)."""
+
+    def _record(self, spec: OpSpec, kwargs: dict[str, Any], node_id: str | None = None) -> Handle: ...
 
 
-def feature_labels() -> list[str]:
-    """Every feature label of the vocabulary, in registration order, without repeats."""
-    ensure_registered()
-    out: list[str] = []
-    for spec in OPERATIONS.values():
-        out += [label for label in spec.labels if label not in out]
-    return out
+Method = TypeVar("Method", bound=Callable[..., Handle])
 
 
-def get_operation(token_or_method: str) -> OpSpec:
-    """Look up an operation by ``OP_*`` token or method name."""
-    ensure_registered()
-    spec = OPERATIONS.get(token_or_method) or BY_METHOD.get(token_or_method)
-    if spec is None:
-        raise OperationError(f"unknown operation {token_or_method!r}")
-    return spec
+def recorded(token: str) -> Callable[[Method], Method]:
+    """Mark a Part method as the call of operation ``token`` (decorator of the generated methods).
+
+    A call whose keywords do not fit the method's signature is handed to ``Part._record``, which
+    names the feature and the unexpected or missing argument (an :class:`OperationError`, as for
+    a tree or IR that names a wrong argument), rather than Python's bare ``TypeError``.
+    """
+
+    def decorate(method: Method) -> Method:
+        signature = inspect.signature(method)
+
+        @functools.wraps(method)
+        def call(self: Recorder, *args: Any, **kwargs: Any) -> Handle:
+            try:
+                signature.bind(self, *args, **kwargs)
+            except TypeError:
+                if args:
+                    raise
+                return self._record(OPERATIONS[token], kwargs)
+            return method(self, *args, **kwargs)
+
+        return cast(Method, call)
+
+    return decorate

@@ -9,7 +9,8 @@ Grammar (one record per line, fields separated by single spaces)::
 
 It extends the real dataset's grammar with the arguments on each ``F`` line (those that differ
 from the operation's defaults), so an IR fully determines the construction and
-``tree -> IR -> tree`` is the identity. Argument values:
+``tree -> IR -> tree`` is the identity. :func:`cadforge.cad.render.tree_to_ir` writes it;
+:func:`ir_to_tree` reads it back. Argument values:
 
 * numbers ``12.5`` ``4``; parameters ``width``; expressions ``width/2-wall`` (no spaces);
 * strings ``'XY'``; ``True`` ``False`` ``None``;
@@ -23,64 +24,15 @@ import ast
 import re
 from typing import Any
 
-from cadforge.cad.expressions import Const, Name, format_number, parse_expression
+from cadforge.cad.expressions import Const, Name, parse_expression
+from cadforge.cad.feature_tree import add_feature, part_shell
 from cadforge.cad.parameters import SEMANTIC_TYPES
-from cadforge.cad.part import SCHEMA_VERSION, Part
-from cadforge.cad.registry import OPERATIONS, ROLES, ensure_registered, feature_labels
+from cadforge.cad.part import SCHEMA_VERSION
+from cadforge.cad.registry import ROLES
+from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 from cadforge.errors import FormatError
 
 KEYWORDS = ("PART", "CAT", "UNITS", "SEED", "PARAM", "MIN", "MAX", "EXPR", "SEM", "F", "ROLE", "DEP", "ARGS", "END")
-
-
-def _value(data: Any) -> str:
-    if data is None or isinstance(data, bool):
-        return repr(data)
-    if isinstance(data, (int, float)):
-        return format_number(data)
-    if isinstance(data, str):
-        return repr(data)
-    if isinstance(data, list):
-        return "[" + ",".join(_value(v) for v in data) + "]"
-    if "param" in data:
-        return data["param"]
-    if "expr" in data:
-        return data["expr"]
-    if "faces" in data:
-        return f"@{data['ref']}.faces({data['faces']!r})"
-    if "edges" in data:
-        return f"@{data['ref']}.edges({data['edges']!r})"
-    return f"@{data['ref']}"
-
-
-def tree_to_ir(tree: dict) -> str:
-    """The training IR of a feature tree."""
-    from cadforge.cad.program import _default_data, _same
-
-    ensure_registered()
-    info = tree["part"]
-    lines = [f"PART {info['name']} CAT {info['category']} UNITS {info['units']} SEED {info['seed']}"]
-    for p in tree["parameters"]:
-        fields = ["PARAM", p["name"], format_number(p["value"])]
-        if p["min"] is not None:
-            fields += ["MIN", format_number(p["min"])]
-        if p["max"] is not None:
-            fields += ["MAX", format_number(p["max"])]
-        if p["expr"] is not None:
-            fields += ["EXPR", p["expr"]]
-        fields += ["SEM", p["semantic_type"]]
-        lines.append(" ".join(fields))
-    stub = Part("stub")
-    for node in tree["features"]:
-        spec = OPERATIONS[node["op"]]
-        fields = ["F", node["id"], node["op"], "SEM", node["label"], "ROLE", node["role"], "DEP"]
-        fields += node["deps"] or ["-"]
-        args = [f"{a.name}={_value(node['args'][a.name])}" for a in spec.args
-                if a.required or not _same(node["args"][a.name], _default_data(a, stub))]
-        if args:
-            fields += ["ARGS"] + args
-        lines.append(" ".join(fields))
-    lines.append("END")
-    return "\n".join(lines) + "\n"
 
 
 # parsing ----------------------------------------------------------------------------------------
@@ -165,7 +117,6 @@ def ir_to_tree(text: str) -> dict:
         FormatError: malformed IR, naming the line.
         CadforgeError: a semantic problem (unknown operation, bad argument, ...), naming the feature.
     """
-    ensure_registered()
     raw = text.split("\n")
     if raw and raw[-1] == "":
         raw.pop()
@@ -240,8 +191,6 @@ def ir_to_tree(text: str) -> dict:
     if not ended:
         raise FormatError("missing END", line=len(raw) + 1)
     # Defaults, deps and selectors are checked and filled in through the Part API.
-    from cadforge.cad.feature_tree import add_feature, part_shell
-
     try:
         part = part_shell(tree)
     except FormatError:
@@ -270,7 +219,6 @@ _TOKEN_RE = re.compile(r"OP_[A-Z0-9_]+|[A-Za-z_][A-Za-z0-9_]*|\d+\.\d*(?:e[-+]?\
 
 def ir_vocabulary() -> list[str]:
     """The closed part of the IR vocabulary (names and numbers are open tokens)."""
-    ensure_registered()
     vocab = ["<nl>", "<num>", "<name>"] + list(KEYWORDS) + list(OPERATIONS)
     vocab += feature_labels() + list(ROLES) + list(SEMANTIC_TYPES)
     for spec in OPERATIONS.values():

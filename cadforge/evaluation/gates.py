@@ -330,7 +330,7 @@ def _failed(result: dict, gate: str, cls: str, message: str) -> None:
 def _load(req: dict, result: dict):
     """Gates up to ``load``; returns the Part or None (``result`` then holds the failure)."""
     from cadforge.cad.feature_tree import loads_tree, tree_to_part
-    from cadforge.cad.program import render_program
+    from cadforge.cad.render import render_program
     from cadforge.cad.training_ir import ir_to_tree
 
     fmt, text = req["format"], req["text"]

@@ -73,9 +73,8 @@ def parse_program(text: str) -> ProgramInfo:
 
 def token_ops(text: str, fmt: str) -> list[str]:
     """Operation method names of a feature tree (JSON) or training IR, without loading it."""
-    from cadforge.cad.registry import OPERATIONS, ensure_registered
+    from cadforge.cad.vocabulary import OPERATIONS
 
-    ensure_registered()
     tokens: list[str] = []
     if fmt == "tree":
         try:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from OCP.BRep import BRep_Tool
@@ -36,6 +37,7 @@ from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from cadforge.cad.part import Part
 from cadforge.geometry.tessellation import to_topods, triangulated_copy
 
 __all__ = ["PointCloud", "face_map", "sample_surface", "write_pointcloud_npz"]
@@ -398,3 +400,11 @@ def write_pointcloud_npz(
 
     with atomic_write(path, "wb") as fh:
         _write_npz_deterministic(fh, arrays)
+
+
+def export_pointcloud(part: Part, path: str | os.PathLike, point_count: int = 2048, normals: bool = True,
+                      face_ids: bool = True, seed: int = 0) -> Path:
+    """Build a part, sample its surface and write ``points`` / ``normals`` / ``face_ids`` to an npz."""
+    cloud = sample_surface(part.build(), point_count=point_count, seed=seed)
+    write_pointcloud_npz(path, cloud, normals=normals, face_ids=face_ids)
+    return Path(path)

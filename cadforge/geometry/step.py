@@ -11,6 +11,7 @@ from OCP.IFSelect import IFSelect_RetDone
 from OCP.Interface import Interface_Static
 from OCP.STEPControl import STEPControl_AsIs, STEPControl_Reader, STEPControl_Writer
 
+from cadforge.cad.part import Part
 from cadforge.errors import BuildError
 from cadforge.fsio import temp_name, write_bytes
 
@@ -44,6 +45,11 @@ def write_step(shape, path: str | os.PathLike, product: str = "part", *, fsync: 
     data = _PRODUCT_RE.sub(lambda _m: b"PRODUCT('" + safe + b"','" + safe + b"'", data)
     write_bytes(path, data, fsync=fsync)
     return path
+
+
+def export_step(part: Part, path: str | os.PathLike) -> Path:
+    """Build a part and write its solid as STEP AP214 (atomically; deterministic header, product named after the part)."""
+    return write_step(part.build(), path, product=part.name)
 
 
 def read_step(path: str | os.PathLike) -> cq.Shape:

@@ -373,7 +373,7 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
     """
     import time
 
-    from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+    from cadforge.cad.vocabulary import OPERATIONS, feature_labels
     from cadforge.cad.training_ir import ir_vocabulary
     from cadforge.release.sample import library_versions
 
@@ -384,7 +384,6 @@ def package_release(root: Path, spec: ReleaseSpec, samples: list[dict], attempts
     workers = workers if workers is not None else min(4, os.cpu_count() or 1)
     splits = assign_splits(spec, rows)
     split_of = {p: name for name, paths in splits.items() for p in paths}
-    ensure_registered()
     op_tokens, labels = list(OPERATIONS), feature_labels()
     catalog = template_catalog(spec)
     warnings: list[str] = []

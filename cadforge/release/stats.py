@@ -283,11 +283,10 @@ def _read_all(root: Path, entries: Iterator[dict], threads: int) -> Iterator[dic
 # the statistics ---------------------------------------------------------------------------------
 def compute_stats(root: Path, threads: int = READ_THREADS) -> dict:
     """Statistics of the release at ``root`` (see the module docstring for every key)."""
-    from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+    from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 
     root = Path(root)
     header, entries = read_manifest(root)
-    ensure_registered()
     catalog = header.get("template_catalog")
     if not isinstance(catalog, list) or not catalog:
         from cadforge.templates import all_templates

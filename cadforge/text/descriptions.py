@@ -15,7 +15,6 @@ from typing import Any
 
 from cadforge.cad.expressions import parse_expression
 from cadforge.cad.registry import (
-    OPERATIONS,
     Choice,
     Count,
     FeatureList,
@@ -27,14 +26,13 @@ from cadforge.cad.registry import (
     PointList,
     Scalar,
     Selection,
-    ensure_registered,
 )
 from cadforge.cad.validity import mass_properties, topology_counts
+from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.errors import CadforgeError
 from cadforge.templates import get_template
 
 FACTS_VERSION = 1
-ensure_registered()
 
 # token | noun | construction step (continuation lines are indented; fields come from _fields)
 _VOCABULARY = """

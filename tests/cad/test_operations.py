@@ -6,7 +6,7 @@ import pytest
 
 from cadforge.cad.parameters import Parameters
 from cadforge.cad.part import Part
-from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 
 
 def _part(**values) -> tuple[Part, Parameters]:
@@ -262,7 +262,6 @@ CASES = {name[5:]: fn for name, fn in globals().items() if name.startswith("case
 
 
 def test_every_operation_has_a_case():
-    ensure_registered()
     methods = {spec.method for spec in OPERATIONS.values()}
     assert methods <= set(CASES), sorted(methods - set(CASES))
     assert len(OPERATIONS) >= 44

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 
 from cadforge.cad.feature_tree import dumps_tree, loads_tree, tree_to_part, validate_tree
-from cadforge.cad.program import load_program, render_program
-from cadforge.cad.training_ir import ir_to_tree, tree_to_ir
+from cadforge.cad.program import load_program
+from cadforge.cad.render import render_program, tree_to_ir
+from cadforge.cad.training_ir import ir_to_tree
 from cadforge.cad.validity import mass_properties, topology_counts
 from cadforge.templates import all_templates
 from tests.conftest import STARTER_SEEDS, STARTERS

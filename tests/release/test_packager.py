@@ -148,7 +148,7 @@ def test_quality_and_scheduler_reports(packaged):
     assert set(q["completeness"]) == {"code", "step", "pointcloud", "images", "brep", "text", "metadata"}
     assert all(c["complete"] == N and c["share"] == 1.0 for c in q["completeness"].values())
     assert all(d["duplicates"] == 0 and d["distinct"] == N for k, d in q["duplicates"].items() if k != "solid")
-    from cadforge.cad.registry import OPERATIONS, feature_labels
+    from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 
     cov = q["operation_coverage"]
     assert set(cov["tokens"]) == set(OPERATIONS)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 from cadforge.release.embedded import generate_release
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.stats import (
@@ -161,14 +161,12 @@ def test_diversity(stats, files, release):
     assert fl["gini_vocabulary"] == pytest.approx(pairwise_gini([labels.get(lab, 0) for lab in vocabulary]))
     used_ops = {op for m in metas for op in m["operations"]}
     assert d["op_tokens_in_use"] == len(used_ops)
-    ensure_registered()
     assert d["op_token_vocabulary"] == len(OPERATIONS)
 
 
 def test_operation_prevalence(stats, files):
     metas, _ = files
     prev = stats["operation_prevalence"]
-    ensure_registered()
     assert set(prev) == set(OPERATIONS)
     for token in OPERATIONS:
         assert prev[token] == pytest.approx(100 * sum(token in m["operations"] for m in metas) / SAMPLES), token

@@ -18,7 +18,7 @@ import os
 import pytest
 
 from cadforge.cad.editability import probe_edits
-from cadforge.cad.registry import OPERATIONS, ensure_registered, feature_labels
+from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 from cadforge.templates import LEVELS, all_templates
 
 LIBRARY_SEEDS = range(int(os.environ.get("CADFORGE_LIBRARY_SEEDS", "4")))
@@ -82,7 +82,6 @@ def test_library_size_and_levels():
 
 
 def test_every_op_token_is_used(recorded):
-    ensure_registered()
     used = {op for nodes in recorded.values() for op, _ in nodes}
     unknown = used - set(OPERATIONS)
     assert not unknown, f"families use tokens outside the vocabulary: {sorted(unknown)}"

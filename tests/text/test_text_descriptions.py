@@ -10,7 +10,7 @@ from functools import cache
 import pytest
 
 from cadforge.cad.expressions import parse_expression
-from cadforge.cad.registry import OPERATIONS, ensure_registered
+from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.templates import all_templates, generate, get_template
 from cadforge.text.descriptions import (
     HOLE_OPS,
@@ -70,7 +70,6 @@ def test_number_helpers():
 
 
 def test_every_token_has_a_phrase_and_a_step():
-    ensure_registered()
     assert set(OP_PHRASES) == set(OPERATIONS) == set(STEP_TEMPLATES)
     assert all(OP_PHRASES[t].strip() and not OP_PHRASES[t].startswith("OP_") for t in OPERATIONS)
     assert len(set(OP_PHRASES.values())) == len(OP_PHRASES)

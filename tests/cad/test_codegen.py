@@ -1,0 +1,46 @@
+"""Part's operation methods are generated from the registry, and the checked-in module is current (the CI check)."""
+
+from __future__ import annotations
+
+import inspect
+
+import pytest
+
+from cadforge.cad.codegen import TARGET, main, render_module
+from cadforge.cad.parameters import Parameters
+from cadforge.cad.part import Part
+from cadforge.cad.vocabulary import OPERATIONS
+from cadforge.errors import OperationError
+
+
+def test_checked_in_module_is_current() -> None:
+    assert TARGET.read_text() == render_module(), "cadforge/cad/part_operations.py is stale: run python -m cadforge.cad.codegen"
+    assert main(["--check"]) == 0
+
+
+def test_every_operation_is_an_explicit_method_with_the_registry_signature() -> None:
+    for spec in OPERATIONS.values():
+        method = getattr(Part, spec.method)
+        params = list(inspect.signature(method).parameters.values())
+        assert [p.name for p in params] == ["self", *(a.name for a in spec.args), "label", "role"]
+        assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in params[1:])
+        for param, arg in zip(params[1:], spec.args):
+            assert (param.default is inspect.Parameter.empty) == arg.required, f"{spec.method}({arg.name})"
+            if not arg.required:
+                assert repr(param.default) == repr(arg.default)
+        assert spec.token in (method.__doc__ or "")
+
+
+def test_a_call_outside_the_signature_names_the_feature_and_argument() -> None:
+    params = Parameters()
+    params.add("size", 10.0, min=1, max=20, semantic_type="length")
+    part = Part("p", params=params)
+    with pytest.raises(OperationError, match=r"box_1 \(OP_BOX\): unexpected keyword argument 'depth'"):
+        part.box(length=params["size"], width=params["size"], height=params["size"], depth=1)  # type: ignore[call-arg]
+    with pytest.raises(OperationError, match=r"box_2 \(OP_BOX\): missing required argument 'height'"):
+        part.box(length=params["size"], width=params["size"])  # type: ignore[call-arg]
+    with pytest.raises(TypeError, match="positional"):
+        part.box(params["size"])  # type: ignore[misc]
+    assert not part.nodes
+    handle = part.box(length=params["size"], width=params["size"], height=params["size"])
+    assert (handle.id, part.nodes[0].label, part.nodes[0].args["origin"]) == ("box_3", "stock_block", [0, 0, 0])
