@@ -8,6 +8,8 @@ Parquet FileSet, so the three splits read as one table with a ``split`` column.
 
 from __future__ import annotations
 
+from typing import Any
+
 from cadforge.release.spec import ReleaseSpec
 
 CROISSANT_VERSION = "http://mlcommons.org/croissant/1.0"
@@ -73,7 +75,7 @@ _DATA_TYPES = {"string": "sc:Text", "int32": "sc:Integer", "int64": "sc:Integer"
                "float": "sc:Float", "bool": "sc:Boolean"}
 
 
-def croissant_metadata(spec: ReleaseSpec, manifest: dict, parquet_files: dict) -> dict:
+def croissant_metadata(spec: ReleaseSpec, manifest: dict[str, Any], parquet_files: dict[str, Any]) -> dict[str, Any]:
     """The Croissant document. ``parquet_files[split]`` holds ``path`` and ``sha256`` of each file."""
     from cadforge.release.dataset_card import DATA_LICENSE_URL
     from cadforge.release.layout import SPLITS
@@ -81,7 +83,7 @@ def croissant_metadata(spec: ReleaseSpec, manifest: dict, parquet_files: dict) -
 
     counts = manifest["counts"]
     versions = manifest["versions"]
-    distribution: list[dict] = []
+    distribution: list[dict[str, Any]] = []
     for split in SPLITS:
         info = parquet_files[split]
         distribution.append({
@@ -133,7 +135,7 @@ def croissant_metadata(spec: ReleaseSpec, manifest: dict, parquet_files: dict) -
     }
 
 
-def check_croissant_structure(doc: dict) -> list[str]:
+def check_croissant_structure(doc: dict[str, Any]) -> list[str]:
     """Structural checks of a Croissant 1.0 document (used when mlcroissant is not installed)."""
     problems = []
     if doc.get("conformsTo") != CROISSANT_VERSION:

@@ -8,6 +8,13 @@ SAMPLE_PREFIX = "cf"
 STAGING_DIR = ".staging"
 STATE_FILE = ".cadforge/state.sqlite"
 
+MANIFEST_FILE = "dataset_manifest.json"
+QUALITY_FILE = "quality_report.json"
+SCHEDULER_FILE = "scheduler_report.json"
+CROISSANT_FILE = "croissant.json"
+README_FILE = "README.md"
+"""The packaged files at the release root (:mod:`cadforge.release.packager` writes them)."""
+
 SAMPLE_FILES = (
     "program.py", "feature_tree.json", "training_ir.txt", "model.step", "point_cloud.npz", "brep.json",
     "text/descriptions.json", "text/llm_descriptions.jsonl",

@@ -11,14 +11,22 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cadforge.fsio import atomic_write, make_dirs
 from cadforge.release.layout import SPLITS
 
+if TYPE_CHECKING:
+    import pyarrow as pa
+
 ROW_GROUP_SIZE = 256
 
+ParquetRow = dict[str, object]
+"""One row of a split's table: column name -> value."""
 
-def parquet_schema():
+
+def parquet_schema() -> pa.Schema:
+    """The Arrow schema of every split's table."""
     import pyarrow as pa
 
     i32, i64, f64, s = pa.int32(), pa.int64(), pa.float64(), pa.string()
@@ -62,7 +70,7 @@ PARQUET_COLUMN_DOCS = {
 class _SplitWriters:
     """One ParquetWriter per split, fed row by row, flushed every ROW_GROUP_SIZE rows."""
 
-    def __init__(self, folder: Path, row_group_size: int | None = None):
+    def __init__(self, folder: Path, row_group_size: int | None = None) -> None:
         import pyarrow.parquet as pq
 
         self.schema = parquet_schema()
@@ -74,11 +82,11 @@ class _SplitWriters:
         self.writers = {name: pq.ParquetWriter(handles[name], self.schema, compression="zstd",
                                                compression_level=3, write_statistics=True)
                         for name in SPLITS}
-        self.buffers: dict[str, list[dict]] = {name: [] for name in SPLITS}
+        self.buffers: dict[str, list[ParquetRow]] = {name: [] for name in SPLITS}
         self.rows = dict.fromkeys(SPLITS, 0)
         self.row_groups = dict.fromkeys(SPLITS, 0)
 
-    def add(self, split: str, record: dict) -> None:
+    def add(self, split: str, record: ParquetRow) -> None:
         self.buffers[split].append(record)
         if len(self.buffers[split]) >= self.size:
             self._flush(split)

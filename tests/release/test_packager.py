@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import shutil
 import subprocess
@@ -47,17 +46,18 @@ def fixture_release(tmp_path_factory):
         for attempt in range(spec.max_attempts):
             c = planner.candidate(slot, attempt)
             dest = root / layout.sample_relpath(slot)
-            out = produce_sample(dataclasses.asdict(c), spec.canonical_json(), str(dest))
-            if out["status"] == "ok":
+            out = produce_sample(c, spec.canonical_json(), str(dest))
+            if out.summary is not None:
                 break
             shutil.rmtree(dest, ignore_errors=True)
             attempts.append({"slot": slot, "attempt": attempt, "template": c.template, "seed": c.seed,
-                             "outcome": out["reason"], "message": out["message"], "wall_s": 0.1, "worker": "w1"})
+                             "outcome": out.reason, "message": out.message, "wall_s": 0.1, "worker": "w1"})
         else:
             pytest.fail(f"slot {slot}: no attempt succeeded: {out}")
-        samples.append({"slot": slot, "sample_id": out["sample_id"], "relpath": out["relpath"], "level": c.level,
-                        "template": c.template, "category": out["category"], "attempt": attempt, "seed": c.seed,
-                        "signature": out["hashes"]["signature"], "hashes": out["hashes"], "timings": out["timings"]})
+        s = out.summary
+        samples.append({"slot": slot, "sample_id": s.sample_id, "relpath": s.relpath, "level": c.level,
+                        "template": c.template, "category": s.category, "attempt": attempt, "seed": c.seed,
+                        "signature": s.signature, "hashes": s.hashes, "timings": s.timings})
         attempts.append({"slot": slot, "attempt": attempt, "template": c.template, "seed": c.seed,
                          "outcome": "accepted", "message": "", "wall_s": 0.2, "worker": "w1"})
     return {"root": root, "spec": spec, "samples": samples, "attempts": attempts, "targets": planner.targets}
