@@ -11,6 +11,7 @@ Everything a prediction's code can reach is the sandbox; the evaluator only ever
 from it. Python-level checks (the static gates) are lint, not a boundary.
 """
 
+from cadforge.errors import InputError, SandboxUnavailable
 from cadforge.evaluation.commands import evaluate_command, evaluate_edits_command
 from cadforge.evaluation.editability_eval import evaluate_edits
 from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, classify_error, static_gates
@@ -23,10 +24,10 @@ from cadforge.evaluation.program_metrics import (
            parametric_coverage,
            parse_program,
 )
-from cadforge.evaluation.references import InputError, load_references, read_predictions
+from cadforge.evaluation.references import load_references, read_predictions
 from cadforge.evaluation.report import build_report, render_markdown
 from cadforge.evaluation.runner import RunResult, evaluate
-from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, probe_sandbox
 
 __all__ = ["FAILURE_CLASSES", "GATES", "InputError", "RunResult", "SandboxConfig", "SandboxServer",
            "SandboxUnavailable", "build_report", "classify_error", "cloud_metrics", "code_similarity", "compare",

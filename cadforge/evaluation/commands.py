@@ -17,8 +17,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from cadforge.evaluation.references import InputError, InputSummary
-from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxUnavailable
+from cadforge.errors import InputError, SandboxUnavailable
+from cadforge.evaluation.references import InputSummary
+from cadforge.evaluation.sandbox_os import SandboxConfig
 
 SANDBOX_REFUSED = 3
 REFUSAL = ("refusing to run predictions without the OS sandbox: {reason}. Install bubblewrap (Debian: "

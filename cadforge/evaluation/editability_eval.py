@@ -17,17 +17,25 @@ files from somewhere, so they run in the sandbox like predictions do.
 
 from __future__ import annotations
 
+import hashlib
+import json
+import queue
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+from cadforge.errors import InputError
 from cadforge.evaluation.gates import _load
 from cadforge.evaluation.program_metrics import parametric_coverage, parse_program
-from cadforge.evaluation.references import FORMATS, InputError, load_references, read_predictions
-from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.evaluation.references import FORMATS, Reference, load_references, read_predictions
+from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, require_sandbox
 
 EDIT_FRACTIONS = (-0.25, -0.10, 0.10, 0.25)
 RELEASE_MOVED_BAR = 0.99
+EDITS_CONFIG = SandboxConfig(timeout_s=600.0)
+"""The default confinement of the probe (a rebuild per edit: ten minutes per sample)."""
 
 
 def probe_request(req: dict) -> dict:
@@ -127,45 +135,24 @@ def edits_summary(rows: list[dict]) -> dict:
 
 
 def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int = 1,
-                   config: SandboxConfig = SandboxConfig(timeout_s=600.0), predictions: Path | None = None,
+                   config: SandboxConfig = EDITS_CONFIG, predictions: Path | None = None,
                    fmt: str = "program", limit: int | None = None, sample_ids: list[str] | None = None,
                    progress: Callable[[int, int], None] | None = None) -> dict:
     """Probe the reference programs of a split (or predictions for it) and write the report.
 
     Rows are appended to ``<out>.rows.jsonl`` and reused by sample id and text on a re-run.
     """
-    import hashlib
-    import json
-    import queue
-    import threading
-
     from cadforge.evaluation.report import write_json
-    from cadforge.evaluation.runner import _Appender, side_path
+    from cadforge.evaluation.runner import _Appender, load_rows, side_path
 
     if fmt not in FORMATS:
         raise InputError(f"format must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    refs = load_references(Path(release), split)
-    if sample_ids is not None:
-        refs = [r for r in refs if r.sample_id in set(sample_ids)]
-    refs = refs[: limit or None]
-    texts = {r.sample_id: r.text(fmt) for r in refs}
-    if predictions is not None:
-        preds = read_predictions(Path(predictions), fmt).texts
-        texts = {sid: preds[sid] for sid in texts if sid in preds}
-    if config.isolation == "bwrap":
-        probe = probe_sandbox(config)
-        if not probe["ok"]:
-            raise SandboxUnavailable(f"the OS sandbox is unavailable: {probe['reason']}")
+    refs, texts = _subjects(Path(release), split, fmt, predictions, limit, sample_ids)
+    require_sandbox(config)
     rows_path = side_path(Path(out), ".rows.jsonl")
-    stored = {}
-    if rows_path.is_file():
-        for line in rows_path.read_text(encoding="utf-8", errors="replace").splitlines():
-            try:
-                row = json.loads(line)
-                stored[row["key"]] = row
-            except (ValueError, KeyError, TypeError):
-                continue
-    rows, jobs, lock = {}, queue.Queue(), threading.Lock()
+    stored = load_rows(rows_path)
+    rows: dict[str, dict] = {}
+    todo: list[tuple[Reference, str]] = []
     for ref in refs:
         if ref.sample_id not in texts:
             continue
@@ -173,8 +160,42 @@ def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int =
         if key in stored and stored[key].get("sample_id") == ref.sample_id:
             rows[ref.sample_id] = stored[key]
         else:
-            jobs.put((ref, key))
-    total, appender, errors, t0 = jobs.qsize(), _Appender(rows_path), [], time.perf_counter()
+            todo.append((ref, key))
+    t0 = time.perf_counter()
+    appender = _Appender(rows_path)
+    try:
+        _probe_all(todo, texts, rows, fmt, workers, config, appender, progress)
+    finally:
+        appender.close()
+    report = _edits_report(Path(release).name, split, fmt, predictions is not None, config,
+                           [rows[sid] for sid in sorted(rows)])
+    write_json(Path(out), report)
+    report["_run"] = {"probed": len(todo), "seconds": round(time.perf_counter() - t0, 3)}
+    return report
+
+
+def _subjects(release: Path, split: str, fmt: str, predictions: Path | None, limit: int | None,
+              sample_ids: list[str] | None) -> tuple[list[Reference], dict[str, str]]:
+    """The reference samples to probe and, by sample id, the text to probe for each."""
+    refs = load_references(release, split)
+    if sample_ids is not None:
+        refs = [r for r in refs if r.sample_id in set(sample_ids)]
+    refs = refs[: limit or None]
+    texts = {r.sample_id: r.text(fmt) for r in refs}
+    if predictions is not None:
+        preds = read_predictions(Path(predictions), fmt).texts
+        texts = {sid: preds[sid] for sid in texts if sid in preds}
+    return refs, texts
+
+
+def _probe_all(todo: list[tuple[Reference, str]], texts: dict[str, str], rows: dict[str, dict], fmt: str,
+               workers: int, config: SandboxConfig, appender: Any,
+               progress: Callable[[int, int], None] | None) -> None:
+    """Probe every ``(reference, key)`` of ``todo`` with ``workers`` sandbox servers; rows go to ``rows``."""
+    jobs: queue.Queue[tuple[Reference, str]] = queue.Queue()
+    for item in todo:
+        jobs.put(item)
+    lock, errors = threading.Lock(), []
 
     def worker() -> None:
         server = SandboxServer(config)
@@ -196,26 +217,23 @@ def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int =
         finally:
             server.close()
 
-    threads = [threading.Thread(target=worker, daemon=True) for _ in range(min(workers, total))]
-    try:
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-    finally:
-        appender.close()
+    threads = [threading.Thread(target=worker, daemon=True) for _ in range(min(workers, len(todo)))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
     if errors:
         raise errors[0]
-    ordered = [rows[sid] for sid in sorted(rows)]
+
+
+def _edits_report(release: str, split: str, fmt: str, of_predictions: bool, config: SandboxConfig,
+                  ordered: list[dict]) -> dict:
     s = edits_summary(ordered)
-    report = {"schema": "cadforge-edits-report/1", "release": Path(release).name, "split": split, "format": fmt,
-              "subject": "predictions" if predictions is not None else "reference programs",
-              "isolation": config.isolation, "fractions": list(EDIT_FRACTIONS), "summary": s,
-              "meets_release_bar": (s["moved_rate"] or 0) >= RELEASE_MOVED_BAR and not s["dead_parameters"]
-              and s["failed_to_load"] == 0,
-              "by_level": {lvl: edits_summary([r for r in ordered if f"L{r.get('level')}" == lvl])
-                           for lvl in sorted({f"L{r.get('level')}" for r in ordered})},
-              "rows": [{k: v for k, v in r.items() if k != "key"} for r in ordered]}
-    write_json(Path(out), report)
-    report["_run"] = {"probed": total, "seconds": round(time.perf_counter() - t0, 3)}
-    return report
+    return {"schema": "cadforge-edits-report/1", "release": release, "split": split, "format": fmt,
+            "subject": "predictions" if of_predictions else "reference programs",
+            "isolation": config.isolation, "fractions": list(EDIT_FRACTIONS), "summary": s,
+            "meets_release_bar": (s["moved_rate"] or 0) >= RELEASE_MOVED_BAR and not s["dead_parameters"]
+            and s["failed_to_load"] == 0,
+            "by_level": {lvl: edits_summary([r for r in ordered if f"L{r.get('level')}" == lvl])
+                         for lvl in sorted({f"L{r.get('level')}" for r in ordered})},
+            "rows": [{k: v for k, v in r.items() if k != "key"} for r in ordered]}

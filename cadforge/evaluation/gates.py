@@ -248,20 +248,34 @@ def run_untrusted(text: str, budget_s: float, use_seccomp: bool = True) -> dict:
     supervisor = os.getpid()
     pid = os.fork()
     if pid == 0:
-        data = b""
-        try:
-            os.close(rfd)
-            wfd = _confine(wfd, max(1, int(budget_s) + 1), use_seccomp, supervisor)
-            data = _untrusted_body(text)
-        except BaseException as exc:  # noqa: BLE001 - e.g. seccomp refused
-            data = json.dumps({"ok": False, "types": ["ConfinementError"], "message": _clip(repr(exc))}).encode()
-        try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(wfd, view):]
-        finally:
-            os._exit(0)
+        _untrusted_child(rfd, wfd, text, budget_s, use_seccomp, supervisor)
     os.close(wfd)
+    buf, killed_for, status = _collect_child(rfd, pid, budget_s)
+    return _untrusted_result(bytes(buf), killed_for, status, budget_s)
+
+
+def _untrusted_child(rfd: int, wfd: int, text: str, budget_s: float, use_seccomp: bool, supervisor: int) -> None:
+    """The forked child: confine itself, run the program, write its answer on the pipe and exit."""
+    data = b""
+    try:
+        os.close(rfd)
+        wfd = _confine(wfd, max(1, int(budget_s) + 1), use_seccomp, supervisor)
+        data = _untrusted_body(text)
+    except BaseException as exc:  # noqa: BLE001 - e.g. seccomp refused
+        data = json.dumps({"ok": False, "types": ["ConfinementError"], "message": _clip(repr(exc))}).encode()
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(wfd, view):]
+    finally:
+        os._exit(0)
+
+
+def _collect_child(rfd: int, pid: int, budget_s: float) -> tuple[bytearray, str | None, int]:
+    """Read the child's answer until it closes the pipe, the deadline or the size limit; then reap it.
+
+    Returns the bytes read, why it was killed (``"timeout"``, ``"size"`` or None) and its wait status.
+    """
     buf, deadline, killed_for = bytearray(), time.monotonic() + budget_s, None
     try:
         poller = select.poll()
@@ -295,6 +309,11 @@ def run_untrusted(text: str, budget_s: float, use_seccomp: bool = True) -> dict:
             except OSError:
                 pass
         _, status, _rusage = os.wait4(pid, 0)
+    return buf, killed_for, status
+
+
+def _untrusted_result(data: bytes, killed_for: str | None, status: int, budget_s: float) -> dict:
+    """The child's answer (untrusted JSON), or the failure its end tells."""
     if killed_for == "timeout":
         return {"ok": False, "class": "timeout", "message": f"program ran past {budget_s:.1f} s"}
     if killed_for == "size":
@@ -305,7 +324,7 @@ def run_untrusted(text: str, budget_s: float, use_seccomp: bool = True) -> dict:
         cls = "timeout" if sig in (signal.SIGXCPU, signal.SIGKILL) else "crash"
         return {"ok": False, "class": cls, "message": f"program killed by {name}"}
     try:
-        reply = json.loads(bytes(buf))
+        reply = json.loads(data)
         if not isinstance(reply, dict) or "ok" not in reply:
             raise ValueError("not a result")
     except (ValueError, RecursionError, MemoryError):

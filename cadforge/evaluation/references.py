@@ -14,13 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cadforge.errors import InputError
+from cadforge.errors import InputError, ManifestError
+from cadforge.release.layout import SPLITS
 
 FORMATS = ("program", "tree", "ir")
 REFERENCE_FILES = {"program": "program.py", "tree": "feature_tree.json", "ir": "training_ir.txt"}
-SPLITS = ("train", "val", "test")
-
-
 
 
 @dataclass
@@ -51,7 +49,7 @@ class Reference:
 
 def release_point_count(release: Path) -> int:
     """The point count of the release's spec (2048 when the manifest does not say)."""
-    from cadforge.release.stats import ManifestError, read_manifest
+    from cadforge.release.stats_reading import read_manifest
 
     try:
         header, _ = read_manifest(release)

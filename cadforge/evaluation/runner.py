@@ -10,6 +10,7 @@ evaluator down twice is then recorded as a crash instead of being retried foreve
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import os
 import queue
@@ -22,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from cadforge.errors import InputError
 from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, static_gates
 from cadforge.evaluation.geometry_metrics import cloud_metrics
 from cadforge.evaluation.program_metrics import ProgramInfo, bounded_similarity, compare, parse_program, token_ops
 from cadforge.evaluation.references import (
     FORMATS,
-    InputError,
     InputSummary,
     Reference,
     load_references,
@@ -36,7 +37,7 @@ from cadforge.evaluation.references import (
     release_point_count,
     summarize_inputs,
 )
-from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, SandboxUnavailable, probe_sandbox
+from cadforge.evaluation.sandbox_os import DEFAULT_CONFIG, SandboxConfig, SandboxServer, require_sandbox
 from cadforge.fsio import clean_text
 
 EVALUATOR_VERSION = "cadforge-eval/1"
@@ -308,7 +309,7 @@ def _crash_row(ref: Reference, text: str, fmt: str, key: str, attempts: int) -> 
 
 
 def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", fmt: str = "program",
-             workers: int = 1, config: SandboxConfig = SandboxConfig(),
+             workers: int = 1, config: SandboxConfig = DEFAULT_CONFIG,
              progress: Callable[[int, int], None] | None = None,
              on_inputs: Callable[[InputSummary], None] | None = None) -> RunResult:
     """Run the benchmark and write the report to ``out`` (rows beside it, resumable).
@@ -356,10 +357,8 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
                 appender.write(row)
             else:
                 todo.append((ref, text, key))
-        if todo and config.isolation == "bwrap":
-            probe = probe_sandbox(config)
-            if not probe["ok"]:
-                raise SandboxUnavailable(f"the OS sandbox is unavailable: {probe['reason']}")
+        if todo:
+            require_sandbox(config)
         t0 = time.perf_counter()
         sandbox_info = _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, progress)
         seconds = time.perf_counter() - t0
@@ -399,7 +398,7 @@ def _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, p
                     return
                 try:
                     row = evaluate_row(ref, text, fmt, key, server, point_count, cache.info(ref),
-                                       lambda: attempt_log.write({"key": key, "sample_id": ref.sample_id}))
+                                       functools.partial(attempt_log.write, {"key": key, "sample_id": ref.sample_id}))
                 except RecursionError:  # a parser of the evaluator's own, on a deep nesting
                     row = nesting_row(ref, fmt, key)
                 appender.write(row)

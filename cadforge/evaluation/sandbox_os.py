@@ -194,7 +194,19 @@ def _as_root() -> bool:
     return os.geteuid() == 0
 
 
-def probe_sandbox(config: SandboxConfig = SandboxConfig()) -> dict:
+DEFAULT_CONFIG = SandboxConfig()
+"""The default confinement (bubblewrap, 60 s, 4 GB)."""
+
+
+def require_sandbox(config: SandboxConfig) -> None:
+    """Raise :class:`SandboxUnavailable` when ``config`` asks for bubblewrap and it cannot run here."""
+    if config.isolation == "bwrap":
+        probe = probe_sandbox(config)
+        if not probe["ok"]:
+            raise SandboxUnavailable(f"the OS sandbox is unavailable: {probe['reason']}")
+
+
+def probe_sandbox(config: SandboxConfig = DEFAULT_CONFIG) -> dict:
     """Check that bubblewrap runs Python here, unprivileged inside:
     ``{"ok", "reason", "userns", "bwrap", "version"}``.
 

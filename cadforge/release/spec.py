@@ -45,7 +45,7 @@ class ReleaseSpec(BaseModel):
 
     @field_validator("quotas", "splits")
     @classmethod
-    def _percentages(cls, value):
+    def _percentages(cls, value: tuple[float, ...]) -> tuple[float, ...]:
         if any(not math.isfinite(v) or v < 0 for v in value):
             raise ValueError("percentages must be finite and non-negative")
         if abs(sum(value) - 100.0) > 1e-6:
@@ -53,7 +53,7 @@ class ReleaseSpec(BaseModel):
         return tuple(float(v) for v in value)
 
     @model_validator(mode="after")
-    def _templates_exist(self):
+    def _templates_exist(self) -> ReleaseSpec:
         from cadforge.templates import all_templates
 
         known = {t.name: t for t in all_templates()}

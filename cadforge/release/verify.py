@@ -20,23 +20,23 @@ The result is ``{"ok", "samples", "problems" (the first 50), "problem_count", "c
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
 import zipfile
 from collections import Counter
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from cadforge.release.layout import CONTENT_HASH_FILES, SAMPLE_FILES, STAGING_DIR
+from cadforge.fsio import file_digest, read_json
+from cadforge.release.layout import CONTENT_HASH_FILES, SAMPLE_FILES, SPLITS, STAGING_DIR
 
 MAX_PROBLEMS = 50
 HASH_KEYS = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
-SPLITS = ("train", "val", "test")
 PARALLEL_MIN_SAMPLES = 256
 _SHARD_RE = re.compile(r"^shard_\d{4}$")
 _TMP_RE = re.compile(r"^\..+\.tmp-\d+(?:-\d+-\d+)?$")  # cadforge.fsio.temp_name
@@ -46,36 +46,21 @@ class _Report:
     def __init__(self) -> None:
         self.problems: list[str] = []
         self.count = 0
-        self.checks: Counter = Counter()
+        self.checks: Counter[str] = Counter()
 
     def problem(self, message: str) -> None:
         self.count += 1
         if len(self.problems) < MAX_PROBLEMS:
             self.problems.append(message)
 
-    def merge(self, problems: list[str], checks: dict) -> None:
+    def merge(self, problems: list[str], checks: dict[str, int]) -> None:
         for p in problems:
             self.problem(p)
         self.checks.update(checks)
 
 
-def _sha256(path: Path) -> tuple[str, int]:
-    h = hashlib.sha256()
-    size = 0
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-            size += len(block)
-    return h.hexdigest(), size
-
-
-def _load_json(path: Path) -> Any:
-    with open(path, encoding="utf-8") as fh:
-        return json.load(fh)
-
-
 @lru_cache(maxsize=4)
-def _validators(schema_dir: str) -> dict:
+def _validators(schema_dir: str) -> dict[str, Any]:
     """Draft 2020-12 validators of the release's schemas (the packaged copy where one is missing)."""
     import jsonschema
 
@@ -83,14 +68,14 @@ def _validators(schema_dir: str) -> dict:
     for name in ("feature_tree", "brep", "metadata", "dataset_manifest", "quality_report", "scheduler_report"):
         path = Path(schema_dir) / f"{name}.schema.json"
         try:
-            schema = _load_json(path)
+            schema = read_json(path)
         except (OSError, ValueError):
             schema = json.loads(resources.files("cadforge.schema").joinpath(f"{name}.schema.json").read_text())
         out[name] = jsonschema.Draft202012Validator(_inline_refs(schema))
     return out
 
 
-def _inline_refs(schema: dict) -> dict:
+def _inline_refs(schema: dict[str, Any]) -> dict[str, Any]:
     """The schema with every bare, non-recursive ``{"$ref": "#/$defs/x"}`` replaced by its target.
 
     Equivalent under draft 2020-12 (a ``$ref`` without siblings is its target) and about twice as
@@ -99,7 +84,7 @@ def _inline_refs(schema: dict) -> dict:
     defs = schema.get("$defs", {})
     prefix = "#/$defs/"
 
-    def walk(node: Any, stack: frozenset) -> Any:
+    def walk(node: Any, stack: frozenset[str]) -> Any:
         if isinstance(node, dict):
             ref = node.get("$ref")
             if len(node) == 1 and isinstance(ref, str) and ref.startswith(prefix):
@@ -112,10 +97,11 @@ def _inline_refs(schema: dict) -> dict:
             return [walk(x, stack) for x in node]
         return node
 
-    return walk(schema, frozenset())
+    inlined: dict[str, Any] = walk(schema, frozenset())
+    return inlined
 
 
-def _schema_error(validator, doc) -> str | None:
+def _schema_error(validator: Any, doc: Any) -> str | None:
     import jsonschema
 
     if validator.is_valid(doc):
@@ -128,10 +114,10 @@ def _schema_error(validator, doc) -> str | None:
 
 
 # one sample ---------------------------------------------------------------------------------
-def check_sample(root: str, entry: dict) -> tuple[list[str], dict, str | None]:
+def check_sample(root: str, entry: dict[str, Any]) -> tuple[list[str], dict[str, int], str | None]:
     """Problems, check counts and the metadata's signature of one manifest entry."""
     problems: list[str] = []
-    checks: Counter = Counter()
+    checks: Counter[str] = Counter()
     sid = entry.get("sample_id", "?")
     folder = Path(root) / entry.get("relpath", "")
     validators = _validators(str(Path(root) / "schema"))
@@ -140,7 +126,7 @@ def check_sample(root: str, entry: dict) -> tuple[list[str], dict, str | None]:
         return [f"{sid}: sample folder {entry.get('relpath')} is missing"], dict(checks), None
     meta_path = folder / "metadata.json"
     try:
-        meta = _load_json(meta_path)
+        meta = read_json(meta_path)
     except FileNotFoundError:
         return [f"{sid}: metadata.json is missing"], dict(checks), None
     except (OSError, ValueError) as exc:
@@ -155,7 +141,7 @@ def check_sample(root: str, entry: dict) -> tuple[list[str], dict, str | None]:
     for key in HASH_KEYS:
         if meta["hashes"].get(key) != (entry.get("hashes") or {}).get(key):
             problems.append(f"{sid}: metadata hash {key!r} differs from the manifest")
-    listed: dict[str, dict] = {}
+    listed: dict[str, dict[str, Any]] = {}
     for f in meta["files"]:
         if f["path"] in listed:
             problems.append(f"{sid}: {f['path']} is listed twice in metadata.json")
@@ -168,7 +154,7 @@ def check_sample(root: str, entry: dict) -> tuple[list[str], dict, str | None]:
         if not path.is_file():
             problems.append(f"{sid}: {rel} is missing")
             continue
-        digest, size = _sha256(path)
+        digest, size = file_digest(path)
         checks["files_hashed"] += 1
         checks["bytes_hashed"] += size
         if size != f["bytes"]:
@@ -189,13 +175,14 @@ def check_sample(root: str, entry: dict) -> tuple[list[str], dict, str | None]:
     return problems, dict(checks), meta["hashes"].get("signature")
 
 
-def _check_documents(folder: Path, sid: str, listed: dict, validators: dict, checks: Counter) -> list[str]:
-    problems = []
+def _check_documents(folder: Path, sid: str, listed: dict[str, dict[str, Any]], validators: dict[str, Any],
+                     checks: Counter[str]) -> list[str]:
+    problems: list[str] = []
     for rel, schema in (("feature_tree.json", "feature_tree"), ("brep.json", "brep")):
         if rel not in listed or not (folder / rel).is_file():
             continue
         try:
-            doc = _load_json(folder / rel)
+            doc = read_json(folder / rel)
         except (OSError, ValueError) as exc:
             problems.append(f"{sid}: {rel} does not parse: {exc}")
             continue
@@ -210,7 +197,7 @@ def _check_documents(folder: Path, sid: str, listed: dict, validators: dict, che
     text = folder / "text" / "descriptions.json"
     if text.is_file():
         try:
-            if not isinstance(_load_json(text), dict):
+            if not isinstance(read_json(text), dict):
                 problems.append(f"{sid}: text/descriptions.json is not an object")
             checks["documents_parsed"] += 1
         except (OSError, ValueError) as exc:
@@ -238,7 +225,8 @@ def _check_documents(folder: Path, sid: str, listed: dict, validators: dict, che
 
 
 # the release --------------------------------------------------------------------------------
-def _map_samples(root: Path, entries: list[dict], workers: int):
+def _map_samples(root: Path, entries: list[dict[str, Any]],
+                 workers: int) -> Iterator[tuple[list[str], dict[str, int], str | None]]:
     if workers <= 1 or len(entries) < PARALLEL_MIN_SAMPLES:
         for e in entries:
             yield check_sample(str(root), e)
@@ -250,44 +238,59 @@ def _map_samples(root: Path, entries: list[dict], workers: int):
         yield from pool.map(check_sample, [str(root)] * len(entries), entries, chunksize=32)
 
 
-def verify_release(root: Path, workers: int | None = None) -> dict:
+def verify_release(root: Path, workers: int | None = None) -> dict[str, Any]:
     """Check a packaged release; ``{"ok": bool, "samples": n, "problems": [...], "checks": {...}}``."""
-    from cadforge.release.packager import (
-        CROISSANT_FILE,
-        MANIFEST_FILE,
-        QUALITY_FILE,
-        README_FILE,
-        RELEASE_SCHEMAS,
-        SCHEDULER_FILE,
-    )
+    from cadforge.release.packager import CROISSANT_FILE
 
     root = Path(root)
     rep = _Report()
     _validators.cache_clear()  # the schema folder may have changed since an earlier call
     validators = _validators(str(root / "schema"))
+    manifest = _read_manifest(root, validators, rep)
+    if manifest is None:
+        return _result(rep, 0)
+    entries: list[dict[str, Any]] = manifest["samples"]
+    _check_release_files(root, validators, rep)
+    signatures = _check_manifest(manifest, entries, rep)
+    _check_samples(root, entries, workers, signatures, rep)
+    _check_folders(root, {e["relpath"] for e in entries}, rep)
+    split_sets = _check_splits(root, entries, rep)
+    _check_parquet(root, split_sets, rep)
+    _check_croissant(root / CROISSANT_FILE, rep)
+    return _result(rep, len(entries))
+
+
+def _read_manifest(root: Path, validators: dict[str, Any], rep: _Report) -> dict[str, Any] | None:
+    """The dataset manifest, or None (with the problem recorded) when it is unreadable or invalid."""
+    from cadforge.release.packager import MANIFEST_FILE
+
     try:
-        manifest = _load_json(root / MANIFEST_FILE)
+        manifest: dict[str, Any] = read_json(root / MANIFEST_FILE)
     except (OSError, ValueError) as exc:
         rep.problem(f"{MANIFEST_FILE}: cannot be read: {exc}")
-        return _result(rep, 0)
+        return None
     error = _schema_error(validators["dataset_manifest"], manifest)
     rep.checks["documents_validated"] += 1
     if error:
         rep.problem(f"{MANIFEST_FILE} violates its schema at {error}")
-        return _result(rep, 0)
-    entries: list[dict] = manifest["samples"]
-    n = len(entries)
+        return None
+    return manifest
+
+
+def _check_release_files(root: Path, validators: dict[str, Any], rep: _Report) -> None:
+    """The schema copies, the quality and scheduler reports, the vocabularies and the README."""
+    from cadforge.release.packager import QUALITY_FILE, README_FILE, RELEASE_SCHEMAS, SCHEDULER_FILE
 
     for name in RELEASE_SCHEMAS:
         path = root / "schema" / f"{name}.schema.json"
         try:
-            _load_json(path)
+            read_json(path)
             rep.checks["schemas"] += 1
         except (OSError, ValueError):
             rep.problem(f"schema/{name}.schema.json is missing or does not parse")
     for name, schema in ((QUALITY_FILE, "quality_report"), (SCHEDULER_FILE, "scheduler_report")):
         try:
-            error = _schema_error(validators[schema], _load_json(root / name))
+            error = _schema_error(validators[schema], read_json(root / name))
             rep.checks["documents_validated"] += 1
             if error:
                 rep.problem(f"{name} violates its schema at {error}")
@@ -298,20 +301,25 @@ def verify_release(root: Path, workers: int | None = None) -> dict:
         if not path.is_file() or path.stat().st_size == 0:
             rep.problem(f"{rel} is missing or empty")
 
-    # manifest-internal consistency
+
+def _check_manifest(manifest: dict[str, Any], entries: list[dict[str, Any]], rep: _Report) -> Counter[str]:
+    """Manifest-internal consistency: unique ids, folders and signatures, counts that match the targets.
+
+    Returns the manifest's construction signatures, counted.
+    """
     ids = Counter(e["sample_id"] for e in entries)
     relpaths = Counter(e["relpath"] for e in entries)
     for what, counter in (("sample_id", ids), ("relpath", relpaths)):
         for value, k in sorted(counter.items()):
             if k > 1:
                 rep.problem(f"manifest: {what} {value} appears {k} times")
-    signatures = Counter(e["hashes"]["signature"] for e in entries)
+    signatures: Counter[str] = Counter(e["hashes"]["signature"] for e in entries)
     for sig, k in sorted(signatures.items()):
         if k > 1:
             holders = [e["sample_id"] for e in entries if e["hashes"]["signature"] == sig]
             rep.problem(f"duplicate construction signature {sig[:12]}... in {', '.join(holders[:5])}")
     rep.checks["signatures"] += len(signatures)
-    counts = manifest["counts"]
+    n, counts = len(entries), manifest["counts"]
     per_level = Counter(f"L{e['level']}" for e in entries)
     for lvl in sorted(set(counts["targets"]) | set(per_level)):
         if per_level.get(lvl, 0) != counts["targets"].get(lvl, 0):
@@ -322,10 +330,14 @@ def verify_release(root: Path, workers: int | None = None) -> dict:
         rep.problem(f"manifest counts.samples {counts['samples']} != {n} listed samples")
     if manifest["spec"].get("samples") != n:
         rep.problem(f"the spec asks for {manifest['spec'].get('samples')} samples, the manifest lists {n}")
+    return signatures
 
-    # every sample, in manifest order
+
+def _check_samples(root: Path, entries: list[dict[str, Any]], workers: int | None, signatures: Counter[str],
+                   rep: _Report) -> None:
+    """Every sample, in manifest order; then signatures repeated in metadata.json but not in the manifest."""
     workers = workers if workers is not None else min(8, os.cpu_count() or 1)
-    meta_signatures: Counter = Counter()
+    meta_signatures: Counter[str] = Counter()
     for problems, checks, signature in _map_samples(root, entries, workers):
         rep.merge(problems, checks)
         if signature is not None:
@@ -334,14 +346,8 @@ def verify_release(root: Path, workers: int | None = None) -> dict:
         if k > 1 and signatures.get(sig, 0) <= 1:
             rep.problem(f"duplicate construction signature {sig[:12]}... in {k} metadata.json files")
 
-    _check_folders(root, set(relpaths), rep)
-    split_sets = _check_splits(root, entries, rep)
-    _check_parquet(root, split_sets, rep)
-    _check_croissant(root / CROISSANT_FILE, rep)
-    return _result(rep, n)
 
-
-def _result(rep: _Report, n: int) -> dict:
+def _result(rep: _Report, n: int) -> dict[str, Any]:
     return {"ok": rep.count == 0, "samples": n, "problems": rep.problems, "problem_count": rep.count,
             "checks": dict(sorted(rep.checks.items()))}
 
@@ -375,7 +381,7 @@ def _check_folders(root: Path, listed: set[str], rep: _Report) -> None:
                     rep.problem(f"{os.path.relpath(folder / name, root)}: leftover temporary file")
 
 
-def _check_splits(root: Path, entries: list[dict], rep: _Report) -> dict[str, set[str]]:
+def _check_splits(root: Path, entries: list[dict[str, Any]], rep: _Report) -> dict[str, set[str]]:
     sets: dict[str, set[str]] = {}
     for split in SPLITS:
         path = root / "splits" / f"{split}.txt"
@@ -439,7 +445,7 @@ def _check_croissant(path: Path, rep: _Report) -> None:
     from cadforge.release.croissant import check_croissant_structure
 
     try:
-        doc = _load_json(path)
+        doc = read_json(path)
     except (OSError, ValueError) as exc:
         rep.problem(f"croissant.json cannot be read: {exc}")
         return
@@ -450,7 +456,7 @@ def _check_croissant(path: Path, rep: _Report) -> None:
             target = path.parent / item["contentUrl"]
             if not target.is_file():
                 rep.problem(f"croissant.json: {item['contentUrl']} is missing")
-            elif _sha256(target)[0] != item.get("sha256"):
+            elif file_digest(target)[0] != item.get("sha256"):
                 rep.problem(f"croissant.json: sha256 of {item['contentUrl']} differs")
             else:
                 rep.checks["croissant_files"] += 1

@@ -39,7 +39,6 @@ from cadforge.text.descriptions import HOLE_OPS, PATTERN_OPS, allowed_numbers
 
 CHECKER_VERSION = 1
 MISMATCH_TYPES = ("number", "count", "unit", "invented_feature", "malformed", "empty_field")
-ANSWER_FIELDS = ("caption", "description", "prompts")
 PROMPT_COUNT = 3
 
 
