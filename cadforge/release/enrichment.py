@@ -2,7 +2,9 @@
 
 Every sample of a packaged release gets ``text/llm_descriptions.jsonl`` from :mod:`cadforge.text.llm_client` (a
 local LLM behind an OpenAI-compatible endpoint, each answer checked against the record, the deterministic
-paraphrase where the answers keep failing the check).
+paraphrase where the answers keep failing the check); what a sample records about it, and the counts over a
+release, are :mod:`cadforge.text.enrichment_record`'s. This module is the release-folder half: which samples to
+do, writing them, the journal, re-packaging.
 
 :func:`enrich_release` enriches a packaged release in place:
 
@@ -10,11 +12,12 @@ paraphrase where the answers keep failing the check).
   ``text_enrichment`` record) are written into a hard-linked copy of the sample folder, which is swapped with
   the live folder in one ``renameat2(RENAME_EXCHANGE)``: a reader or a kill -9 sees the old or the new sample,
   never a mix. Where the filesystem cannot exchange, both files are replaced one after the other (jsonl, then
-  metadata) and a torn sample is redone by the next run;
+  metadata) and a torn sample is redone by the next run. The folder is committed like a new sample
+  (:func:`cadforge.release.execution.commit_sample`, which moves it with :func:`cadforge.fsio.replace_folder`);
 * a journal ``.cadforge/enrich.jsonl`` gets one fsynced line per finished sample; a re-run skips journaled
   samples (same model and prompt template version) and adopts finished but unjournaled ones without asking
   the LLM again;
-* at the end the release is re-packaged with :func:`cadforge.release.packager.package_release` (manifest,
+* at the end the release is re-packaged with :func:`cadforge.release.packager.package_samples` (manifest,
   Parquet ``llm_*`` columns, Croissant, card) and ``quality_report.json`` gets a ``text_enrichment`` key
   counting rows accepted, retried and replaced, by mismatch type. Every sample folder is self-consistent at
   every moment (with the exchange), so ``verify_release`` passes even on a release killed mid-run; only its
@@ -29,7 +32,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import hashlib
 import json
 import os
 import re
@@ -39,24 +41,24 @@ import threading
 import time
 from collections import Counter
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import httpx
 
-from cadforge.fsio import exchange_paths, fsync_path, fsync_tree, remove_stale_temps, write_bytes
-from cadforge.release.sample import sha256_file
-from cadforge.text.faithfulness import CHECKER_VERSION, MISMATCH_TYPES
+from cadforge.errors import EnrichError, PermanentError, TransientError
+from cadforge.fsio import exchange_paths, read_json, recover_asides, remove_stale_temps, sha256_file, sha256_text, write_bytes
+from cadforge.release.layout import MANIFEST_FILE, SCHEDULER_FILE, STATE_FILE, sample_relpath
+from cadforge.release.package_rows import PackagedAttempt, PackagedSample
+from cadforge.text.enrichment_record import EnrichmentRecord, enrichment_counts, is_current, llm_row_text, mismatch_tally
+from cadforge.text.faithfulness import MISMATCH_TYPES
 from cadforge.text.llm_client import (
-    PROMPT_TEMPLATE_SHA256,
     PROMPT_TEMPLATE_VERSION,
     ChatClient,
-    EnrichError,
     EnrichResult,
     EnrichSettings,
-    PermanentError,
     SampleRecord,
-    TransientError,
     enrich_record,
     enrich_settings,
 )
@@ -65,6 +67,8 @@ JOURNAL_FILE = ".cadforge/enrich.jsonl"
 STAGING_DIR = ".cadforge/enrich-staging"
 LLM_FILE = "text/llm_descriptions.jsonl"
 REPORT_KEY = "text_enrichment"
+_REWRITTEN = (LLM_FILE, "metadata.json")
+"""The files enrichment rewrites in a sample folder, in the order they are written without an exchange."""
 
 
 # writing a sample -------------------------------------------------------------------------------
@@ -83,6 +87,29 @@ def exchange_supported(root: Path) -> bool:
             shutil.rmtree(p, ignore_errors=True)
 
 
+@dataclass(frozen=True)
+class EnrichedFiles:
+    """The rewritten files of an enriched sample and the record its metadata.json now holds."""
+
+    jsonl: bytes
+    metadata: bytes
+    llm_sha256: str
+    record: EnrichmentRecord
+
+
+def sample_update(meta: dict[str, Any], result: EnrichResult) -> EnrichedFiles:
+    """The new jsonl and metadata.json bytes of a sample, and its ``text_enrichment`` record."""
+    line = llm_row_text(result.row)
+    jsonl, digest = line.encode("utf-8"), sha256_text(line)
+    record = EnrichmentRecord.of(result)
+    new = dict(meta)
+    new["files"] = [dict(f, sha256=digest, bytes=len(jsonl)) if f["path"] == LLM_FILE else f for f in meta["files"]]
+    if not any(f["path"] == LLM_FILE for f in new["files"]):
+        raise EnrichError(f"{meta.get('sample_id')}: metadata.json does not list {LLM_FILE}")
+    new[REPORT_KEY] = record.as_json()
+    return EnrichedFiles(jsonl, (json.dumps(new, indent=2) + "\n").encode("utf-8"), digest, record)
+
+
 def _link_or_copy(src: Path, dst: Path) -> None:
     try:
         os.link(src, dst)
@@ -90,51 +117,45 @@ def _link_or_copy(src: Path, dst: Path) -> None:
         shutil.copy2(src, dst)
 
 
-def sample_update(meta: dict, row: dict, result: EnrichResult) -> tuple[bytes, bytes, dict]:
-    """The new jsonl and metadata.json bytes of a sample, and its ``text_enrichment`` record."""
-    jsonl = (json.dumps(row, ensure_ascii=False) + "\n").encode("utf-8")
-    record = {"model": row.get("model"), "prompt_template_version": PROMPT_TEMPLATE_VERSION,
-              "prompt_template_sha256": PROMPT_TEMPLATE_SHA256, "checker_version": CHECKER_VERSION,
-              "source": result.source, "attempts": result.attempts, "failures": result.failures}
-    new = dict(meta)
-    new["files"] = [dict(f, sha256=hashlib.sha256(jsonl).hexdigest(), bytes=len(jsonl)) if f["path"] == LLM_FILE
-                    else f for f in meta["files"]]
-    if not any(f["path"] == LLM_FILE for f in new["files"]):
-        raise EnrichError(f"{meta.get('sample_id')}: metadata.json does not list {LLM_FILE}")
-    new["text_enrichment"] = record
-    return jsonl, (json.dumps(new, indent=2) + "\n").encode("utf-8"), record
+def _stage_sample(folder: Path, stage: Path, new_files: dict[str, bytes]) -> None:
+    """A copy of ``folder`` in ``stage``: hard links to its files but ``new_files``, which are written."""
+    for dirpath, _dirs, names in os.walk(folder):
+        rel_dir = Path(dirpath).relative_to(folder)
+        (stage / rel_dir).mkdir(parents=True, exist_ok=True)
+        for name in names:
+            rel = (rel_dir / name).as_posix()
+            if rel not in new_files:
+                _link_or_copy(Path(dirpath) / name, stage / rel)
+    for rel, data in new_files.items():
+        write_bytes(stage / rel, data, fsync=False)
 
 
-def commit_sample(root: Path, folder: Path, jsonl: bytes, metadata: bytes, exchange: bool) -> None:
-    """Put the new jsonl and metadata.json into a sample folder, atomically when ``exchange``."""
-    staging = root / STAGING_DIR
-    stage = staging / folder.name
-    shutil.rmtree(stage, ignore_errors=True)
-    if exchange:
-        for dirpath, _dirs, names in os.walk(folder):
-            rel_dir = Path(dirpath).relative_to(folder)
-            (stage / rel_dir).mkdir(parents=True, exist_ok=True)
-            for name in names:
-                rel = (rel_dir / name).as_posix()
-                if rel not in (LLM_FILE, "metadata.json"):
-                    _link_or_copy(Path(dirpath) / name, stage / rel)
-        write_bytes(stage / LLM_FILE, jsonl, fsync=False)
-        write_bytes(stage / "metadata.json", metadata, fsync=False)
-        fsync_tree(stage)  # the links' inodes are the live folder's, already durable; cheap to repeat
-        if not exchange_paths(stage, folder):
-            raise OSError(errno.ENOTSUP, "the filesystem refused RENAME_EXCHANGE", str(folder))
-        fsync_path(folder.parent)
-        fsync_path(staging)
-        shutil.rmtree(stage, ignore_errors=True)  # the old folder, removed only now that the new one is in place
+def commit_enriched(root: Path, entry: PackagedSample, files: EnrichedFiles, exchange: bool) -> None:
+    """Put the new jsonl and metadata.json into a sample folder, atomically when ``exchange``.
+
+    With ``exchange`` the sample is staged (hard links and the two new files) and committed like a new one
+    (:func:`cadforge.release.execution.commit_sample`: fsynced, swapped in, the old folder removed last).
+    Without, the two files are replaced in place, jsonl first (metadata.json names its hash).
+    """
+    from cadforge.release.execution import commit_sample
+
+    folder = root / entry.relpath
+    new_files = dict(zip(_REWRITTEN, (files.jsonl, files.metadata), strict=True))
+    if not exchange:
+        for rel, data in new_files.items():
+            write_bytes(folder / rel, data)
         return
-    for rel, data in ((LLM_FILE, jsonl), ("metadata.json", metadata)):  # jsonl first: metadata names its hash
-        write_bytes(folder / rel, data)
+    if sample_relpath(entry.slot) != entry.relpath:
+        raise OSError(errno.EINVAL, f"the manifest puts slot {entry.slot} elsewhere than its folder", str(folder))
+    stage = root / STAGING_DIR / folder.name
+    shutil.rmtree(stage, ignore_errors=True)
+    _stage_sample(folder, stage, new_files)
+    commit_sample(root, stage, entry.slot)
 
 
-def is_enriched(folder: Path, meta: dict, model: str) -> bool:
+def is_enriched(folder: Path, meta: dict[str, Any], model: str) -> bool:
     """A sample finished by this model and prompt template version, its jsonl hash matching its metadata."""
-    te = meta.get("text_enrichment") or {}
-    if te.get("model") != model or te.get("prompt_template_version") != PROMPT_TEMPLATE_VERSION:
+    if not is_current(meta.get(REPORT_KEY) or {}, model):
         return False
     listed = next((f["sha256"] for f in meta.get("files", []) if f.get("path") == LLM_FILE), None)
     try:
@@ -150,7 +171,7 @@ class Journal:
     def __init__(self, path: Path):
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.entries: dict[str, dict] = {}
+        self.entries: dict[str, dict[str, Any]] = {}
         data = path.read_bytes() if path.exists() else b""
         if data and not data.endswith(b"\n"):  # killed while appending: drop the torn line
             data = data[:data.rfind(b"\n") + 1]
@@ -164,10 +185,9 @@ class Journal:
         self._fh = open(path, "a", encoding="utf-8")
 
     def done(self, sample_id: str, model: str) -> bool:
-        e = self.entries.get(sample_id)
-        return bool(e) and e.get("model") == model and e.get("prompt_template_version") == PROMPT_TEMPLATE_VERSION
+        return is_current(self.entries.get(sample_id), model)
 
-    def append(self, entry: dict) -> None:
+    def append(self, entry: dict[str, Any]) -> None:
         self._fh.write(json.dumps(entry, ensure_ascii=False, sort_keys=True) + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
@@ -178,149 +198,163 @@ class Journal:
 
 
 # the release ------------------------------------------------------------------------------------
-def _load_manifest(root: Path) -> dict:
-    from cadforge.release.packager import MANIFEST_FILE
-
+def _load_manifest(root: Path) -> dict[str, Any]:
     try:
-        manifest = json.loads((root / MANIFEST_FILE).read_text(encoding="utf-8"))
-        assert isinstance(manifest.get("samples"), list)
-        return manifest
-    except (OSError, ValueError, AssertionError):
-        raise EnrichError(f"{root}: no readable {MANIFEST_FILE} (not a packaged release)") from None
+        manifest = read_json(root / MANIFEST_FILE)
+    except (OSError, ValueError):
+        manifest = None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("samples"), list):
+        raise EnrichError(f"{root}: no readable {MANIFEST_FILE} (not a packaged release)")
+    return manifest
 
 
-def _enrich_sample(root: Path, entry: dict, client: ChatClient, exchange: bool, force: bool,
-                   stop: threading.Event) -> dict:
-    sid = entry["sample_id"]
-    out: dict[str, Any] = {"sample_id": sid, "relpath": entry["relpath"]}
+def _manifest_rows(manifest: dict[str, Any]) -> list[PackagedSample]:
+    """The manifest's sample entries as rows (seed and attempt left to the metadata)."""
+    return [PackagedSample(slot=e["slot"], sample_id=e["sample_id"], relpath=e["relpath"], level=e["level"],
+                           template=e["template"], category=e["category"], seed=None, attempt=None,
+                           hashes=e["hashes"], timings={}) for e in manifest["samples"]]
+
+
+@dataclass
+class SampleOutcome:
+    """What became of one sample in a run (``status``: accepted, replaced, adopted, unavailable, error,
+    not_attempted)."""
+
+    sample_id: str
+    relpath: str
+    status: str
+    source: str | None = None
+    attempts: int = 0
+    failures: list[list[str]] = field(default_factory=list)
+    llm_sha256: str | None = None
+    error: str | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.status in ("accepted", "replaced", "adopted")
+
+    def journal_entry(self, model: str) -> dict[str, Any]:
+        return {"sample_id": self.sample_id, "relpath": self.relpath, "model": model,
+                "prompt_template_version": PROMPT_TEMPLATE_VERSION, "source": self.source,
+                "attempts": self.attempts, "llm_sha256": self.llm_sha256}
+
+
+def _model(settings: EnrichSettings) -> str:
+    """The model of checked settings (:class:`ChatClient` refuses settings without one)."""
+    if not settings.model:
+        raise EnrichError("no LLM model: give --model (or CADFORGE_LLM_MODEL)")
+    return settings.model
+
+
+def _enrich_sample(root: Path, entry: PackagedSample, client: ChatClient, exchange: bool, force: bool,
+                   stop: threading.Event) -> SampleOutcome:
+    sid = entry.sample_id
+    out = SampleOutcome(sid, entry.relpath, "not_attempted")
     if stop.is_set():
-        return {**out, "status": "not_attempted"}
-    folder = root / entry["relpath"]
+        return out
+    folder = root / entry.relpath
     for sub in (folder, folder / "text"):  # a run killed mid-write (no exchange) left a temporary file beside one
         remove_stale_temps(sub)
     try:
         rec = SampleRecord.load(folder)
     except (OSError, ValueError, KeyError) as exc:
-        return {**out, "status": "error", "error": f"{sid}: cannot read the sample: {exc}"}
-    model = client.settings.model
-    if not force and is_enriched(folder, rec.metadata, model):
-        te = rec.metadata["text_enrichment"]
-        return {**out, "status": "adopted", "source": te["source"], "attempts": te["attempts"],
-                "llm_sha256": sha256_file(folder / LLM_FILE)}
+        out.status, out.error = "error", f"{sid}: cannot read the sample: {exc}"
+        return out
+    if not force and is_enriched(folder, rec.metadata, _model(client.settings)):
+        te = rec.metadata[REPORT_KEY]
+        out.status, out.source, out.attempts = "adopted", te["source"], te["attempts"]
+        out.llm_sha256 = sha256_file(folder / LLM_FILE)
+        return out
     try:
         result = enrich_record(client, rec)
     except TransientError as exc:
-        return {**out, "status": "unavailable", "error": str(exc), "kind": exc.kind}
+        out.status, out.error = "unavailable", str(exc)
+        return out
     except PermanentError as exc:
         stop.set()
-        return {**out, "status": "error", "error": str(exc)}
+        out.status, out.error = "error", str(exc)
+        return out
     try:
-        jsonl, metadata, _record = sample_update(rec.metadata, result.row, result)
-        commit_sample(root, folder, jsonl, metadata, exchange)
+        files = sample_update(rec.metadata, result)
+        commit_enriched(root, entry, files, exchange)
     except (OSError, EnrichError) as exc:
         stop.set()
-        return {**out, "status": "error", "error": f"{sid}: cannot write the sample: {exc}"}
-    return {**out, "status": "accepted" if result.source == "llm" else "replaced", "source": result.source,
-            "attempts": result.attempts, "failures": result.failures,
-            "llm_sha256": hashlib.sha256(jsonl).hexdigest()}
+        out.status, out.error = "error", f"{sid}: cannot write the sample: {exc}"
+        return out
+    out.status = "accepted" if result.source == "llm" else "replaced"
+    out.source, out.attempts, out.failures = result.source, result.attempts, result.failures
+    out.llm_sha256 = files.llm_sha256
+    return out
 
 
-def enrichment_report(root: Path, entries: list[dict] | None = None) -> dict:
+def _stored_record(root: Path, relpath: str) -> object:
+    try:
+        meta = read_json(root / relpath / "metadata.json")
+    except (OSError, ValueError):
+        return None
+    return meta.get(REPORT_KEY) if isinstance(meta, dict) else None
+
+
+def enrichment_report(root: Path, entries: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """The ``text_enrichment`` key of quality_report.json, counted over every sample's metadata.json."""
     root = Path(root)
     entries = entries if entries is not None else _load_manifest(root)["samples"]
-    rows: Counter = Counter()
-    mismatches: Counter = Counter()
-    replaced_by: Counter = Counter()
-    models: Counter = Counter()
-    versions: Counter = Counter()
-    answers = rejected = 0
-    for e in entries:
-        try:
-            te = json.loads((root / e["relpath"] / "metadata.json").read_text(encoding="utf-8")).get(REPORT_KEY)
-        except (OSError, ValueError):
-            te = None
-        if not isinstance(te, dict):
-            rows["not_enriched"] += 1
-            continue
-        rows["enriched"] += 1
-        models[str(te.get("model"))] += 1
-        versions[str(te.get("prompt_template_version"))] += 1
-        failures = te.get("failures") or []
-        answers += int(te.get("attempts") or 0)
-        rejected += len(failures)
-        for types in failures:
-            mismatches.update(set(types))
-        if failures:
-            rows["retried"] += 1
-        if te.get("source") == "llm":
-            rows["accepted"] += 1
-            rows["accepted_first_attempt" if not failures else "accepted_after_retry"] += 1
-        else:
-            rows["replaced"] += 1
-            replaced_by.update({t for types in failures for t in types})
-    return {
-        "checker_version": CHECKER_VERSION, "prompt_template_version": PROMPT_TEMPLATE_VERSION,
-        "samples": len(entries), "enriched": rows["enriched"], "not_enriched": rows["not_enriched"],
-        "rows": {k: rows[k] for k in ("accepted", "accepted_first_attempt", "accepted_after_retry", "retried",
-                                       "replaced")},
-        "answers": answers, "rejected_answers": rejected,
-        "mismatches": {t: mismatches[t] for t in MISMATCH_TYPES},
-        "replaced_by_type": {t: replaced_by[t] for t in MISMATCH_TYPES},
-        "models": dict(sorted(models.items())), "prompt_template_versions": dict(sorted(versions.items())),
-    }
+    return enrichment_counts(_stored_record(root, e["relpath"]) for e in entries)
 
 
-def repackage(root: Path) -> dict:
+def _rows_from_folders(root: Path) -> tuple[list[PackagedSample], list[PackagedAttempt]]:
+    """The rows of a release without a state, from its manifest and metadata (every attempt accepted)."""
+    samples, attempts = [], []
+    for e in _manifest_rows(_load_manifest(root)):
+        meta = read_json(root / e.relpath / "metadata.json")
+        samples.append(PackagedSample(slot=e.slot, sample_id=e.sample_id, relpath=e.relpath, level=e.level,
+                                      template=e.template, category=e.category, seed=meta["seed"],
+                                      attempt=meta["attempt"], hashes=e.hashes, timings=meta.get("timings", {})))
+        attempts.append(PackagedAttempt(slot=e.slot, attempt=meta["attempt"], template=e.template, seed=meta["seed"],
+                                        outcome="accepted", message="", wall_s=None))
+    return samples, attempts
+
+
+def repackage(root: Path) -> dict[str, Any]:
     """Re-run the packager over a release's sample folders (manifest, reports, Parquet, Croissant, card).
 
     The sample and attempt rows come from the release state (``.cadforge/state.sqlite``); a release without
     one (a copied or downloaded release) is re-packaged from its manifest and metadata, keeping its scheduler
     report as it was.
     """
-    from cadforge.release.layout import STATE_FILE
-    from cadforge.release.packager import SCHEDULER_FILE, package_release, write_atomic
+    from cadforge.release.package_files import write_atomic
+    from cadforge.release.packager import package_release, package_samples
     from cadforge.release.planner import Planner
     from cadforge.release.spec import ReleaseSpec
 
     root = Path(root)
-    keep: bytes | None = None
     if (root / STATE_FILE).is_file():
-        from cadforge.release.state import ReleaseState
+        from cadforge.release.sqlite_store import SqliteReleaseStore
 
-        state = ReleaseState(root / STATE_FILE)
+        store = SqliteReleaseStore(root / STATE_FILE)
         try:
-            spec = ReleaseSpec.model_validate_json(state.stored_spec())
-            samples, attempts = state.samples(), state.attempts()
+            spec = ReleaseSpec.model_validate_json(store.stored_spec() or "")
+            samples, attempts = store.samples(), store.attempts()
         finally:
-            state.close()
-    else:
-        manifest = _load_manifest(root)
-        spec = ReleaseSpec.model_validate(manifest["spec"])
-        samples, attempts = [], []
-        for e in manifest["samples"]:
-            meta = json.loads((root / e["relpath"] / "metadata.json").read_text(encoding="utf-8"))
-            samples.append({"slot": e["slot"], "sample_id": e["sample_id"], "relpath": e["relpath"],
-                            "level": e["level"], "template": e["template"], "category": e["category"],
-                            "attempt": meta["attempt"], "seed": meta["seed"], "signature": e["hashes"]["signature"],
-                            "hashes": e["hashes"], "timings": meta.get("timings", {})})
-            attempts.append({"slot": e["slot"], "attempt": meta["attempt"], "template": e["template"],
-                             "seed": meta["seed"], "outcome": "accepted", "message": "", "wall_s": None,
-                             "worker": None})
-        with contextlib.suppress(OSError):
-            keep = (root / SCHEDULER_FILE).read_bytes()
-    summary = package_release(root, spec, samples, attempts, Planner(spec).targets)
+            store.close()
+        return package_release(root, spec, samples, attempts, Planner(spec).targets)
+    spec = ReleaseSpec.model_validate(_load_manifest(root)["spec"])
+    rows, tried = _rows_from_folders(root)
+    keep: bytes | None = None
+    with contextlib.suppress(OSError):
+        keep = (root / SCHEDULER_FILE).read_bytes()
+    summary = package_samples(root, spec, rows, tried, Planner(spec).targets)
     if keep is not None:
         write_atomic(root / SCHEDULER_FILE, keep)
     return summary
 
 
 class _Progress:
-    def __init__(self, total: int, enabled: bool):
+    def __init__(self, total: int, enabled: bool) -> None:
         self.total, self.enabled, self.done, self.shown, self.last = total, enabled, 0, -1, 0.0
         self.started = time.time()
 
-    def update(self, counts: Counter, final: bool = False) -> None:
+    def update(self, counts: Counter[str], final: bool = False) -> None:
         self.done += 0 if final else 1
         now = time.time()
         if not self.enabled or (not final and now - self.last < 1.0 and self.done != self.total) or \
@@ -334,17 +368,39 @@ class _Progress:
         sys.stderr.flush()
 
 
-def _run_samples(root: Path, todo: list[dict], client: ChatClient, exchange: bool, force: bool, journal: Journal,
-                 progress: bool) -> tuple[Counter, Counter, list[str]]:
+@dataclass
+class _RunTally:
+    """The counts of a run: outcomes, mismatches of the rejected answers, the first errors."""
+
+    counts: Counter[str] = field(default_factory=Counter)
+    mismatches: Counter[str] = field(default_factory=Counter)
+    errors: list[str] = field(default_factory=list)
+    consecutive_unavailable: int = 0
+
+    def add(self, out: SampleOutcome, journal: Journal, settings: EnrichSettings, stop: threading.Event) -> None:
+        """Count a finished sample, journal it when done; stop the run when the endpoint seems down."""
+        self.counts[out.status] += 1
+        if out.finished:
+            self.consecutive_unavailable = 0
+            self.mismatches.update(mismatch_tally(out.failures))
+            journal.append(out.journal_entry(_model(settings)))
+        elif out.status in ("unavailable", "error"):
+            if len(self.errors) < 10 and out.error is not None:
+                self.errors.append(out.error)
+            self.consecutive_unavailable += out.status == "unavailable"
+            if self.consecutive_unavailable >= max(3, settings.concurrency):
+                stop.set()  # the endpoint is down: stop asking, a re-run resumes
+
+
+def _run_samples(root: Path, todo: list[PackagedSample], client: ChatClient, exchange: bool, force: bool,
+                 journal: Journal, progress: bool) -> _RunTally:
     """Enrich ``todo`` on a thread pool (at most ``2 * concurrency`` queued), journaling each finished sample."""
     settings = client.settings
-    counts: Counter = Counter()
-    mismatches: Counter = Counter()
-    errors: list[str] = []
+    tally = _RunTally()
     stop = threading.Event()
     bar = _Progress(len(todo), progress)
-    consecutive_unavailable = submitted = 0
-    pending: set[Future] = set()
+    submitted = 0
+    pending: set[Future[SampleOutcome]] = set()
     queue = iter(todo)
     with client, ThreadPoolExecutor(max_workers=settings.concurrency, thread_name_prefix="enrich") as pool:
         try:
@@ -358,35 +414,27 @@ def _run_samples(root: Path, todo: list[dict], client: ChatClient, exchange: boo
                 if not pending:
                     break
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for out in (fut.result() for fut in finished):
-                    status = out["status"]
-                    counts[status] += 1
-                    if status in ("accepted", "replaced", "adopted"):
-                        consecutive_unavailable = 0
-                        for types in out.get("failures", []):
-                            mismatches.update(set(types))
-                        journal.append({"sample_id": out["sample_id"], "relpath": out["relpath"],
-                                        "model": settings.model, "prompt_template_version": PROMPT_TEMPLATE_VERSION,
-                                        "source": out["source"], "attempts": out["attempts"],
-                                        "llm_sha256": out["llm_sha256"]})
-                    elif status in ("unavailable", "error"):
-                        if len(errors) < 10:
-                            errors.append(out["error"])
-                        consecutive_unavailable += status == "unavailable"
-                        if consecutive_unavailable >= max(3, settings.concurrency):
-                            stop.set()  # the endpoint is down: stop asking, a re-run resumes
-                    bar.update(counts)
+                for fut in finished:
+                    tally.add(fut.result(), journal, settings, stop)
+                    bar.update(tally.counts)
         except BaseException:  # Ctrl-C: in-flight samples finish or give up, no more start
             stop.set()
             raise
         finally:
-            bar.update(counts, final=True)
-    counts["not_attempted"] += len(todo) - submitted
-    return counts, mismatches, errors
+            bar.update(tally.counts, final=True)
+    tally.counts["not_attempted"] += len(todo) - submitted
+    return tally
+
+
+def _settle_folders(root: Path, entries: list[PackagedSample]) -> None:
+    """Empty the staging folder and settle what a run killed inside a folder swap left (:func:`recover_asides`)."""
+    shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
+    for shard in sorted({(root / e.relpath).parent for e in entries}):
+        recover_asides(shard)
 
 
 def enrich_release(root: Path, settings: EnrichSettings, *, force: bool = False, limit: int | None = None,
-                   progress: bool = False, transport: httpx.BaseTransport | None = None) -> dict:
+                   progress: bool = False, transport: httpx.BaseTransport | None = None) -> dict[str, Any]:
     """Enrich every sample of a packaged release in place (resumable), re-package it and update its report.
 
     Args:
@@ -401,42 +449,44 @@ def enrich_release(root: Path, settings: EnrichSettings, *, force: bool = False,
         A summary: counts per outcome, requests and transport retries, mismatches by type, seconds and
         throughput, ``complete`` (every sample considered is enriched) and ``errors`` (the first few).
     """
+    from cadforge.release.quality_file import update_quality_report
+
     root = Path(root)
     manifest = _load_manifest(root)
-    entries = manifest["samples"][:limit] if limit is not None else manifest["samples"]
+    every = _manifest_rows(manifest)
+    entries = every[:limit] if limit is not None else every
     started = time.perf_counter()
     client = ChatClient(settings, transport=transport)
-    shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
+    _settle_folders(root, every)
     exchange = exchange_supported(root)
     journal = Journal(root / JOURNAL_FILE)
-    todo = [e for e in entries if force or not journal.done(e["sample_id"], settings.model)]
+    model = _model(settings)
+    todo = [e for e in entries if force or not journal.done(e.sample_id, model)]
     try:
-        counts, mismatches, errors = _run_samples(root, todo, client, exchange, force, journal, progress)
+        run = _run_samples(root, todo, client, exchange, force, journal, progress)
     finally:
         journal.close()
-    counts["skipped"] = len(entries) - len(todo)
+    run.counts["skipped"] = len(entries) - len(todo)
     shutil.rmtree(root / STAGING_DIR, ignore_errors=True)
     llm_seconds = time.perf_counter() - started
     packaged = repackage(root)
-    from cadforge.release.packager import update_quality_report
-
     report = enrichment_report(root, manifest["samples"])
     update_quality_report(root, REPORT_KEY, report)
-    done = sum(1 for e in entries if journal.done(e["sample_id"], settings.model))
-    enriched = counts["accepted"] + counts["replaced"]
+    done = sum(1 for e in entries if journal.done(e.sample_id, model))
+    enriched = run.counts["accepted"] + run.counts["replaced"]
     return {
         "release": str(root), "model": settings.model, "endpoint": re.sub(r"//[^/@]*@", "//", client.endpoint),
         "prompt_template_version": PROMPT_TEMPLATE_VERSION, "samples": len(entries), "done": done,
         "complete": done == len(entries),
-        "outcomes": {k: counts[k] for k in ("accepted", "replaced", "adopted", "skipped", "unavailable", "error",
-                                            "not_attempted")},
-        "mismatches": {t: mismatches[t] for t in MISMATCH_TYPES},
+        "outcomes": {k: run.counts[k] for k in ("accepted", "replaced", "adopted", "skipped", "unavailable", "error",
+                                                "not_attempted")},
+        "mismatches": {t: run.mismatches[t] for t in MISMATCH_TYPES},
         "requests": dict(sorted(client.stats.items())),
         "atomic_exchange": exchange,
         "seconds": round(time.perf_counter() - started, 3), "seconds_llm": round(llm_seconds, 3),
         "seconds_package": packaged.get("seconds"),
         "samples_per_second": round(enriched / llm_seconds, 3) if enriched else 0.0,
-        "quality_report": report, "errors": errors,
+        "quality_report": report, "errors": run.errors,
     }
 
 

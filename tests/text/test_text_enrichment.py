@@ -329,13 +329,14 @@ def test_release_without_state(copy):
 _CHILD = """
 import os, signal, sys
 from pathlib import Path
+import cadforge.fsio as fsio
 import cadforge.release.enrichment as te
 mode, root, url = sys.argv[1], Path(sys.argv[2]), sys.argv[3]
 calls = []
 def die():
     os.kill(os.getpid(), signal.SIGKILL)
 if mode in ("before_exchange", "after_exchange"):
-    real = te.exchange_paths
+    real = fsio.exchange_paths
     def exchange(a, b):
         if "shard_" not in str(b):
             return real(a, b)
@@ -346,7 +347,7 @@ if mode in ("before_exchange", "after_exchange"):
         if len(calls) == 2:
             die()
         return done
-    te.exchange_paths = exchange
+    fsio.exchange_paths = exchange  # the sample commit swaps folders through cadforge.fsio.replace_folder
 elif mode == "torn":
     te.exchange_supported = lambda root: False
     real_replace = os.replace
@@ -356,7 +357,7 @@ elif mode == "torn":
             if len(calls) == 2:
                 die()
         return real_replace(src, dst)
-    te.os.replace = replace
+    os.replace = replace
 sys.exit(te.enrich_command(root, url, "scripted-peer", 1, progress=False))
 """
 
