@@ -313,8 +313,11 @@ def mounting_rail(s: Sampler, part) -> None:
         body = part.chamfer(target=body, edges=body.edges(">Z"), distance=s.param("edge_chamfer", 0.3, 1, "offset", 0.05),
                             label="edge_chamfer").named("edge_break")
     pitch = s.derived("hole_pitch", (length - end * 2) / (count - 1), "spacing")
-    holes = lambda b: part.hole_pattern(target=b, face=rail.top_face(), diameter=hole_d, count=count, spacing=pitch,
-                                        label=s.choice(["hole_row", "hole_row", "vent_holes"])).named("holes")
+
+    def holes(b):
+        return part.hole_pattern(target=b, face=rail.top_face(), diameter=hole_d, count=count, spacing=pitch,
+                                 label=s.choice(["hole_row", "hole_row", "vent_holes"])).named("holes")
+
     holes_first = s.chance(0.5)
     if holes_first:
         body = holes(body)

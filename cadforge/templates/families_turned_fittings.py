@@ -300,11 +300,13 @@ def bearing_housing_round(s: Sampler, part) -> None:
     body = part.counterbore(target=body, face=rev.top_face(), diameter=(seat_r - shoulder) * 2, cbore_diameter=seat_r * 2,
                             cbore_depth=bw, label="counterbored_hole").named("bearing_seat")
     if s.chance(0.6):
-        sk = groove_rect(part, seat_r, s.param("circlip_depth", 0.5, 1.2, "depth", 0.05), top - s.param("circlip_offset", 1.5, 3, "offset", 0.05),
-                          s.param("circlip_width", 0.8, 1.6, "width", 0.05), "circlip_profile")
+        sk = groove_rect(part, seat_r, s.param("circlip_depth", 0.5, 1.2, "depth", 0.05),
+                         top - s.param("circlip_offset", 1.5, 3, "offset", 0.05),
+                         s.param("circlip_width", 0.8, 1.6, "width", 0.05), "circlip_profile")
         body = part.groove(target=body, sketch=sk, axis="Z", label="seal_groove").named("circlip_groove")
     if s.chance(0.5):
-        body = part.hole(target=body, face=rev.bottom_face(), diameter=(seat_r - shoulder + s.param("seal_step", 1.5, 4, "offset", 0.05)) * 2,
+        body = part.hole(target=body, face=rev.bottom_face(),
+                         diameter=(seat_r - shoulder + s.param("seal_step", 1.5, 4, "offset", 0.05)) * 2,
                          depth=s.param("seal_depth", 1.5, 3.5, "depth", 0.05), label="blind_hole").named("seal_recess")
     if s.chance(0.6):
         k = s.choice([4, 6])

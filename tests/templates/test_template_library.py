@@ -8,7 +8,8 @@ Library-wide: at least :data:`MIN_FAMILIES` families, every level 1-4 present, e
 the vocabulary used by some family and at least :data:`MIN_FEATURE_LABELS` feature labels in use
 (collected from the recorded constructions of :data:`COVERAGE_SEEDS` seeds per family; recording
 does not build, so this is cheap). These are the paper's figures; they fail until the library is
-complete, by design.
+complete, by design. What registration and recording already enforce (a level in 1-4, unique
+family names, known tokens, labels and roles) is checked by making them refuse a bad one.
 """
 
 from __future__ import annotations
@@ -18,8 +19,10 @@ import os
 import pytest
 
 from cadforge.cad.editability import probe_edits
-from cadforge.cad.vocabulary import OPERATIONS, feature_labels
-from cadforge.templates import LEVELS, all_templates
+from cadforge.cad.feature_tree import tree_to_part
+from cadforge.cad.vocabulary import OPERATIONS
+from cadforge.errors import OperationError
+from cadforge.templates import LEVELS, TEMPLATES, all_templates, template
 
 LIBRARY_SEEDS = range(int(os.environ.get("CADFORGE_LIBRARY_SEEDS", "4")))
 EDIT_SEEDS = range(int(os.environ.get("CADFORGE_LIBRARY_EDIT_SEEDS", "1")))
@@ -69,10 +72,33 @@ def test_family_has_no_dead_parameters(family):
 
 def test_family_metadata():
     for t in FAMILIES:
-        assert t.level in LEVELS
         assert t.category and t.category == t.category.strip()
         assert t.description, f"{t.name} has no docstring description"
-    assert len(set(NAMES)) == len(NAMES)
+
+
+def test_template_rejects_a_bad_level_and_a_duplicate_name():
+    def build(sampler, part):
+        """A family that must never register."""
+
+    with pytest.raises(OperationError, match=r"template 'no_such_level': level must be 1-4"):
+        template("no_such_level", level=5, category="test")(build)
+    taken = FAMILIES[0]
+    with pytest.raises(OperationError, match=rf"template {taken.name!r} registered twice"):
+        template(taken.name, level=taken.level, category=taken.category)(build)
+    assert "no_such_level" not in TEMPLATES and TEMPLATES[taken.name] is taken
+
+
+def test_recording_rejects_an_unknown_label_role_or_token():
+    part = FAMILIES[0].generate(0)
+    size = part.params[part.params.independent()[0].name]
+    with pytest.raises(OperationError, match=r"label 'teapot' is not one of stock_block"):
+        part.box(length=size, width=size, height=size, label="teapot")
+    with pytest.raises(OperationError, match=r"role 'decoration' is not one of base_feature"):
+        part.box(length=size, width=size, height=size, role="decoration")
+    tree = part.to_tree()
+    tree["features"][0]["op"] = "OP_TEAPOT"
+    with pytest.raises(OperationError, match=r"unknown operation 'OP_TEAPOT'"):
+        tree_to_part(tree)
 
 
 def test_library_size_and_levels():
@@ -90,7 +116,5 @@ def test_every_op_token_is_used(recorded):
 
 
 def test_feature_labels_in_use(recorded):
-    vocabulary = set(feature_labels())
     used = {label for nodes in recorded.values() for _, label in nodes}
-    assert used <= vocabulary, f"labels outside the vocabulary: {sorted(used - vocabulary)}"
     assert len(used) >= MIN_FEATURE_LABELS, f"{len(used)} feature labels in use, want >= {MIN_FEATURE_LABELS}"
