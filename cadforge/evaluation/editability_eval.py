@@ -34,6 +34,7 @@ from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, require
 
 EDIT_FRACTIONS = (-0.25, -0.10, 0.10, 0.25)
 RELEASE_MOVED_BAR = 0.99
+_STATUS_CLASS: dict[object, str] = {"timeout": "timeout", "oom": "memory"}
 EDITS_CONFIG = SandboxConfig(timeout_s=600.0)
 """The default confinement of the probe (a rebuild per edit: ten minutes per sample)."""
 
@@ -44,7 +45,7 @@ def probe_request(req: dict) -> dict:
     from cadforge.errors import CadforgeError
     from cadforge.evaluation.gates import _mark
 
-    result = {"passed": [], "failed_gate": None, "failure_class": None, "message": ""}
+    result: dict[str, Any] = {"passed": [], "failed_gate": None, "failure_class": None, "message": ""}
     part = _load(req, result)
     if part is None:
         return result
@@ -98,8 +99,7 @@ def _row(ref, text: str, fmt: str, reply: dict) -> dict:
     if not isinstance(value, dict) or not isinstance(value.get("edits"), list):
         failure = value or {}
         row.update(status="failed", failed_gate=failure.get("failed_gate") or reply.get("stage") or "load",
-                   failure_class=failure.get("failure_class") or {"timeout": "timeout", "oom": "memory"}.get(
-                       reply.get("status"), "crash"),
+                   failure_class=failure.get("failure_class") or _STATUS_CLASS.get(reply.get("status"), "crash"),
                    message=str(failure.get("message") or reply.get("message") or "")[:500], edits=[], dead=[])
         return row
     edits = [e for e in value["edits"] if isinstance(e, dict) and e.get("outcome") in

@@ -155,7 +155,7 @@ def static_gates(text: str, fmt: str = "program") -> tuple[list[str], dict | Non
     if fmt != "program":
         return [], None, None
     try:
-        module = compile(text, "prediction.py", "exec", ast.PyCF_ONLY_AST)
+        module = ast.parse(text, "prediction.py")  # compile(..., ast.PyCF_ONLY_AST)
         compile(module, "prediction.py", "exec")  # symbol-table errors ('return' outside function, ...)
     except SyntaxError as exc:
         return [], {"gate": "syntax", "class": "syntax", "message": _clip(f"line {exc.lineno}: {exc.msg}")}, None

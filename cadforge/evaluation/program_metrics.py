@@ -26,8 +26,10 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ProgramInfo", "Similarity", "bounded_similarity", "code_similarity", "compare", "lcs_pairs", "multiset_prf", "parametric_coverage",
-           "parse_program", "token_ops"]
+from cadforge.errors import CadforgeError
+
+__all__ = ["ProgramInfo", "Similarity", "bounded_similarity", "code_similarity", "compare", "lcs_pairs", "multiset_prf",
+           "parametric_coverage", "parse_program", "token_ops"]
 
 MAX_CALLS = 20_000
 _DEPTH = 60
@@ -60,7 +62,7 @@ class ProgramInfo:
 
     @property
     def ops(self) -> list[str]:
-        return [c.func.attr for c in self.calls]
+        return [c.func.attr for c in self.calls if isinstance(c.func, ast.Attribute)]  # every call is part.<op>
 
 
 def parse_program(text: str) -> ProgramInfo:
@@ -110,8 +112,8 @@ class _Budget(dict):
         return found
 
 
-class _OverBudget(Exception):
-    pass
+class _OverBudget(CadforgeError):
+    """The similarity matching ran past its budget (caught where the matching starts)."""
 
 
 @dataclass(frozen=True)
@@ -135,7 +137,7 @@ def bounded_similarity(pred: str, ref: str) -> Similarity:
         return Similarity(1.0)
     clipped = len(pred) > SIMILARITY_MAX_CHARS or len(ref) > SIMILARITY_MAX_CHARS
     matcher = difflib.SequenceMatcher(None, pred[:SIMILARITY_MAX_CHARS], ref[:SIMILARITY_MAX_CHARS])
-    matcher.b2j = _Budget(matcher.b2j, SIMILARITY_WORK)
+    matcher.b2j = _Budget(matcher.b2j, SIMILARITY_WORK)  # type: ignore[attr-defined]  # difflib's private index
     try:
         matches = sum(block.size for block in matcher.get_matching_blocks())
     except _OverBudget:

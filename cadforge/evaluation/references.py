@@ -289,5 +289,4 @@ def read_predictions(path: Path, fmt: str) -> Predictions:
 def prediction_key(sample_id: str, text: str, fmt: str, point_count: int, seed: int, version: str) -> str:
     """Identity of one evaluation (a stored row is reused only under the same key)."""
     blob = json.dumps([version, sample_id, fmt, point_count, seed, text], ensure_ascii=False)
-    blob = blob.encode("utf-8", "surrogatepass")
-    return hashlib.sha256(blob).hexdigest()
+    return hashlib.sha256(blob.encode("utf-8", "surrogatepass")).hexdigest()

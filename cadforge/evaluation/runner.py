@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,7 @@ from cadforge.fsio import clean_text
 
 EVALUATOR_VERSION = "cadforge-eval/1"
 MAX_ATTEMPTS = 2
-_STATUS_CLASS = {"timeout": "timeout", "crash": "crash", "oom": "memory", "error": "crash"}
+_STATUS_CLASS: dict[object, str] = {"timeout": "timeout", "crash": "crash", "oom": "memory", "error": "crash"}
 
 
 @dataclass
@@ -177,7 +178,7 @@ def interpret_reply(reply: dict, fmt: str, point_count: int) -> tuple[list[str],
         passed = [g for g in value["passed"] if isinstance(g, str)]
         if passed != list(GATES[:len(passed)]):
             return [], {"gate": "load", "class": "crash", "message": "inconsistent reply from the sandbox"}, {}
-        extra = {}
+        extra: dict[str, Any] = {}
         if isinstance(value.get("solid"), dict):
             extra["solid"] = {k: (int(v) if k == "faces" else float(v)) for k, v in value["solid"].items()
                               if k in ("volume", "area", "faces") and isinstance(v, (int, float))
@@ -242,6 +243,7 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
         payload = {"format": fmt, "text": text, "seed": ref.seed, "point_count": point_count}
         if before_sandbox is not None:
             before_sandbox()
+        assert server is not None, "a prediction that passes the static gates needs a server"
         reply = server.request("predict", payload)
         reply_info = {"status": reply.get("status"), "sandbox_wall_s": reply.get("wall_s")}
         passed, failure, extra = interpret_reply(reply, fmt, point_count)
@@ -380,7 +382,8 @@ def _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, p
     jobs: queue.Queue = queue.Queue()
     for item in todo:
         jobs.put(item)
-    cache, lock, errors, info = _RefCache(), threading.Lock(), [], {}
+    cache, lock, errors = _RefCache(), threading.Lock(), []
+    info: dict[str, Any] = {}
     done = [0]
     stop = threading.Event()
 

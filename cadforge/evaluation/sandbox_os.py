@@ -43,6 +43,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO, Any, cast
 
 from cadforge.errors import SandboxUnavailable
 from cadforge.fsio import clean_text
@@ -248,9 +249,19 @@ def _probe_run(exe: str, config: SandboxConfig) -> dict:
 
 @dataclass
 class _Proc:
-    popen: subprocess.Popen
-    log: object
+    popen: subprocess.Popen[bytes]
+    log: IO[bytes]
     buf: bytearray = field(default_factory=bytearray)
+
+    @property
+    def stdin(self) -> IO[bytes]:
+        assert self.popen.stdin is not None  # started with stdin=PIPE
+        return self.popen.stdin
+
+    @property
+    def stdout(self) -> IO[bytes]:
+        assert self.popen.stdout is not None  # started with stdout=PIPE
+        return self.popen.stdout
 
 
 class SandboxServer:
@@ -343,7 +354,7 @@ class SandboxServer:
             proc.popen.kill()
         except OSError:
             pass
-        for stream in (proc.popen.stdin, proc.popen.stdout):
+        for stream in (proc.stdin, proc.stdout):
             try:
                 stream.close()
             except OSError:
@@ -356,8 +367,8 @@ class SandboxServer:
         with self._lock:
             if self._proc is not None and self._proc.popen.poll() is None:
                 try:
-                    self._proc.popen.stdin.write(b'{"kind": "stop"}\n')
-                    self._proc.popen.stdin.flush()
+                    self._proc.stdin.write(b'{"kind": "stop"}\n')
+                    self._proc.stdin.flush()
                     self._proc.popen.wait(5)
                 except (OSError, subprocess.TimeoutExpired, ValueError):
                     pass
@@ -374,10 +385,14 @@ class SandboxServer:
         self.close()
 
     # protocol ------------------------------------------------------------------------------
-    def _read_line(self, deadline: float):
+    def _running(self) -> _Proc:
+        assert self._proc is not None, "the server is started (_ensure)"
+        return self._proc
+
+    def _read_line(self, deadline: float) -> object:
         """One JSON value from the server's stdout, or a string saying why there is none."""
-        proc = self._proc
-        fd = proc.popen.stdout.fileno()
+        proc = self._running()
+        fd = proc.stdout.fileno()
         while b"\n" not in proc.buf:
             left = deadline - time.monotonic()
             if left <= 0:
@@ -413,15 +428,16 @@ class SandboxServer:
                    "memory_mb": self.config.memory_mb}
             t0 = time.monotonic()
             try:
-                self._proc.popen.stdin.write(json.dumps(req).encode() + b"\n")
-                self._proc.popen.stdin.flush()
+                stdin = self._running().stdin
+                stdin.write(json.dumps(req).encode() + b"\n")
+                stdin.flush()
                 reply = self._read_line(t0 + timeout + self.config.grace_s + min(20.0, timeout / 2))
             except (OSError, ValueError) as exc:
                 reply = f"pipe error {exc!r}"
             if isinstance(reply, dict) and reply.get("id") == rid and reply.get("status") in REPLY_STATUSES:
                 if reply.get("restart"):  # it could not empty its scratch: the next request gets a new one
                     self._kill()
-                return clean_reply(reply)
+                return cast("dict[str, Any]", clean_reply(reply))  # a dict stays a dict
             status = "timeout" if reply == "timeout" else "crash"
             self._kill()
             return {"id": rid, "status": status, "value": None, "error_type": "SandboxServer",

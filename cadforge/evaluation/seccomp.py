@@ -78,7 +78,7 @@ _ARCHES = {"x86_64": (0xC000003E, 0), "amd64": (0xC000003E, 0), "aarch64": (0xC0
            "arm64": (0xC00000B7, 1)}
 
 
-def _arch():
+def _arch() -> tuple[int, int] | None:
     return _ARCHES.get(platform.machine().lower())
 
 
@@ -91,10 +91,10 @@ class _Asm:
     """A tiny classic-BPF assembler with forward jumps to labels."""
 
     def __init__(self) -> None:
-        self.code: list[tuple[int, object, object, int]] = []
+        self.code: list[tuple[int, int | str, int | str, int]] = []
         self.labels: dict[str, int] = {}
 
-    def op(self, code: int, k: int, jt: object = 0, jf: object = 0) -> None:
+    def op(self, code: int, k: int, jt: int | str = 0, jf: int | str = 0) -> None:
         self.code.append((code, jt, jf, k & 0xFFFFFFFF))
 
     def label(self, name: str) -> None:
@@ -123,7 +123,11 @@ def build_program(pid: int, threads: bool = False) -> bytes:
     if arch is None:
         raise OSError(errno.ENOSYS, f"seccomp filter not available on {platform.machine()}")
     audit_arch, column = arch
-    nr = {name: numbers[column] for name, numbers in _SYSCALLS.items() if numbers[column] is not None}
+    nr: dict[str, int] = {}
+    for name, numbers in _SYSCALLS.items():
+        number = numbers[column]
+        if number is not None:
+            nr[name] = number
     a = _Asm()
     a.op(_LD_W_ABS, _OFF_ARCH)
     a.op(_JEQ_K, audit_arch, 0, "deny")

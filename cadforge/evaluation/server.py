@@ -25,6 +25,7 @@ import shutil
 import signal
 import sys
 import time
+from typing import Any
 
 PRELOAD = ("numpy", "cadquery", "cadforge", "cadforge.cad.program", "cadforge.cad.feature_tree", "cadforge.cad.training_ir",
            "cadforge.geometry.step", "cadforge.geometry.pointcloud", "cadforge.cad.validity", "cadforge.cad.editability",
@@ -191,7 +192,8 @@ def _handle(req: dict, scratch: str, seccomp_ok: bool) -> dict:
     from cadforge.evaluation import editability_eval, gates
     from cadforge.release.sandbox import Limits, run_isolated
 
-    kind, rid = req.get("kind"), req.get("id")
+    kind: Any = req.get("kind")
+    rid: Any = req.get("id")
     if kind == "ping":
         return {"id": rid, "status": "ok", "value": {"pid": os.getpid()}}
     fn = {"predict": gates.evaluate_request, "edits": editability_eval.probe_request}.get(kind)
@@ -261,8 +263,8 @@ def main(argv: list[str] | None = None) -> int:
     if not empty_scratch(scratch):  # from here on each request empties it after itself
         errors["scratch"] = f"{scratch} cannot be emptied"
     seccomp_problem = _probe_seccomp()
-    _write(proto_out, {"ready": True, "warm_up": warm_problem, "threads": _threads(), "pid": os.getpid(), "uid": os.getuid(), "seccomp": seccomp_problem is None,
-                       "seccomp_problem": seccomp_problem, "preload_errors": errors,
+    _write(proto_out, {"ready": True, "warm_up": warm_problem, "threads": _threads(), "pid": os.getpid(),
+                       "uid": os.getuid(), "seccomp": seccomp_problem is None, "seccomp_problem": seccomp_problem, "preload_errors": errors,
                        "import_s": round(time.perf_counter() - t0, 3), "python": sys.version.split()[0],
                        "own_pid_namespace": own_ns})
     reader = os.fdopen(proto_in, "rb", buffering=1 << 16, closefd=False)

@@ -147,9 +147,10 @@ def allowed_numbers(facts: dict) -> set[float]:
     return {float(v) for x in _leaves(facts) for v in (x, fmt_mm(x), sig(x))}
 
 
-def _value(data, values: dict | None = None, digits: int | None = 6):
+def _value(data: Any, values: dict | None = None, digits: int | None = 6) -> Any:
     if isinstance(data, dict):
-        data = values[data["param"]] if "param" in data else parse_expression(data["expr"]).evaluate(values.__getitem__)
+        known = values or {}
+        data = known[data["param"]] if "param" in data else parse_expression(data["expr"]).evaluate(known.__getitem__)
     return data if digits is None or data is None or isinstance(data, int) else round(float(data), digits) + 0.0
 
 
@@ -266,7 +267,7 @@ class _Namer:
         f = self.by_id[ref_id]
         body = next((g for g in reversed(self.features[:step - 1])
                      if g["returns"] == "solid" and g["id"] not in self.tools), None)
-        if f is body and "target" in f["refs"]:
+        if body is not None and f is body and "target" in f["refs"]:
             return "the body"
         return f"the {f['name']}" if _NAMEISH.fullmatch(f["id"]) else f"the {f['name']} from step {f['step']}"
 
@@ -354,7 +355,7 @@ def _feature_np(f: dict, facts: dict, tools: set[str], words: bool) -> tuple[str
 
 def feature_phrases(facts: dict, words: bool = True) -> list[str]:
     """Caption noun phrases of the part's visible features, identical ones merged with a count."""
-    tools, found = _Namer(facts).tools, {}
+    tools, found = _Namer(facts).tools, dict[str, list[Any]]()
     for np in filter(None, (_feature_np(f, facts, tools, words) for f in facts["features"])):
         found.setdefault(np[0], [np[1], 0])[1] += 1
     return [text if n == 1 else f"{_count(n, words)} {plural}" for text, (plural, n) in found.items()]

@@ -427,7 +427,7 @@ def check_text(text: str, facts: dict | RecordIndex, field: str = "text") -> lis
         return bisect.bisect_left(starts, pos)
 
     for m in _COUNT_RE.finditer(norm):
-        noun = m.lastgroup
+        noun = m.lastgroup or ""  # every alternative of _COUNT_RE is a named group
         window, quals = _COUNT_SPEC[noun]
         found = _count_before(norm, toks, token_at(m.start()), window, quals)
         if found is None:

@@ -281,7 +281,8 @@ def enrich_record(client: ChatClient, rec: SampleRecord) -> EnrichResult:
 
     settings, index = client.settings, RecordIndex(rec.facts)
     first = build_messages(rec)
-    messages, failures, last = first, [], []
+    messages, last = first, []
+    failures: list[list[str]] = []
     for attempt in range(1, settings.max_attempts + 1):
         content = client.complete(messages, seed=(rec.seed + attempt) % 2**31)
         try:
@@ -289,7 +290,7 @@ def enrich_record(client: ChatClient, rec: SampleRecord) -> EnrichResult:
             mismatches = check_answer(answer, index)
         except MalformedAnswer as exc:
             answer, mismatches = None, [Mismatch("malformed", "answer", "", str(exc))]
-        if not mismatches:
+        if not mismatches and answer is not None:  # a malformed answer has a mismatch
             row = {**clean_answer(answer), "source": "llm", "model": settings.model,
                    "prompt_template_version": PROMPT_TEMPLATE_VERSION, "attempts": attempt}
             return EnrichResult(row, "llm", attempt, failures, [])

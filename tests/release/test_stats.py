@@ -14,20 +14,18 @@ import pytest
 from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 from cadforge.release.embedded import generate_release
 from cadforge.release.spec import ReleaseSpec
-from cadforge.release.stats import (
+from cadforge.release.stats import stats_command, write_stats
+from cadforge.release.stats_compute import (
     COMPLEXITY_MEASURES,
-    PLOT_FILES,
     REFERENCE,
     compute_stats,
     counter_summary,
     gini,
     normalized_entropy,
-    plot_stats,
-    read_manifest,
-    stats_command,
     values_summary,
-    write_stats,
 )
+from cadforge.release.stats_reading import read_manifest
+from cadforge.release.stats_report import PLOT_FILES, plot_stats
 
 SAMPLES = 40
 
