@@ -142,14 +142,14 @@ class RequestGuard:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        rejection = self._check(scope)
+        rejection, body = self._check(scope), None
         if rejection is None:
             rejection, body = await self._body(scope, receive)
-            if rejection is None and body is None:
-                return  # the client went away
         if rejection is not None:
             await rejection(scope, receive, send)
             return
+        if body is None:
+            return  # the client went away
         await self.app(scope, replay(body, receive), send)
 
     def _check(self, scope: Scope) -> Optional[JSONResponse]:
@@ -160,7 +160,7 @@ class RequestGuard:
         valid = key_matches(key, self.keys)
         if mutating:
             client = scope.get("client")
-            identity = ("key:" + _digest(key).hex()) if valid else f"addr:{client[0] if client else '?'}"
+            identity = ("key:" + _digest(key).hex()) if valid and key else f"addr:{client[0] if client else '?'}"
             wait = self.buckets.take(identity)
             if wait > 0:
                 retry = max(1, math.ceil(wait))
@@ -189,7 +189,7 @@ class RequestGuard:
 
 
 def _error(status: int, detail: str, headers: Optional[dict[str, str]] = None,
-           extra: Optional[dict] = None) -> JSONResponse:
+           extra: Optional[dict[str, object]] = None) -> JSONResponse:
     """A JSON error that also closes the connection (the body may be left unread)."""
     return JSONResponse({"detail": detail, **(extra or {})}, status_code=status,
                         headers={**(headers or {}), "Connection": "close"})

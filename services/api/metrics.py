@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator
+from dataclasses import dataclass
 
 from prometheus_client import CollectorRegistry, Counter, Histogram
-from prometheus_client.core import GaugeMetricFamily
-from sqlalchemy import text
+from prometheus_client.core import GaugeMetricFamily, Metric
+from redis import Redis
+from sqlalchemy import Engine
+
+from services.common.store import views
 
 log = logging.getLogger("cadforge.api")
 
@@ -14,10 +19,10 @@ log = logging.getLogger("cadforge.api")
 class StateCollector:
     """Gauges of the shared state: releases by status, samples, attempts by status, failures, queue lengths."""
 
-    def __init__(self, engine, redis_client, queue: str):
+    def __init__(self, engine: Engine, redis_client: Redis, queue: str):
         self.engine, self.redis, self.queue = engine, redis_client, queue
 
-    def collect(self):
+    def collect(self) -> Iterator[Metric]:
         releases = GaugeMetricFamily("cadforge_releases", "releases by status", labels=["status"])
         samples = GaugeMetricFamily("cadforge_samples_accepted", "accepted samples of releases by status",
                                     labels=["status"])
@@ -28,19 +33,12 @@ class StateCollector:
                                    labels=["queue"])
         try:
             with self.engine.connect() as conn:
-                for status, n in conn.execute(text("SELECT status, count(*) FROM releases GROUP BY status")):
-                    releases.add_metric([status], n)
-                for status, n in conn.execute(text(
-                        "SELECT r.status, coalesce(sum(q.accepted), 0) FROM releases r JOIN quotas q "
-                        "ON q.release_id = r.id GROUP BY r.status")):
-                    samples.add_metric([status], float(n))
-                n_queued = 0
-                for status, n in conn.execute(text("SELECT status, count(*) FROM attempts GROUP BY status")):
-                    attempts.add_metric([status], n)
-                    n_queued = n if status == "queued" else n_queued
-                queued.add_metric([], n_queued)
-                for reason, n in conn.execute(text("SELECT reason, count(*) FROM failures GROUP BY reason")):
-                    failures.add_metric([reason], n)
+                counts = views.state_counts(conn)
+            for family, values in ((releases, counts.releases), (samples, counts.accepted), (attempts, counts.attempts),
+                                   (failures, counts.failures)):
+                for label, n in values.items():
+                    family.add_metric([label], n)
+            queued.add_metric([], counts.attempts.get("queued", 0))
         except Exception as exc:  # a scrape never fails on the database
             log.warning("metrics: database unavailable: %s", exc)
         yield from (releases, samples, attempts, failures, queued)
@@ -51,9 +49,18 @@ class StateCollector:
         yield broker
 
 
-def make_registry(engine, redis_client, queue: str):
+@dataclass(frozen=True)
+class HttpMetrics:
+    """The registry served at ``/metrics`` and the HTTP counters the request middleware updates."""
+
+    registry: CollectorRegistry
+    requests: Counter
+    latency: Histogram
+
+
+def make_registry(engine: Engine, redis_client: Redis, queue: str) -> HttpMetrics:
     registry = CollectorRegistry(auto_describe=False)
     requests = Counter("cadforge_http_requests", "HTTP requests", ["method", "route", "status"], registry=registry)
     latency = Histogram("cadforge_http_request_seconds", "HTTP request latency", ["method", "route"], registry=registry)
     registry.register(StateCollector(engine, redis_client, queue))
-    return registry, requests, latency
+    return HttpMetrics(registry, requests, latency)

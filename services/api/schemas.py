@@ -20,7 +20,7 @@ class ReleaseRequest(ReleaseSpec):
 
     @field_validator("templates")
     @classmethod
-    def _known_templates(cls, value):
+    def _known_templates(cls, value: Optional[list[str]]) -> Optional[list[str]]:
         if value is None:
             return value
         from cadforge.templates import all_templates

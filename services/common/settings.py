@@ -27,7 +27,7 @@ class CommonSettings(BaseSettings):
 
     database_url: str = "postgresql+psycopg://postgres@127.0.0.1:5432/cadforge"
     broker_url: str = "redis://127.0.0.1:6379/0"
-    queue: str = Field("cadforge", pattern=r"^[A-Za-z0-9_.:\-]{1,200}$")
+    queue: str = Field(default="cadforge", pattern=r"^[A-Za-z0-9_.:\-]{1,200}$")
     storage: Path = Path("releases")
     log_level: str = "INFO"
 
@@ -36,16 +36,16 @@ class ApiSettings(CommonSettings):
     """``cadforge api``: the REST API and the dashboard."""
 
     api_host: str = "127.0.0.1"
-    api_port: int = Field(8000, ge=1, le=65535)
-    api_keys: str = Field("", description="comma-separated keys accepted on mutating routes")
-    max_samples: int = Field(1_000_000, ge=1, le=10_000_000, description="cap on POST /releases samples")
-    rate_window_s: float = Field(60.0, gt=0, description="window of the samples/s rate and its ETA")
-    api_max_body_bytes: int = Field(1_048_576, ge=1024, le=1 << 30, description="request bodies above this "
+    api_port: int = Field(default=8000, ge=1, le=65535)
+    api_keys: str = Field(default="", description="comma-separated keys accepted on mutating routes")
+    max_samples: int = Field(default=1_000_000, ge=1, le=10_000_000, description="cap on POST /releases samples")
+    rate_window_s: float = Field(default=60.0, gt=0, description="window of the samples/s rate and its ETA")
+    api_max_body_bytes: int = Field(default=1_048_576, ge=1024, le=1 << 30, description="request bodies above this "
                                     "are 413, refused by Content-Length or while they are read")
-    api_rate_per_s: float = Field(1.0, ge=0, le=1e6, description="mutating requests per second per API key "
+    api_rate_per_s: float = Field(default=1.0, ge=0, le=1e6, description="mutating requests per second per API key "
                                   "(per client address without a valid key), token bucket; 0: no limit")
-    api_rate_burst: int = Field(20, ge=1, le=1_000_000, description="bucket size: requests allowed at once")
-    api_require_key_for_reads: bool = Field(False, description="every route needs a key but /healthz, the "
+    api_rate_burst: int = Field(default=20, ge=1, le=1_000_000, description="bucket size: requests allowed at once")
+    api_require_key_for_reads: bool = Field(default=False, description="every route needs a key but /healthz, the "
                                             "dashboard's page and assets, and the OpenAPI document")
 
     @property
@@ -56,13 +56,13 @@ class ApiSettings(CommonSettings):
 class SchedulerSettings(CommonSettings):
     """``cadforge scheduler``: plans, claims signatures and keeps the queue at a bounded depth."""
 
-    queue_depth: int = Field(64, ge=1, le=100_000, description="queued (not yet started) tasks at most")
-    poll_s: float = Field(0.5, gt=0, le=60, description="idle tick interval (a tick that dispatched runs again at once)")
-    lost_grace_s: float = Field(10.0, gt=0, description="a queued task absent from an empty broker list "
+    queue_depth: int = Field(default=64, ge=1, le=100_000, description="queued (not yet started) tasks at most")
+    poll_s: float = Field(default=0.5, gt=0, le=60, description="idle tick interval (a tick that dispatched runs again at once)")
+    lost_grace_s: float = Field(default=10.0, gt=0, description="a queued task absent from an empty broker list "
                                                         "for this long is re-published")
-    requeue_after_s: float = Field(1800.0, gt=0, description="re-publish a task queued this long regardless")
-    reconcile_s: float = Field(60.0, gt=0, description="interval of the storage reconciler per release")
-    restart_grace_s: float = Field(660.0, gt=0, description="after a database restart (which frees every slot lock), "
+    requeue_after_s: float = Field(default=1800.0, gt=0, description="re-publish a task queued this long regardless")
+    reconcile_s: float = Field(default=60.0, gt=0, description="interval of the storage reconciler per release")
+    restart_grace_s: float = Field(default=660.0, gt=0, description="after a database restart (which frees every slot lock), "
                                    "an attempt running since before it counts as lost only this long after it "
                                    "(the workers' hard time limit)")
 
@@ -70,17 +70,17 @@ class SchedulerSettings(CommonSettings):
 class WorkerSettings(CommonSettings):
     """``cadforge worker``: Celery workers running candidates in the pipeline's sandbox."""
 
-    concurrency: int = Field(1, ge=1, le=512)
-    soft_time_limit_s: float = Field(600.0, gt=0, description="SoftTimeLimitExceeded: recorded as a timeout")
-    time_limit_s: float = Field(660.0, gt=0, description="hard limit: the pool child is killed, the task redelivered")
-    visibility_timeout_s: float = Field(900.0, gt=0, description="Redis re-delivers an unacknowledged task after this")
-    max_tasks_per_child: int = Field(200, ge=1)
-    max_deliveries: int = Field(3, ge=1, le=100, description="deliveries of one attempt before it counts as a crash")
-    commit_delay_s: float = Field(0.05, ge=0, le=10, description="an accepted sample waits this long at most for the "
+    concurrency: int = Field(default=1, ge=1, le=512)
+    soft_time_limit_s: float = Field(default=600.0, gt=0, description="SoftTimeLimitExceeded: recorded as a timeout")
+    time_limit_s: float = Field(default=660.0, gt=0, description="hard limit: the pool child is killed, the task redelivered")
+    visibility_timeout_s: float = Field(default=900.0, gt=0, description="Redis re-delivers an unacknowledged task after this")
+    max_tasks_per_child: int = Field(default=200, ge=1)
+    max_deliveries: int = Field(default=3, ge=1, le=100, description="deliveries of one attempt before it counts as a crash")
+    commit_delay_s: float = Field(default=0.05, ge=0, le=10, description="an accepted sample waits this long at most for the "
                                   "worker's next candidate, committed while that runs; 0: commit inside the task")
 
     @model_validator(mode="after")
-    def _limits_ordered(self):
+    def _limits_ordered(self) -> WorkerSettings:
         if not self.soft_time_limit_s < self.time_limit_s < self.visibility_timeout_s:
             raise ValueError("need soft_time_limit_s < time_limit_s < visibility_timeout_s "
                              f"(got {self.soft_time_limit_s}, {self.time_limit_s}, {self.visibility_timeout_s})")
@@ -90,11 +90,11 @@ class WorkerSettings(CommonSettings):
 class PackagerSettings(CommonSettings):
     """``cadforge packager``: packages releases whose quotas are met and marks them complete."""
 
-    packager_poll_s: float = Field(2.0, gt=0, le=600)
-    packager_threads: int = Field(4, ge=1, le=64, description="threads reading sample folders")
+    packager_poll_s: float = Field(default=2.0, gt=0, le=600)
+    packager_threads: int = Field(default=4, ge=1, le=64, description="threads reading sample folders")
 
 
-SETTINGS_CLASSES = {"api": ApiSettings, "scheduler": SchedulerSettings, "worker": WorkerSettings,
+SETTINGS_CLASSES: dict[str, type[CommonSettings]] = {"api": ApiSettings, "scheduler": SchedulerSettings, "worker": WorkerSettings,
                     "packager": PackagerSettings}
 
 

@@ -158,7 +158,7 @@ def test_files_only_inside_the_release(client, storage):
             continue
         assert response.status_code == 404, (path, response.status_code)
         assert "secret" not in response.text
-    from services.api.app import safe_release_path
+    from services.api.routes.files import safe_release_path
 
     for raw in ("..", "../secret.txt", "shard_0000/../../secret.txt", "/etc/passwd", "link.txt", "etc/passwd",
                 ".staging/cf_0000002.a0/program.py", "a\x00b", "shard_0000/./cf_0000001/program.py",
