@@ -143,60 +143,60 @@ def _labelled_bars(ax: Axes, items: list[tuple[str, float]], color: str) -> None
     ax.set_xticks(range(len(items)), [label for label, _ in items], rotation=90, fontsize=6)
 
 
-def _plot_prevalence(stats: dict[str, Any], name: str, n: int) -> Figure:
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(12, 4.5))
-    _labelled_bars(ax, [(t.removeprefix("OP_"), s) for t, s in stats["operation_prevalence"].items()], "#4c72b0")
+def _percent_axes(ax: Axes, title: str, xlabel: str | None = None) -> None:
+    """The labels of a figure whose y axis is a share of the samples."""
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
     ax.set_ylabel("% of samples")
+    ax.set_title(title)
+
+
+def _histogram(stats: dict[str, Any], measure: str) -> dict[int, int]:
+    return {int(k): v for k, v in stats["histograms"][measure].items()}
+
+
+def _ref_mean(stats: dict[str, Any], measure: str) -> str:
+    return f"ref mean {stats['reference']['complexity'][measure]['mean']}"
+
+
+def _draw_prevalence(ax: Axes, stats: dict[str, Any], name: str, n: int) -> None:
+    _labelled_bars(ax, [(t.removeprefix("OP_"), s) for t, s in stats["operation_prevalence"].items()], "#4c72b0")
+    _percent_axes(ax, f"Operation prevalence ({name}, {n:,} samples)")
     ax.set_ylim(0, 100)
-    ax.set_title(f"Operation prevalence ({name}, {n:,} samples)")
-    return fig
 
 
-def _plot_depth(stats: dict[str, Any], name: str, n: int) -> Figure:
-    import matplotlib.pyplot as plt
-
-    depth = {int(k): v for k, v in stats["histograms"]["depth"].items()}
-    fig, ax = plt.subplots(figsize=(6, 4))
+def _draw_depth(ax: Axes, stats: dict[str, Any], name: str, n: int) -> None:
+    depth = _histogram(stats, "depth")
     if depth:
         xs = list(range(min(depth), max(depth) + 1))
         ax.bar(xs, [pct(depth.get(x, 0), n) for x in xs], width=0.8, color="#55a868")
         ax.set_xticks(xs)
-    ax.set_xlabel("history depth")
-    ax.set_ylabel("% of samples")
-    ax.set_title(f"History depth ({name}; ref mean {stats['reference']['complexity']['depth']['mean']})")
-    return fig
+    _percent_axes(ax, f"History depth ({name}; {_ref_mean(stats, 'depth')})", xlabel="history depth")
 
 
-def _plot_faces(stats: dict[str, Any], name: str, n: int) -> Figure:
-    import matplotlib.pyplot as plt
+def _draw_faces(ax: Axes, stats: dict[str, Any], name: str, n: int) -> None:
     import numpy as np
 
-    faces = {int(k): v for k, v in stats["histograms"]["faces"].items()}
-    fig, ax = plt.subplots(figsize=(6, 4))
+    faces = _histogram(stats, "faces")
     if faces:
         top = max(max(faces), 2)
         edges = np.unique(np.round(np.geomspace(1, top + 1, num=min(30, top) + 1), 6))
-        values, weights = list(faces), [pct(v, n) for v in faces.values()]
-        ax.hist(values, bins=list(edges), weights=weights, color="#c44e52", edgecolor="white")
+        weights = [pct(v, n) for v in faces.values()]
+        ax.hist(list(faces), bins=list(edges), weights=weights, color="#c44e52", edgecolor="white")
         ax.set_xscale("log")
-    ax.set_xlabel("faces (log bins)")
-    ax.set_ylabel("% of samples")
-    ax.set_title(f"Face count ({name}; ref mean {stats['reference']['complexity']['faces']['mean']})")
-    return fig
+    _percent_axes(ax, f"Face count ({name}; {_ref_mean(stats, 'faces')})", xlabel="faces (log bins)")
 
 
-def _plot_templates(stats: dict[str, Any], name: str, n: int) -> Figure:
-    import matplotlib.pyplot as plt
-
-    counts = sorted(stats["diversity"]["templates"]["counts"].items(), key=lambda kv: (-kv[1], kv[0]))
-    fig, ax = plt.subplots(figsize=(12, 4.5))
-    _labelled_bars(ax, [(t, pct(c, n)) for t, c in counts], "#8172b2")
-    ax.set_ylabel("% of samples")
+def _draw_templates(ax: Axes, stats: dict[str, Any], name: str, n: int) -> None:
     d = stats["diversity"]["templates"]
-    ax.set_title(f"Template share ({name}; normalized entropy {d['normalized_entropy']:.3f}, Gini {d['gini']:.3f})")
-    return fig
+    counts = sorted(d["counts"].items(), key=lambda kv: (-kv[1], kv[0]))
+    _labelled_bars(ax, [(t, pct(c, n)) for t, c in counts], "#8172b2")
+    _percent_axes(ax, f"Template share ({name}; normalized entropy {d['normalized_entropy']:.3f}, Gini {d['gini']:.3f})")
+
+
+_FIGURES = ((PLOT_FILES[0], (12.0, 4.5), _draw_prevalence), (PLOT_FILES[1], (6.0, 4.0), _draw_depth),
+            (PLOT_FILES[2], (6.0, 4.0), _draw_faces), (PLOT_FILES[3], (12.0, 4.5), _draw_templates))
+"""Each figure: its file, its size in inches and what draws it."""
 
 
 def plot_stats(root: Path, stats: dict[str, Any], out_dir: Path) -> list[Path]:
@@ -219,8 +219,9 @@ def plot_stats(root: Path, stats: dict[str, Any], out_dir: Path) -> list[Path]:
     paths: list[Path] = []
     style: dict[RcKeyType, Any] = {"font.size": 8, "svg.hashsalt": "cadforge", "path.simplify": True}
     with plt.rc_context(style):
-        for draw, file in zip((_plot_prevalence, _plot_depth, _plot_faces, _plot_templates), PLOT_FILES, strict=True):
-            fig = draw(stats, name, n)
+        for file, size, draw in _FIGURES:
+            fig, ax = plt.subplots(figsize=size)
+            draw(ax, stats, name, n)
             fig.tight_layout()
             paths.append(out_dir / file)
             _save(fig, paths[-1])
