@@ -3,8 +3,8 @@
 Every sample of a packaged release gets ``text/llm_descriptions.jsonl`` from :mod:`cadforge.text.llm_client` (a
 local LLM behind an OpenAI-compatible endpoint, each answer checked against the record, the deterministic
 paraphrase where the answers keep failing the check); what a sample records about it, and the counts over a
-release, are :mod:`cadforge.text.enrichment_record`'s. This module is the release-folder half: which samples to
-do, writing them, the journal, re-packaging.
+release, are :mod:`cadforge.text.enrichment_record`'s. This module runs the release-folder half: which samples
+to do, on a thread pool, and what to do with each outcome.
 
 :func:`enrich_release` enriches a packaged release in place:
 
@@ -12,12 +12,12 @@ do, writing them, the journal, re-packaging.
   ``text_enrichment`` record) are written into a hard-linked copy of the sample folder, which is swapped with
   the live folder in one ``renameat2(RENAME_EXCHANGE)``: a reader or a kill -9 sees the old or the new sample,
   never a mix. Where the filesystem cannot exchange, both files are replaced one after the other (jsonl, then
-  metadata) and a torn sample is redone by the next run. The folder is committed like a new sample
-  (:func:`cadforge.release.execution.commit_sample`, which moves it with :func:`cadforge.fsio.replace_folder`);
-* a journal ``.cadforge/enrich.jsonl`` gets one fsynced line per finished sample; a re-run skips journaled
+  metadata) and a torn sample is redone by the next run (:mod:`cadforge.release.enrichment_sample`);
+* a journal ``.cadforge/enrich.jsonl`` (:mod:`cadforge.release.enrichment_journal`) gets one fsynced line per
+  finished sample; a re-run skips journaled
   samples (same model and prompt template version) and adopts finished but unjournaled ones without asking
   the LLM again;
-* at the end the release is re-packaged with :func:`cadforge.release.packager.package_samples` (manifest,
+* at the end the release is re-packaged (:func:`cadforge.release.repackage.repackage`: manifest,
   Parquet ``llm_*`` columns, Croissant, card) and ``quality_report.json`` gets a ``text_enrichment`` key
   counting rows accepted, retried and replaced, by mismatch type. Every sample folder is self-consistent at
   every moment (with the exchange), so ``verify_release`` passes even on a release killed mid-run; only its
@@ -30,10 +30,7 @@ it was and counted ``unavailable`` (a re-run picks it up). A refused request
 
 from __future__ import annotations
 
-import contextlib
-import errno
 import json
-import os
 import re
 import shutil
 import sys
@@ -47,172 +44,40 @@ from typing import Any
 
 import httpx
 
-from cadforge.errors import EnrichError, PermanentError, TransientError
-from cadforge.fsio import exchange_paths, read_json, recover_asides, remove_stale_temps, sha256_file, sha256_text, write_bytes
-from cadforge.release.layout import MANIFEST_FILE, SCHEDULER_FILE, STATE_FILE, sample_relpath
-from cadforge.release.package_rows import PackagedAttempt, PackagedSample
-from cadforge.text.enrichment_record import EnrichmentRecord, enrichment_counts, is_current, llm_row_text, mismatch_tally
+from cadforge.errors import EnrichError, ManifestError, PermanentError, TransientError
+from cadforge.fsio import read_json, recover_asides, remove_stale_temps, sha256_file
+from cadforge.release.enrichment_journal import JOURNAL_FILE, Journal
+from cadforge.release.enrichment_sample import (
+    LLM_FILE,
+    REPORT_KEY,
+    STAGING_DIR,
+    commit_enriched,
+    exchange_supported,
+    is_enriched,
+    sample_update,
+)
+from cadforge.release.package_rows import PackagedSample
+from cadforge.release.repackage import manifest_rows, read_manifest, repackage
+from cadforge.text.enrichment_record import enrichment_counts, mismatch_tally
 from cadforge.text.faithfulness import MISMATCH_TYPES
 from cadforge.text.llm_client import (
     PROMPT_TEMPLATE_VERSION,
     ChatClient,
-    EnrichResult,
     EnrichSettings,
     SampleRecord,
     enrich_record,
     enrich_settings,
 )
 
-JOURNAL_FILE = ".cadforge/enrich.jsonl"
-STAGING_DIR = ".cadforge/enrich-staging"
-LLM_FILE = "text/llm_descriptions.jsonl"
-REPORT_KEY = "text_enrichment"
-_REWRITTEN = (LLM_FILE, "metadata.json")
-"""The files enrichment rewrites in a sample folder, in the order they are written without an exchange."""
+__all__ = ["JOURNAL_FILE", "LLM_FILE", "REPORT_KEY", "STAGING_DIR", "Journal", "SampleOutcome", "enrich_command",
+           "enrich_release", "enrichment_report", "exchange_supported", "repackage"]
 
 
-# writing a sample -------------------------------------------------------------------------------
-def exchange_supported(root: Path) -> bool:
-    """Whether sample folders of ``root`` can be swapped atomically (probed in the staging folder)."""
-    staging = Path(root) / STAGING_DIR
-    probe_a, probe_b = staging / ".probe-a", staging / ".probe-b"
-    for p in (probe_a, probe_b):
-        shutil.rmtree(p, ignore_errors=True)
-        p.mkdir(parents=True)
-    (probe_a / "a").touch()
-    try:
-        return exchange_paths(probe_a, probe_b) and (probe_b / "a").exists()
-    finally:
-        for p in (probe_a, probe_b):
-            shutil.rmtree(p, ignore_errors=True)
-
-
-@dataclass(frozen=True)
-class EnrichedFiles:
-    """The rewritten files of an enriched sample and the record its metadata.json now holds."""
-
-    jsonl: bytes
-    metadata: bytes
-    llm_sha256: str
-    record: EnrichmentRecord
-
-
-def sample_update(meta: dict[str, Any], result: EnrichResult) -> EnrichedFiles:
-    """The new jsonl and metadata.json bytes of a sample, and its ``text_enrichment`` record."""
-    line = llm_row_text(result.row)
-    jsonl, digest = line.encode("utf-8"), sha256_text(line)
-    record = EnrichmentRecord.of(result)
-    new = dict(meta)
-    new["files"] = [dict(f, sha256=digest, bytes=len(jsonl)) if f["path"] == LLM_FILE else f for f in meta["files"]]
-    if not any(f["path"] == LLM_FILE for f in new["files"]):
-        raise EnrichError(f"{meta.get('sample_id')}: metadata.json does not list {LLM_FILE}")
-    new[REPORT_KEY] = record.as_json()
-    return EnrichedFiles(jsonl, (json.dumps(new, indent=2) + "\n").encode("utf-8"), digest, record)
-
-
-def _link_or_copy(src: Path, dst: Path) -> None:
-    try:
-        os.link(src, dst)
-    except OSError:
-        shutil.copy2(src, dst)
-
-
-def _stage_sample(folder: Path, stage: Path, new_files: dict[str, bytes]) -> None:
-    """A copy of ``folder`` in ``stage``: hard links to its files but ``new_files``, which are written."""
-    for dirpath, _dirs, names in os.walk(folder):
-        rel_dir = Path(dirpath).relative_to(folder)
-        (stage / rel_dir).mkdir(parents=True, exist_ok=True)
-        for name in names:
-            rel = (rel_dir / name).as_posix()
-            if rel not in new_files:
-                _link_or_copy(Path(dirpath) / name, stage / rel)
-    for rel, data in new_files.items():
-        write_bytes(stage / rel, data, fsync=False)
-
-
-def commit_enriched(root: Path, entry: PackagedSample, files: EnrichedFiles, exchange: bool) -> None:
-    """Put the new jsonl and metadata.json into a sample folder, atomically when ``exchange``.
-
-    With ``exchange`` the sample is staged (hard links and the two new files) and committed like a new one
-    (:func:`cadforge.release.execution.commit_sample`: fsynced, swapped in, the old folder removed last).
-    Without, the two files are replaced in place, jsonl first (metadata.json names its hash).
-    """
-    from cadforge.release.execution import commit_sample
-
-    folder = root / entry.relpath
-    new_files = dict(zip(_REWRITTEN, (files.jsonl, files.metadata), strict=True))
-    if not exchange:
-        for rel, data in new_files.items():
-            write_bytes(folder / rel, data)
-        return
-    if sample_relpath(entry.slot) != entry.relpath:
-        raise OSError(errno.EINVAL, f"the manifest puts slot {entry.slot} elsewhere than its folder", str(folder))
-    stage = root / STAGING_DIR / folder.name
-    shutil.rmtree(stage, ignore_errors=True)
-    _stage_sample(folder, stage, new_files)
-    commit_sample(root, stage, entry.slot)
-
-
-def is_enriched(folder: Path, meta: dict[str, Any], model: str) -> bool:
-    """A sample finished by this model and prompt template version, its jsonl hash matching its metadata."""
-    if not is_current(meta.get(REPORT_KEY) or {}, model):
-        return False
-    listed = next((f["sha256"] for f in meta.get("files", []) if f.get("path") == LLM_FILE), None)
-    try:
-        return listed == sha256_file(folder / LLM_FILE)
-    except OSError:
-        return False
-
-
-# the journal ------------------------------------------------------------------------------------
-class Journal:
-    """``.cadforge/enrich.jsonl``: one fsynced line per finished sample (a torn last line is dropped)."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.entries: dict[str, dict[str, Any]] = {}
-        data = path.read_bytes() if path.exists() else b""
-        if data and not data.endswith(b"\n"):  # killed while appending: drop the torn line
-            data = data[:data.rfind(b"\n") + 1]
-            with open(path, "r+b") as fh:
-                fh.truncate(len(data))
-                os.fsync(fh.fileno())
-        for line in data.decode("utf-8", "replace").splitlines():
-            with contextlib.suppress(ValueError, TypeError, KeyError):
-                entry = json.loads(line)
-                self.entries[entry["sample_id"]] = entry
-        self._fh = open(path, "a", encoding="utf-8")
-
-    def done(self, sample_id: str, model: str) -> bool:
-        return is_current(self.entries.get(sample_id), model)
-
-    def append(self, entry: dict[str, Any]) -> None:
-        self._fh.write(json.dumps(entry, ensure_ascii=False, sort_keys=True) + "\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self.entries[entry["sample_id"]] = entry
-
-    def close(self) -> None:
-        self._fh.close()
-
-
-# the release ------------------------------------------------------------------------------------
 def _load_manifest(root: Path) -> dict[str, Any]:
     try:
-        manifest = read_json(root / MANIFEST_FILE)
-    except (OSError, ValueError):
-        manifest = None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("samples"), list):
-        raise EnrichError(f"{root}: no readable {MANIFEST_FILE} (not a packaged release)")
-    return manifest
-
-
-def _manifest_rows(manifest: dict[str, Any]) -> list[PackagedSample]:
-    """The manifest's sample entries as rows (seed and attempt left to the metadata)."""
-    return [PackagedSample(slot=e["slot"], sample_id=e["sample_id"], relpath=e["relpath"], level=e["level"],
-                           template=e["template"], category=e["category"], seed=None, attempt=None,
-                           hashes=e["hashes"], timings={}) for e in manifest["samples"]]
+        return read_manifest(root)
+    except ManifestError as exc:
+        raise EnrichError(str(exc)) from None
 
 
 @dataclass
@@ -300,53 +165,6 @@ def enrichment_report(root: Path, entries: list[dict[str, Any]] | None = None) -
     root = Path(root)
     entries = entries if entries is not None else _load_manifest(root)["samples"]
     return enrichment_counts(_stored_record(root, e["relpath"]) for e in entries)
-
-
-def _rows_from_folders(root: Path) -> tuple[list[PackagedSample], list[PackagedAttempt]]:
-    """The rows of a release without a state, from its manifest and metadata (every attempt accepted)."""
-    samples, attempts = [], []
-    for e in _manifest_rows(_load_manifest(root)):
-        meta = read_json(root / e.relpath / "metadata.json")
-        samples.append(PackagedSample(slot=e.slot, sample_id=e.sample_id, relpath=e.relpath, level=e.level,
-                                      template=e.template, category=e.category, seed=meta["seed"],
-                                      attempt=meta["attempt"], hashes=e.hashes, timings=meta.get("timings", {})))
-        attempts.append(PackagedAttempt(slot=e.slot, attempt=meta["attempt"], template=e.template, seed=meta["seed"],
-                                        outcome="accepted", message="", wall_s=None))
-    return samples, attempts
-
-
-def repackage(root: Path) -> dict[str, Any]:
-    """Re-run the packager over a release's sample folders (manifest, reports, Parquet, Croissant, card).
-
-    The sample and attempt rows come from the release state (``.cadforge/state.sqlite``); a release without
-    one (a copied or downloaded release) is re-packaged from its manifest and metadata, keeping its scheduler
-    report as it was.
-    """
-    from cadforge.release.package_files import write_atomic
-    from cadforge.release.packager import package_release, package_samples
-    from cadforge.release.planner import Planner
-    from cadforge.release.spec import ReleaseSpec
-
-    root = Path(root)
-    if (root / STATE_FILE).is_file():
-        from cadforge.release.sqlite_store import SqliteReleaseStore
-
-        store = SqliteReleaseStore(root / STATE_FILE)
-        try:
-            spec = ReleaseSpec.model_validate_json(store.stored_spec() or "")
-            samples, attempts = store.samples(), store.attempts()
-        finally:
-            store.close()
-        return package_release(root, spec, samples, attempts, Planner(spec).targets)
-    spec = ReleaseSpec.model_validate(_load_manifest(root)["spec"])
-    rows, tried = _rows_from_folders(root)
-    keep: bytes | None = None
-    with contextlib.suppress(OSError):
-        keep = (root / SCHEDULER_FILE).read_bytes()
-    summary = package_samples(root, spec, rows, tried, Planner(spec).targets)
-    if keep is not None:
-        write_atomic(root / SCHEDULER_FILE, keep)
-    return summary
 
 
 class _Progress:
@@ -453,7 +271,7 @@ def enrich_release(root: Path, settings: EnrichSettings, *, force: bool = False,
 
     root = Path(root)
     manifest = _load_manifest(root)
-    every = _manifest_rows(manifest)
+    every = manifest_rows(manifest)
     entries = every[:limit] if limit is not None else every
     started = time.perf_counter()
     client = ChatClient(settings, transport=transport)

@@ -4,7 +4,7 @@
 template and checker versions, where the row came from, how many answers it took and which checks the
 rejected ones failed); :func:`llm_row_text` is the one-line JSONL form of the row itself;
 :func:`enrichment_counts` tallies the records of a release (the ``text_enrichment`` key of its quality
-report). Which files hold them and how a sample folder is rewritten is :mod:`cadforge.release.enrichment`'s.
+report). Which files hold them and how a sample folder is rewritten is :mod:`cadforge.release.enrichment_sample`'s.
 """
 
 from __future__ import annotations
