@@ -13,11 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from cadforge.errors import ManifestError
+from cadforge.release.layout import MANIFEST_FILE, QUALITY_FILE
+from cadforge.release.quality_file import update_quality_report
 from cadforge.release.stats_compute import compute_stats
-from cadforge.release.stats_reading import MANIFEST_FILE
 from cadforge.release.stats_report import plot_stats, print_stats
 
-QUALITY_FILE = "quality_report.json"
 STATS_KEY = "statistics"
 
 
@@ -25,11 +25,9 @@ STATS_KEY = "statistics"
 def write_stats(root: Path, stats: dict[str, Any]) -> dict[str, Any]:
     """Merge ``stats`` into ``<root>/quality_report.json`` under the key ``statistics`` (atomic).
 
-    Uses the packager's :func:`update_quality_report` (lock + :mod:`cadforge.fsio` durable write; other
-    keys are kept). Returns the merged report.
+    Uses :func:`cadforge.release.quality_file.update_quality_report` (lock + durable write; other keys
+    are kept). Returns the merged report.
     """
-    from cadforge.release.packager import update_quality_report
-
     return update_quality_report(Path(root), STATS_KEY, stats)
 
 

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from cadforge.errors import ManifestError
+from cadforge.release.layout import MANIFEST_FILE
 
-MANIFEST_FILE = "dataset_manifest.json"
 _SAMPLES_LINE = '"samples": ['
 
 INT_MEASURES = ("program_lines", "tree_nodes", "features", "depth", "dependency_edges", "parameters",

@@ -33,7 +33,18 @@ from pathlib import Path
 from typing import Any
 
 from cadforge.fsio import file_digest, read_json
-from cadforge.release.layout import CONTENT_HASH_FILES, SAMPLE_FILES, SPLITS, STAGING_DIR
+from cadforge.release.layout import (
+    CONTENT_HASH_FILES,
+    CROISSANT_FILE,
+    MANIFEST_FILE,
+    QUALITY_FILE,
+    README_FILE,
+    SAMPLE_FILES,
+    SCHEDULER_FILE,
+    SPLITS,
+    STAGING_DIR,
+)
+from cadforge.release.package_files import RELEASE_SCHEMAS
 
 MAX_PROBLEMS = 50
 HASH_KEYS = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
@@ -240,8 +251,6 @@ def _map_samples(root: Path, entries: list[dict[str, Any]],
 
 def verify_release(root: Path, workers: int | None = None) -> dict[str, Any]:
     """Check a packaged release; ``{"ok": bool, "samples": n, "problems": [...], "checks": {...}}``."""
-    from cadforge.release.packager import CROISSANT_FILE
-
     root = Path(root)
     rep = _Report()
     _validators.cache_clear()  # the schema folder may have changed since an earlier call
@@ -262,8 +271,6 @@ def verify_release(root: Path, workers: int | None = None) -> dict[str, Any]:
 
 def _read_manifest(root: Path, validators: dict[str, Any], rep: _Report) -> dict[str, Any] | None:
     """The dataset manifest, or None (with the problem recorded) when it is unreadable or invalid."""
-    from cadforge.release.packager import MANIFEST_FILE
-
     try:
         manifest: dict[str, Any] = read_json(root / MANIFEST_FILE)
     except (OSError, ValueError) as exc:
@@ -279,8 +286,6 @@ def _read_manifest(root: Path, validators: dict[str, Any], rep: _Report) -> dict
 
 def _check_release_files(root: Path, validators: dict[str, Any], rep: _Report) -> None:
     """The schema copies, the quality and scheduler reports, the vocabularies and the README."""
-    from cadforge.release.packager import QUALITY_FILE, README_FILE, RELEASE_SCHEMAS, SCHEDULER_FILE
-
     for name in RELEASE_SCHEMAS:
         path = root / "schema" / f"{name}.schema.json"
         try:
