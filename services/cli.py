@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
 from typing import Annotated, Optional
 
 import typer
@@ -94,7 +95,7 @@ def migrate(revision: Annotated[str, typer.Option(help="Alembic revision")] = "h
     upgrade(settings.database_url, revision)
 
 
-COMMANDS = {"api": api, "scheduler": scheduler, "worker": worker, "packager": packager, "migrate": migrate}
+COMMANDS: dict[str, Callable[..., None]] = {"api": api, "scheduler": scheduler, "worker": worker, "packager": packager, "migrate": migrate}
 
 
 def register(app: typer.Typer) -> None:

@@ -16,6 +16,7 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from redis import Redis
 from sqlalchemy import Connection, Engine
 
+from cadforge.errors import ReleaseNotFound
 from services.common import store
 from services.common.settings import ApiSettings
 
@@ -88,5 +89,5 @@ def release_or_404(conn: Connection, release_id: int) -> dict[str, Any]:
     """The release row, or 404."""
     try:
         return store.get_release(conn, release_id)
-    except store.ReleaseNotFound:
+    except ReleaseNotFound:
         raise HTTPException(404, f"no release {release_id}") from None

@@ -3,35 +3,59 @@
 It takes the release's advisory lock (release, 0) on a dedicated connection, runs a last
 reconciliation (every slot is done, so any folder without a row is removed and staging is
 cleared), streams the sample and attempt rows out of PostgreSQL in the shapes of the embedded
-state, and calls the library's :func:`~cadforge.release.packager.package_release` (manifest,
+state, and calls the library's :func:`~cadforge.release.packager.package_samples` (manifest,
 quality and scheduler reports, splits, Parquet, dataset card, Croissant; every file written
 atomically and deterministically through :mod:`cadforge.fsio`, and fsynced with its folder before
-``package_release`` returns, so nothing is marked complete before its files are durable; temporary
-files of a killed run are removed). The split of every sample is written back to its row in the
-transaction that marks the release complete. Killed at any point, a re-run gives the same files.
+it returns, so nothing is marked complete before its files are durable; temporary files of a
+killed run are removed). The split of every sample is written back to its row in the transaction
+that marks the release complete. Killed at any point, a re-run gives the same files.
+SQL: :mod:`services.common.store.packaging`.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import signal
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from sqlalchemy import text
+from sqlalchemy import Connection
 
+from cadforge.errors import CadforgeError
+from cadforge.release.package_rows import PackagedAttempt, PackagedSample
 from services.common import store
 from services.common.db import PACKAGE_LOCK_SLOT, engine_for, slot_lock
-from services.common.reconcile import reconcile_release
+from services.common.reconcile import ReconcileReport, reconcile_release
 from services.common.settings import PackagerSettings
+from services.common.store import packaging
 from services.health import beat, beating
 
 log = logging.getLogger("cadforge.packager")
 
 
-class _Busy(Exception):
-    pass
+class _Busy(CadforgeError):
+    """A worker still holds a slot of the release: package it at a later tick."""
+
+
+@dataclass(frozen=True)
+class PackagedRelease:
+    """One packaging run: the library's summary (counts, files written) and the last reconciliation."""
+
+    release_id: int
+    summary: dict[str, Any]
+    reconciled: ReconcileReport
+
+    @property
+    def samples(self) -> int:
+        return int(self.summary["samples"])
+
+    def stored(self) -> dict[str, Any]:
+        """The ``packaged`` column of the release row (the API lists its ``files``)."""
+        return {**self.summary, "reconciled": self.reconciled.as_dict()}
 
 
 class Packager:
@@ -54,11 +78,12 @@ class Packager:
             self.stop.wait(self.settings.packager_poll_s)
 
     def tick(self) -> list[int]:
+        """Package every release in ``packaging``; returns the ids this call packaged."""
         with self.engine.connect() as conn:
-            ids = [r[0] for r in conn.execute(text("SELECT id FROM releases WHERE status = 'packaging' ORDER BY id"))]
+            ids = packaging.releases_to_package(conn)
         return [rid for rid in ids if self.package(rid) is not None]
 
-    def package(self, release_id: int, force: bool = False) -> dict | None:
+    def package(self, release_id: int, force: bool = False) -> PackagedRelease | None:
         """Package one release (status packaging; ``force``: also a complete one, files only)."""
         with slot_lock(self.engine, release_id, PACKAGE_LOCK_SLOT) as conn:
             if conn is None:
@@ -70,23 +95,22 @@ class Packager:
             started = time.perf_counter()
             try:
                 with beating("packager"):
-                    summary = self._package(conn, release, mark_complete=release["status"] == "packaging")
+                    done = self._package(conn, release, mark_complete=release["status"] == "packaging")
             except _Busy as exc:
                 log.info("release %s: %s; trying again later", release_id, exc)
                 return None
             except Exception as exc:
                 log.exception("release %s: packaging failed", release_id)
                 with conn.begin():
-                    conn.execute(text("UPDATE releases SET status = 'failed', error = :e, updated_at = now() "
-                                      "WHERE id = :r AND status = 'packaging'"),
-                                 {"r": release_id, "e": f"packaging failed: {type(exc).__name__}: {exc}"[:2000]})
+                    packaging.mark_packaging_failed(conn, release_id, f"packaging failed: {type(exc).__name__}: {exc}")
                 raise
             log.info("release %s packaged in %.1f s: %s samples", release_id, time.perf_counter() - started,
-                     summary.get("samples"))
-            return summary
+                     done.samples)
+            return done
 
-    def _package(self, conn, release: dict, mark_complete: bool) -> dict:
-        from cadforge.release.packager import assign_splits, package_release
+    def _package(self, conn: Connection, release: dict[str, Any], mark_complete: bool) -> PackagedRelease:
+        from cadforge.release.packager import package_samples
+        from cadforge.release.splits import assign_splits
 
         rid = int(release["id"])
         root = store.release_dir(self.settings.storage, release["root"])
@@ -94,27 +118,14 @@ class Packager:
         if report.busy:
             raise _Busy(f"{report.busy} slot(s) are still locked by a worker")
         spec = store.spec_of(release)
-        samples = store.sample_rows(self.engine, rid)
-        attempts = store.attempt_rows(self.engine, rid)
+        samples = [PackagedSample.from_row(r) for r in store.sample_rows(self.engine, rid)]
+        attempts = [PackagedAttempt.from_row(a) for a in store.attempt_rows(self.engine, rid)]
         with conn.begin():
             targets = store.targets_of(conn, rid)
-        summary = package_release(Path(root), spec, samples, attempts, targets, workers=self.settings.packager_threads)
-        summary["reconciled"] = report.as_dict()
-        splits = assign_splits(spec, samples)
-        relpaths = [p for name in splits for p in splits[name]]
-        names = [name for name in splits for _ in splits[name]]
+        summary = package_samples(Path(root), spec, samples, attempts, targets, workers=self.settings.packager_threads)
+        done = PackagedRelease(rid, summary, report)
         with conn.begin():
-            conn.execute(text("UPDATE samples s SET split = v.split FROM unnest(CAST(:p AS text[]), CAST(:n AS text[])) "
-                              "AS v(relpath, split) WHERE s.release_id = :r AND s.relpath = v.relpath"),
-                         {"p": relpaths, "n": names, "r": rid})
+            packaging.record_splits(conn, rid, assign_splits(spec, samples))
             if mark_complete:
-                conn.execute(text("UPDATE releases SET status = 'complete', completed_at = now(), updated_at = now(), "
-                                  "packaged = CAST(:s AS jsonb), error = NULL WHERE id = :r AND status = 'packaging'"),
-                             {"r": rid, "s": _json(summary)})
-        return summary
-
-
-def _json(value) -> str:
-    import json
-
-    return json.dumps(value, default=str)
+                packaging.mark_complete(conn, rid, json.dumps(done.stored(), default=str))
+        return done

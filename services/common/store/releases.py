@@ -7,6 +7,7 @@ caller changes nothing.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -67,10 +68,10 @@ def cancel_release(conn: Connection, release_id: int) -> str | None:
     notify_release(conn, release_id)
     conn.execute(text("UPDATE attempts SET status = 'cancelled', outcome = 'cancelled', finished_at = now() "
                       "WHERE release_id = :id AND status = 'queued'"), {"id": release_id})
-    return row[0]
+    return str(row[0])
 
 
-# attempts -----------------------------------------------------------------------------------------
+# hand-off to packaging ----------------------------------------------------------------------------
 def hand_off_if_quotas_met(conn: Connection, release_id: int) -> bool:
     """running -> packaging when every level's quota is met; True when this call moved it."""
     return conn.execute(text(
@@ -84,5 +85,5 @@ def targets_of(conn: Connection, release_id: int) -> dict[int, int]:
         text("SELECT level, target FROM quotas WHERE release_id = :r ORDER BY level"), {"r": release_id})}
 
 
-def spec_of(release: dict) -> ReleaseSpec:
+def spec_of(release: Mapping[str, Any]) -> ReleaseSpec:
     return ReleaseSpec.model_validate_json(release["spec_json"])
