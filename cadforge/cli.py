@@ -8,12 +8,15 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
-from typing import Annotated, NoReturn, Optional
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional
 
 import typer
 
 from cadforge.errors import CadforgeError, ReleaseError
 from cadforge.fsio import fsync_path, write_text
+
+if TYPE_CHECKING:
+    from cadforge.cad.part import Part
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
                   help="cadforge: generate, convert and check code-native CAD datasets.")
@@ -44,7 +47,7 @@ def refuse_untrusted_program(path: Path, trust: bool) -> None:
              f"`cadforge evaluate` (which runs them in its sandbox)")
 
 
-def load_part_file(path: Path, *, trust: bool = False):
+def load_part_file(path: Path, *, trust: bool = False) -> Part:
     """Load a feature tree (.json), training IR (.txt/.ir) or program (.py) into a Part.
 
     A program is executed, so it is refused (exit 2) unless ``trust``; trees and IR are data and
@@ -152,7 +155,7 @@ def templates(as_json: Annotated[bool, typer.Option("--json", help="machine-read
     """List the template families (name, level, category, operations used)."""
     from cadforge.templates import all_templates, template_operations
 
-    rows = [{"name": t.name, "level": t.level, "category": t.category, "description": t.description,
+    rows: list[dict[str, Any]] = [{"name": t.name, "level": t.level, "category": t.category, "description": t.description,
              "operations": template_operations(t)} for t in all_templates()]
     if as_json:
         typer.echo(json.dumps(rows, indent=2))
@@ -226,10 +229,10 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
     if workers < 1:
         fail(f"--workers must be at least 1, got {workers}")
     try:
-        spec = ReleaseSpec(name=name, samples=samples, seed=seed, quotas=_parse_percentages(quotas, 4, "--quotas"),
-                           splits=_parse_percentages(splits, 3, "--splits"), templates=template or None,
-                           template_disjoint_splits=template_disjoint, point_count=point_count,
-                           image_size=image_size)
+        spec = ReleaseSpec.model_validate({
+            "name": name, "samples": samples, "seed": seed, "quotas": _parse_percentages(quotas, 4, "--quotas"),
+            "splits": _parse_percentages(splits, 3, "--splits"), "templates": template or None,
+            "template_disjoint_splits": template_disjoint, "point_count": point_count, "image_size": image_size})
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(p) for p in first["loc"]) or "spec"
@@ -271,12 +274,14 @@ def stats(release: Annotated[Path, typer.Argument(help="release folder")],
 
 @app.command("enrich")
 def enrich(release: Annotated[Path, typer.Argument(help="packaged release folder (enriched in place)")],
-           llm_url: Annotated[Optional[str], typer.Option("--llm-url", help="OpenAI-compatible server base URL (env CADFORGE_LLM_URL)")] = None,
+           llm_url: Annotated[Optional[str], typer.Option("--llm-url",
+                                                          help="OpenAI-compatible server base URL (env CADFORGE_LLM_URL)")] = None,
            model: Annotated[Optional[str], typer.Option("--model", help="model name (env CADFORGE_LLM_MODEL)")] = None,
            concurrency: Annotated[Optional[int], typer.Option(help="requests in flight (default 4)", min=1)] = None,
            timeout: Annotated[Optional[float], typer.Option(help="seconds per request (default 120)")] = None,
            max_retries: Annotated[Optional[int], typer.Option(help="transport retries per request (default 4)", min=0)] = None,
-           max_attempts: Annotated[Optional[int], typer.Option(help="answers per sample before the template fallback (default 3)", min=1)] = None,
+           max_attempts: Annotated[Optional[int], typer.Option(
+               help="answers per sample before the template fallback (default 3)", min=1)] = None,
            force: Annotated[bool, typer.Option(help="redo samples already enriched by this model")] = False,
            limit: Annotated[Optional[int], typer.Option(help="only the first N samples", min=0)] = None,
            progress: Annotated[bool, typer.Option(help="print progress to stderr")] = True) -> None:
@@ -312,7 +317,8 @@ def evaluate_edits_cmd(release: Annotated[Path, typer.Option("--release", help="
                        out: Annotated[Path, typer.Option("--out", help="report JSON")],
                        split: Annotated[str, typer.Option(help="train, val, test or all")] = "test",
                        workers: Annotated[int, typer.Option(min=1)] = 1,
-                       predictions: Annotated[Optional[Path], typer.Option("--predictions", help="probe these programs instead of the references")] = None,
+                       predictions: Annotated[Optional[Path], typer.Option(
+                           "--predictions", help="probe these programs instead of the references")] = None,
                        fmt: Annotated[str, typer.Option("--format", help="program, tree or ir")] = "program",
                        unsafe_no_sandbox: Annotated[bool, typer.Option("--unsafe-no-sandbox")] = False,
                        timeout: Annotated[float, typer.Option("--timeout")] = 600.0,

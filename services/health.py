@@ -38,7 +38,7 @@ def beating(name: str, every_s: float = 15.0) -> Iterator[None]:
     """Keep beating from a thread during one long step (packaging a large release)."""
     done = threading.Event()
 
-    def loop():
+    def loop() -> None:
         while not done.wait(every_s):
             beat(name)
 

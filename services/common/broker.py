@@ -6,10 +6,14 @@ import base64
 import json
 import re
 import uuid
+from typing import TYPE_CHECKING, Any
 
 from celery import Celery
 
 from .settings import CommonSettings, WorkerSettings
+
+if TYPE_CHECKING:
+    from redis import Redis
 
 TASK_NAME = "cadforge.run_attempt"
 """The one task: ``run_attempt(attempt_id)``; messages carry the attempt id only."""
@@ -25,7 +29,7 @@ def make_celery(settings: CommonSettings, include: tuple[str, ...] = ()) -> Cele
     """
     worker = settings if isinstance(settings, WorkerSettings) else None
     app = Celery("cadforge", broker=settings.broker_url, include=list(include))
-    conf = dict(
+    conf: dict[str, Any] = dict(
         broker_connection_retry_on_startup=True,
         broker_connection_max_retries=None,
         broker_pool_limit=4,
@@ -68,7 +72,7 @@ UNACKED_KEY = "unacked"
 """kombu's Redis hash of delivered, unacknowledged messages (reserved or running)."""
 
 
-def waiting_attempt_ids(redis_client, queue: str) -> set[int] | None:
+def waiting_attempt_ids(redis_client: Redis, queue: str) -> set[int] | None:
     """Attempt ids of the broker's messages for ``queue``: waiting in its list or delivered and not
     yet acknowledged; None when they cannot be read.
 
@@ -97,7 +101,7 @@ def waiting_attempt_ids(redis_client, queue: str) -> set[int] | None:
     return ids
 
 
-def _attempt_of(raw: bytes) -> int | None:
+def _attempt_of(raw: bytes | str) -> int | None:
     try:
         message = json.loads(raw)
         headers = message["headers"]
@@ -115,12 +119,12 @@ def _attempt_of(raw: bytes) -> int | None:
     return None
 
 
-def queue_length(redis_client, queue: str) -> int:
+def queue_length(redis_client: Redis, queue: str) -> int:
     """Messages waiting in the broker list of ``queue`` (what the KEDA ScaledObject scales on)."""
     return int(redis_client.llen(queue))
 
 
-def redis_client(url: str):
+def redis_client(url: str) -> Redis:
     import redis
 
     return redis.Redis.from_url(url, socket_timeout=5, socket_connect_timeout=5, health_check_interval=30)

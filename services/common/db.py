@@ -9,8 +9,13 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import Connection, Engine, create_engine, make_url, text
+
+if TYPE_CHECKING:
+    import psycopg
+    from alembic.config import Config
 
 log = logging.getLogger("cadforge.db")
 
@@ -51,7 +56,7 @@ def slot_lock(engine: Engine, release_id: int, slot: int) -> Iterator[Connection
     a lost task).
     """
     with _session_lock(engine, "SELECT pg_try_advisory_lock(:r, :s)", {"r": int(release_id), "s": int(slot)}) as conn:
-        if not conn:
+        if not isinstance(conn, Connection):
             yield None
             return
         conn.commit()
@@ -59,7 +64,7 @@ def slot_lock(engine: Engine, release_id: int, slot: int) -> Iterator[Connection
 
 
 @contextmanager
-def attempt_slot_lock(engine: Engine, attempt_id: int) -> Iterator[Connection | bool]:
+def attempt_slot_lock(engine: Engine, attempt_id: int) -> Iterator[Connection | bool | None]:
     """:func:`slot_lock` of an attempt's slot, found and taken in one statement (the worker's hot path).
 
     Yields the connection with its transaction still open (the caller continues it and commits),
@@ -71,11 +76,11 @@ def attempt_slot_lock(engine: Engine, attempt_id: int) -> Iterator[Connection | 
 
 
 @contextmanager
-def _session_lock(engine: Engine, statement: str, params: dict) -> Iterator[Connection | bool | None]:
+def _session_lock(engine: Engine, statement: str, params: dict[str, int]) -> Iterator[Connection | bool | None]:
     """Run ``statement`` (a ``pg_try_advisory_lock`` query); yield the connection if it took the lock,
     else its result (False: held elsewhere; None: no row). Every session lock is released at exit."""
     with engine.connect() as conn:
-        got = conn.execute(text(statement), params).scalar()
+        got: bool | None = conn.execute(text(statement), params).scalar()
         if not got:
             conn.rollback()
             yield got
@@ -102,7 +107,7 @@ class Listener:
     def __init__(self, url: str, channel: str = RELEASES_CHANNEL):
         self.conninfo = make_url(url).set(drivername="postgresql").render_as_string(hide_password=False)
         self.channel = channel
-        self._conn = None
+        self._conn: psycopg.Connection[Any] | None = None
 
     def wait(self, timeout: float) -> bool:
         """Block until a notification arrives (True) or ``timeout`` seconds pass (False).
@@ -111,9 +116,9 @@ class Listener:
         """
         started = time.monotonic()
         try:
-            self.open()
-            got = any(True for _ in self._conn.notifies(timeout=timeout, stop_after=1))
-            while got and any(True for _ in self._conn.notifies(timeout=0, stop_after=1)):
+            conn = self.open()
+            got = any(True for _ in conn.notifies(timeout=timeout, stop_after=1))
+            while got and any(True for _ in conn.notifies(timeout=0, stop_after=1)):
                 pass  # drain a burst: one wake-up serves them all
             return got
         except Exception as exc:  # noqa: BLE001 - the next tick reports a dead database
@@ -122,13 +127,14 @@ class Listener:
             time.sleep(max(0.0, timeout - (time.monotonic() - started)))
             return False
 
-    def open(self) -> None:
+    def open(self) -> psycopg.Connection[Any]:
         """Connect and ``LISTEN`` unless connected already (raises when the database is unreachable)."""
         import psycopg
 
         if self._conn is None or self._conn.closed:
             self._conn = psycopg.connect(self.conninfo, autocommit=True, connect_timeout=5)
             self._conn.execute(f'LISTEN "{self.channel}"')
+        return self._conn
 
     def close(self) -> None:
         conn, self._conn = self._conn, None
@@ -145,7 +151,7 @@ def try_xact_slot_lock(conn: Connection, release_id: int, slot: int) -> bool:
                              {"r": int(release_id), "s": int(slot)}).scalar())
 
 
-def alembic_config(url: str | None = None):
+def alembic_config(url: str | None = None) -> Config:
     """The Alembic configuration of ``alembic.ini`` at the repository root (``url`` overrides the settings)."""
     from alembic.config import Config
 
