@@ -102,14 +102,15 @@ def main() -> int:
         generate_release(release, ReleaseSpec(samples=args.samples, seed=1), workers=2, progress=False)
     refs = load_references(release, args.split)
     point_count = release_point_count(release)
-    out = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                       "loadavg_before": os.getloadavg()}, "samples": len(refs)}
+    machine: dict[str, object] = {"python": platform.python_version(), "cpus": os.cpu_count(),
+                                  "loadavg_before": os.getloadavg()}
+    out: dict[str, object] = {"machine": machine, "samples": len(refs)}
     out["in_process"] = in_process(refs, point_count, tmp)
     out["server_none"] = server_rate(refs, point_count, "none")
     if not args.skip_bwrap and probe_sandbox()["ok"]:
         out["server_bwrap"] = server_rate(refs, point_count, "bwrap")
         out["evaluate_bwrap"] = evaluate_rate(release, refs, args.split, args.workers, tmp)
-    out["machine"]["loadavg_after"] = os.getloadavg()
+    machine["loadavg_after"] = os.getloadavg()
     out["real_harness_reference_per_s"] = 4.3
     print(json.dumps(out, indent=2, default=str))
     shutil.rmtree(tmp, ignore_errors=True)

@@ -32,7 +32,9 @@ def _noop() -> None:
 def _box() -> float:
     import cadquery as cq
 
-    return cq.Workplane("XY").box(10, 20, 30).edges("|Z").fillet(2).val().Volume()
+    solid = cq.Workplane("XY").box(10, 20, 30).edges("|Z").fillet(2).val()
+    assert isinstance(solid, cq.Shape)
+    return float(solid.Volume())
 
 
 def _stats(label: str, samples: list[float]) -> None:

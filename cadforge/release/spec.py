@@ -26,21 +26,21 @@ class ReleaseSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str = Field("cadforge-release", pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
-    samples: int = Field(..., ge=1, le=MAX_SAMPLES)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
-    quotas: tuple[float, float, float, float] = Field(DEFAULT_QUOTAS, description="L1-L4 percentages")
-    splits: tuple[float, float, float] = Field(DEFAULT_SPLITS, description="train/val/test percentages")
+    name: str = Field(default="cadforge-release", pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
+    samples: int = Field(ge=1, le=MAX_SAMPLES)
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    quotas: tuple[float, float, float, float] = Field(default=DEFAULT_QUOTAS, description="L1-L4 percentages")
+    splits: tuple[float, float, float] = Field(default=DEFAULT_SPLITS, description="train/val/test percentages")
     template_disjoint_splits: bool = False
-    templates: Optional[list[TemplateName]] = Field(None, max_length=MAX_TEMPLATES,
+    templates: Optional[list[TemplateName]] = Field(default=None, max_length=MAX_TEMPLATES,
                                                     description="only these template families")
-    point_count: int = Field(2048, ge=MIN_POINTS, le=MAX_POINTS, description="points of each sample's cloud")
-    image_size: int = Field(512, ge=MIN_IMAGE, le=MAX_IMAGE, description="pixels per side of each of the "
+    point_count: int = Field(default=2048, ge=MIN_POINTS, le=MAX_POINTS, description="points of each sample's cloud")
+    image_size: int = Field(default=512, ge=MIN_IMAGE, le=MAX_IMAGE, description="pixels per side of each of the "
                             "sample's rendered views")
-    max_attempts: int = Field(8, ge=1, le=MAX_ATTEMPTS, description="candidates per slot before it is exhausted")
-    timeout_s: float = Field(120.0, ge=MIN_TIMEOUT_S, le=MAX_TIMEOUT_S, description="wall-clock limit per candidate "
+    max_attempts: int = Field(default=8, ge=1, le=MAX_ATTEMPTS, description="candidates per slot before it is exhausted")
+    timeout_s: float = Field(default=120.0, ge=MIN_TIMEOUT_S, le=MAX_TIMEOUT_S, description="wall-clock limit per candidate "
                              "(CPU: twice that); below the worker's default soft time limit of 600 s")
-    memory_mb: int = Field(3072, ge=MIN_MEMORY_MB, le=MAX_MEMORY_MB,
+    memory_mb: int = Field(default=3072, ge=MIN_MEMORY_MB, le=MAX_MEMORY_MB,
                            description="per-candidate memory headroom above the worker")
 
     @field_validator("quotas", "splits")
