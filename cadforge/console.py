@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 
-def stdout_console(log_width: int = 160):
+def stdout_console(log_width: int = 160) -> Console:
     """A rich console on stdout: the terminal's width on a terminal, ``log_width`` columns otherwise.
 
     In a log file or a pipe rich falls back to 80 columns, which wraps a progress bar or a table

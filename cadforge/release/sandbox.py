@@ -84,7 +84,8 @@ class Outcome:
     output: str = ""
 
 
-def _child(fn, args, kwargs, limits, res_w, out_w, parent_pid) -> None:
+def _child(fn: Callable[..., Any], args: tuple[Any, ...], kwargs: dict[str, Any], limits: Limits, res_w: int,
+           out_w: int | None, parent_pid: int) -> None:
     """Body of the forked child; never returns (always ends in ``os._exit``)."""
     try:
         gc.freeze()  # O(1); keeps the child's GC off inherited pages (copy-on-write)
@@ -93,8 +94,9 @@ def _child(fn, args, kwargs, limits, res_w, out_w, parent_pid) -> None:
             _prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: die with the parent
             if os.getppid() != parent_pid:
                 os._exit(1)
-        res_w, out_w = (fcntl.fcntl(fd, fcntl.F_DUPFD, 3) if fd is not None and fd <= 2 else fd
-                        for fd in (res_w, out_w))  # in case the parent had closed std fds
+        # in case the parent had closed std fds
+        res_w = fcntl.fcntl(res_w, fcntl.F_DUPFD, 3) if res_w <= 2 else res_w
+        out_w = fcntl.fcntl(out_w, fcntl.F_DUPFD, 3) if out_w is not None and out_w <= 2 else out_w
         null = os.open(os.devnull, os.O_RDWR)
         for fd, src in ((0, null), (1, out_w or null), (2, out_w or null)):
             os.dup2(src, fd)
@@ -104,7 +106,10 @@ def _child(fn, args, kwargs, limits, res_w, out_w, parent_pid) -> None:
         if faulthandler.is_enabled():  # e.g. pytest's: dump to the child's own stderr
             faulthandler.enable(sys.stderr)
         cpu = None if limits.cpu_seconds is None else max(1, int(limits.cpu_seconds))
-        mib = lambda v: None if v is None else int(v) << 20  # noqa: E731
+
+        def mib(v: float | None) -> int | None:
+            return None if v is None else int(v) << 20
+
         for res, soft, hard in [
             (resource.RLIMIT_CORE, 0, 0),  # crashes must not litter core files
             (resource.RLIMIT_AS, mib(limits.address_space_mb), None),
@@ -134,7 +139,8 @@ def _child(fn, args, kwargs, limits, res_w, out_w, parent_pid) -> None:
         except MemoryError:
             view = memoryview(_OOM_FALLBACK)
         with suppress(Exception):
-            sys.stdout.flush(), sys.stderr.flush()
+            sys.stdout.flush()
+            sys.stderr.flush()
         while view:
             view = view[os.write(res_w, view):]
         os._exit(0)
@@ -171,7 +177,7 @@ def _kill_group(pid: int) -> None:
             return kill(pid, signal.SIGKILL)
 
 
-def run_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
+def run_isolated(fn: Callable[..., Any], *args: Any, limits: Limits = Limits(),
                  capture_output: bool = False, **kwargs: Any) -> Outcome:
     """Run ``fn(*args, **kwargs)`` in a forked child under resource limits.
 
@@ -231,20 +237,25 @@ class IsolatedChild:
             os.close(self._fds.pop())
 
 
-def start_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
+def start_isolated(fn: Callable[..., Any], *args: Any, limits: Limits = Limits(),
                    capture_output: bool = False, **kwargs: Any) -> IsolatedChild:
     """Fork the child of :func:`run_isolated` and return at once; its :meth:`IsolatedChild.wait` gives the outcome.
 
     The caller must be single-threaded at this call (no other thread may run while it forks).
     """
     with suppress(Exception):  # else buffered parent output is written again by the child
-        sys.stdout.flush(), sys.stderr.flush()
+        sys.stdout.flush()
+        sys.stderr.flush()
     _reap_finished()
-    start, fds = time.perf_counter(), []
+    start, fds = time.perf_counter(), list[int]()
     try:
-        for _ in range(2 if capture_output else 1):
-            fds += os.pipe()
-        res_r, res_w, out_r, out_w = (fds + [None, None])[:4]
+        res_r, res_w = os.pipe()
+        fds += (res_r, res_w)
+        out_r: int | None = None
+        out_w: int | None = None
+        if capture_output:
+            out_r, out_w = os.pipe()
+            fds += (out_r, out_w)
         with open("/proc/self/statm") as fh:  # MiB: size, resident, shared (file-backed)
             mem0, parent_pid = [int(x) * _PAGE_MB for x in fh.read().split()[:3]], os.getpid()
         pid = os.fork()
@@ -254,9 +265,10 @@ def start_isolated(fn: Callable, *args: Any, limits: Limits = Limits(),
         raise
     if pid == 0:  # the read ends stay open in the child; that is harmless
         _child(fn, args, kwargs, limits, res_w, out_w, parent_pid)
-    for fd in {res_w, out_w} - {None}:
-        os.close(fd)
-        fds.remove(fd)
+    for end in (res_w, out_w):
+        if end is not None:
+            os.close(end)
+            fds.remove(end)
     return IsolatedChild(pid, res_r, out_r, limits, start, fds, mem0)
 
 
@@ -274,7 +286,26 @@ def _pump(fd: int, buf: bytearray, tail: bool, budget: int) -> bool:  # False at
     return True
 
 
-def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
+def _signaled(sig: int, rusage: Any, limits: Limits, mem0: list[float], base: dict[str, Any]) -> Outcome:
+    """The outcome of a child killed by signal ``sig``: a CPU timeout, out of memory, or a crash."""
+    name = signal.Signals(sig).name if sig in signal.valid_signals() else f"signal {sig}"
+    cpu_hit = rusage is not None and rusage.ru_utime + rusage.ru_stime >= (limits.cpu_seconds or 1e9) - 0.05
+    # Peak virtual size >= size at fork + anonymous RSS growth; OCCT (e.g. BRepMesh)
+    # often segfaults rather than raising when malloc fails under RLIMIT_AS.
+    peak = mem0[0] + max(0.0, base["max_rss_mb"] - (mem0[1] - mem0[2]))
+    if sig == signal.SIGXCPU or (sig == signal.SIGKILL and cpu_hit):
+        kind, msg = "timeout", f"exceeded {limits.cpu_seconds} s CPU limit ({name})"
+    elif sig == signal.SIGKILL:
+        kind, msg = "oom", "killed by SIGKILL not sent by the sandbox (OOM killer?)"
+    elif limits.address_space_mb and peak >= 0.9 * limits.address_space_mb:
+        kind, msg = "oom", f"killed by {name} at ~{peak:.0f} MB of address space"
+    else:
+        kind, msg = "crash", f"killed by {name}"
+    return Outcome(kind, message=msg, signal=sig, **base)
+
+
+def _supervise(pid: int, res_r: int, out_r: int | None, limits: Limits, start: float, fds: list[int],
+               mem0: list[float]) -> Outcome:
     """Pump the child's pipes until it exits or a limit hits; always reap it."""
     bufs = {fd: bytearray() for fd in (res_r, out_r) if fd is not None}
     reaped, early, status, rusage, killed_for, poller = False, False, 0, None, None, select.poll()
@@ -315,8 +346,10 @@ def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
         if not reaped:  # limit hit, or KeyboardInterrupt/another error in the parent
             _kill_group(pid)
             _, status, rusage = os.wait4(pid, 0)
-    base = {"wall_s": time.perf_counter() - start, "max_rss_mb": None if early else rusage.ru_maxrss / 1024,
-            "output": bytes(bufs.get(out_r, b""))[-OUTPUT_TAIL_BYTES:].decode(errors="replace")}
+    base: dict[str, Any] = {
+        "wall_s": time.perf_counter() - start,
+        "max_rss_mb": None if early or rusage is None else rusage.ru_maxrss / 1024,
+        "output": (bytes(bufs[out_r]) if out_r is not None else b"")[-OUTPUT_TAIL_BYTES:].decode(errors="replace")}
     if killed_for == "wall":
         return Outcome("timeout", message=f"exceeded {limits.wall_seconds:.1f} s wall clock",
                        signal=int(signal.SIGKILL), **base)
@@ -324,21 +357,7 @@ def _supervise(pid, res_r, out_r, limits, start, fds, mem0) -> Outcome:
         return Outcome("error", error_type="ResultTooLarge",
                        message=f"result exceeded {limits.max_result_mb} MB", **base)
     if os.WIFSIGNALED(status):
-        sig = os.WTERMSIG(status)
-        name = signal.Signals(sig).name if sig in signal.valid_signals() else f"signal {sig}"
-        cpu_hit = rusage.ru_utime + rusage.ru_stime >= (limits.cpu_seconds or 1e9) - 0.05
-        # Peak virtual size >= size at fork + anonymous RSS growth; OCCT (e.g. BRepMesh)
-        # often segfaults rather than raising when malloc fails under RLIMIT_AS.
-        peak = mem0[0] + max(0.0, base["max_rss_mb"] - (mem0[1] - mem0[2]))
-        if sig == signal.SIGXCPU or (sig == signal.SIGKILL and cpu_hit):
-            status, msg = "timeout", f"exceeded {limits.cpu_seconds} s CPU limit ({name})"
-        elif sig == signal.SIGKILL:
-            status, msg = "oom", "killed by SIGKILL not sent by the sandbox (OOM killer?)"
-        elif limits.address_space_mb and peak >= 0.9 * limits.address_space_mb:
-            status, msg = "oom", f"killed by {name} at ~{peak:.0f} MB of address space"
-        else:
-            status, msg = "crash", f"killed by {name}"
-        return Outcome(status, message=msg, signal=sig, **base)
+        return _signaled(os.WTERMSIG(status), rusage, limits, mem0, base)
     payload = bufs[res_r]
     if not _result_complete(payload):
         code = os.waitstatus_to_exitcode(status)
@@ -364,7 +383,7 @@ def _call_named(qualified_name: str, payload: Any) -> Any:  # "package.module:at
     return obj(payload)
 
 
-def _server_main(conn, preload: Sequence[str]) -> None:
+def _server_main(conn: Any, preload: Sequence[str]) -> None:
     """Server loop: import ``preload`` once, then one :func:`run_isolated` per request."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the owner decides when we stop
     errors = {}
@@ -398,9 +417,10 @@ class IsolatedRunner:
         self.preload, self.limits, self.start_timeout = list(preload), limits, start_timeout
         self.preload_errors: dict[str, str] = {}
         self.grace_seconds = 30.0  # past ``wall_seconds``, then the server counts as hung
-        self._ctx = mp.get_context(start_method)
+        self._ctx: Any = mp.get_context(start_method)
         self._lock = threading.Lock()
-        self._proc = self._conn = None
+        self._proc: Any = None
+        self._conn: Any = None
 
     def _ensure_locked(self) -> None:
         if self._proc is not None and self._proc.is_alive():
@@ -455,7 +475,8 @@ class IsolatedRunner:
                 if self._conn.poll(limits.wall_seconds + self.grace_seconds):
                     reply = self._conn.recv_bytes()
                     with suppress(Exception):  # e.g. the value's class is not importable here
-                        return pickle.loads(reply)
+                        answer: Outcome = pickle.loads(reply)
+                        return answer
                     return Outcome("error", error_type="UnpicklingError", message="bad reply")
                 status, message = "timeout", "sandbox server stopped answering"
             except (EOFError, OSError) as exc:
