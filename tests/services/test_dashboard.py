@@ -69,10 +69,11 @@ def test_dashboard_updates_live_during_a_run(stack_factory, engine, redis_url, b
     assert moved > first
     assert text_of("#release-status") == "running" and text_of("#samples-total") == str(SAMPLES)
     wait_for(lambda: float(text_of("#rate")) > 0 and text_of("#eta") not in ("", "–"), 30, "rate and ETA", stack)
-    levels = browser.find_elements(By.CSS_SELECTOR, "#levels .level")
-    assert [e.get_attribute("data-level") for e in levels] == ["1", "2", "3", "4"]
-    assert any(e.find_element(By.CSS_SELECTOR, ".fill").value_of_css_property("width") not in ("0px", "")
-               for e in levels)
+    # read in one script: each poll re-renders the rows, so elements found earlier may be gone
+    levels = browser.execute_script("return [...document.querySelectorAll('#levels .level')].map(e => "
+                                    "[e.getAttribute('data-level'), getComputedStyle(e.querySelector('.fill')).width])")
+    assert [level for level, _ in levels] == ["1", "2", "3", "4"]
+    assert any(width not in ("0px", "") for _, width in levels)
     wait_for(lambda: browser.find_element(By.ID, "throughput-line").get_attribute("points"), 30, "throughput", stack)
     wait_for(lambda: browser.execute_script(
         "const imgs = [...document.querySelectorAll('#recent img')];"
