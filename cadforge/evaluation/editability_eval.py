@@ -39,7 +39,7 @@ EDITS_CONFIG = SandboxConfig(timeout_s=600.0)
 """The default confinement of the probe (a rebuild per edit: ten minutes per sample)."""
 
 
-def probe_request(req: dict) -> dict:
+def probe_request(req: dict[str, Any]) -> dict[str, Any]:
     """In-sandbox body of an ``edits`` request: load the program, then probe every parameter."""
     from cadforge.cad.editability import geometry_changed, geometry_fingerprint
     from cadforge.errors import CadforgeError
@@ -61,9 +61,10 @@ def probe_request(req: dict) -> dict:
         return result
     edits = []
     for param in part.params.independent():
-        original = param.value
+        original, lo, hi = param.value, param.min, param.max
+        assert lo is not None and hi is not None  # an independent parameter has both bounds
         for frac in EDIT_FRACTIONS:
-            new = round(min(max(original * (1 + frac), param.min), param.max), 9)
+            new = round(min(max(original * (1 + frac), lo), hi), 9)
             edit = {"parameter": param.name, "fraction": frac, "old": original, "new": new}
             if new == original:
                 edits.append({**edit, "outcome": "clamped_noop", "gate": None, "message": ""})
@@ -91,7 +92,7 @@ def probe_request(req: dict) -> dict:
     return result
 
 
-def _row(ref, text: str, fmt: str, reply: dict) -> dict:
+def _row(ref: Reference, text: str, fmt: str, reply: dict[str, Any]) -> dict[str, Any]:
     info = parse_program(text if fmt == "program" else "")
     row = {"sample_id": ref.sample_id, "level": ref.level, "template": ref.template,
            **{k: v for k, v in parametric_coverage(info).items()}}
@@ -111,7 +112,7 @@ def _row(ref, text: str, fmt: str, reply: dict) -> dict:
     return row
 
 
-def edits_summary(rows: list[dict]) -> dict:
+def edits_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Totals, rates, dead parameters and coverage of probed samples."""
     ok = [r for r in rows if r.get("status") == "ok"]
     counts = {k: sum(r.get(k, 0) for r in ok) for k in ("moved", "no_change", "broke", "clamped_noop")}
@@ -137,7 +138,7 @@ def edits_summary(rows: list[dict]) -> dict:
 def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int = 1,
                    config: SandboxConfig = EDITS_CONFIG, predictions: Path | None = None,
                    fmt: str = "program", limit: int | None = None, sample_ids: list[str] | None = None,
-                   progress: Callable[[int, int], None] | None = None) -> dict:
+                   progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Probe the reference programs of a split (or predictions for it) and write the report.
 
     Rows are appended to ``<out>.rows.jsonl`` and reused by sample id and text on a re-run.
@@ -151,7 +152,7 @@ def evaluate_edits(release: Path, out: Path, split: str = "test", workers: int =
     require_sandbox(config)
     rows_path = side_path(Path(out), ".rows.jsonl")
     stored = load_rows(rows_path)
-    rows: dict[str, dict] = {}
+    rows: dict[str, dict[str, Any]] = {}
     todo: list[tuple[Reference, str]] = []
     for ref in refs:
         if ref.sample_id not in texts:
@@ -188,7 +189,7 @@ def _subjects(release: Path, split: str, fmt: str, predictions: Path | None, lim
     return refs, texts
 
 
-def _probe_all(todo: list[tuple[Reference, str]], texts: dict[str, str], rows: dict[str, dict], fmt: str,
+def _probe_all(todo: list[tuple[Reference, str]], texts: dict[str, str], rows: dict[str, dict[str, Any]], fmt: str,
                workers: int, config: SandboxConfig, appender: Any,
                progress: Callable[[int, int], None] | None) -> None:
     """Probe every ``(reference, key)`` of ``todo`` with ``workers`` sandbox servers; rows go to ``rows``."""
@@ -227,7 +228,7 @@ def _probe_all(todo: list[tuple[Reference, str]], texts: dict[str, str], rows: d
 
 
 def _edits_report(release: str, split: str, fmt: str, of_predictions: bool, config: SandboxConfig,
-                  ordered: list[dict]) -> dict:
+                  ordered: list[dict[str, Any]]) -> dict[str, Any]:
     s = edits_summary(ordered)
     return {"schema": "cadforge-edits-report/1", "release": release, "split": split, "format": fmt,
             "subject": "predictions" if of_predictions else "reference programs",

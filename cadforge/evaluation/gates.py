@@ -35,8 +35,12 @@ import select
 import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from cadforge.cad.part import Part
 
 GATES = ("syntax", "part_defined", "load", "build", "solid_valid", "step_valid", "point_cloud")
 """The gates, in order."""
@@ -116,7 +120,7 @@ def _exc_info(exc: BaseException) -> tuple[list[str], str]:
 # static gates (evaluator side, nothing executed) ----------------------------------------------
 
 def _assigns_part(stmts: list[ast.stmt]) -> bool:
-    def targets(node: ast.AST):
+    def targets(node: ast.AST) -> Iterator[str]:
         if isinstance(node, ast.Name):
             yield node.id
         elif isinstance(node, (ast.Tuple, ast.List)):
@@ -140,7 +144,7 @@ def _assigns_part(stmts: list[ast.stmt]) -> bool:
     return False
 
 
-def static_gates(text: str, fmt: str = "program") -> tuple[list[str], dict | None, ast.Module | None]:
+def static_gates(text: str, fmt: str = "program") -> tuple[list[str], dict[str, Any] | None, ast.Module | None]:
     """Run ``syntax`` and ``part_defined`` for a program without executing it.
 
     Returns:
@@ -170,7 +174,7 @@ def static_gates(text: str, fmt: str = "program") -> tuple[list[str], dict | Non
 # in-sandbox: the untrusted load, then the kernel gates --------------------------------------
 
 _TIMES: dict[str, float] = {}
-_LAST: list = [None, 0.0]
+_LAST: list[Any] = [None, 0.0]
 
 
 def _mark(stage: str) -> None:
@@ -234,7 +238,7 @@ def _untrusted_body(text: str) -> bytes:
         return json.dumps({"ok": False, "types": types, "message": message}).encode()
 
 
-def run_untrusted(text: str, budget_s: float, use_seccomp: bool = True) -> dict:
+def run_untrusted(text: str, budget_s: float, use_seccomp: bool = True) -> dict[str, Any]:
     """Execute a program in a confined child; return its feature tree or its failure.
 
     The child's stdio is ``/dev/null``, every other descriptor is closed, it gets small
@@ -312,7 +316,7 @@ def _collect_child(rfd: int, pid: int, budget_s: float) -> tuple[bytearray, str 
     return buf, killed_for, status
 
 
-def _untrusted_result(data: bytes, killed_for: str | None, status: int, budget_s: float) -> dict:
+def _untrusted_result(data: bytes, killed_for: str | None, status: int, budget_s: float) -> dict[str, Any]:
     """The child's answer (untrusted JSON), or the failure its end tells."""
     if killed_for == "timeout":
         return {"ok": False, "class": "timeout", "message": f"program ran past {budget_s:.1f} s"}
@@ -337,16 +341,16 @@ def _untrusted_result(data: bytes, killed_for: str | None, status: int, budget_s
     return {"ok": False, "class": classify_error(types, message, "load"), "message": message}
 
 
-def _fail(result: dict, gate: str, cls: str, message: str) -> dict:
+def _fail(result: dict[str, Any], gate: str, cls: str, message: str) -> dict[str, Any]:
     result.update(failed_gate=gate, failure_class=cls, message=_clip(message))
     return result
 
 
-def _failed(result: dict, gate: str, cls: str, message: str) -> None:
+def _failed(result: dict[str, Any], gate: str, cls: str, message: str) -> None:
     _fail(result, gate, cls, message)
 
 
-def _load(req: dict, result: dict):
+def _load(req: dict[str, Any], result: dict[str, Any]) -> Part | None:
     """Gates up to ``load``; returns the Part or None (``result`` then holds the failure)."""
     from cadforge.cad.feature_tree import loads_tree, tree_to_part
     from cadforge.cad.render import render_program
@@ -359,7 +363,8 @@ def _load(req: dict, result: dict):
         _mark("load")
         out = run_untrusted(text, float(req.get("exec_budget_s", 10.0)), bool(req.get("seccomp", True)))
         if not out["ok"]:
-            return _failed(result, "load", out["class"], out["message"])
+            _failed(result, "load", out["class"], out["message"])
+            return None
         tree = out["tree"]
     else:
         _mark("syntax")
@@ -368,12 +373,15 @@ def _load(req: dict, result: dict):
         except BaseException as exc:  # noqa: BLE001
             types, message = _exc_info(exc)
             if fmt == "tree" or "FormatError" in types:
-                return _failed(result, "syntax", "syntax", message)
+                _failed(result, "syntax", "syntax", message)
+                return None
             passed += ["syntax", "part_defined"]  # ir_to_tree also loads: a semantic failure
-            return _failed(result, "load", classify_error(types, message, "load"), message)
+            _failed(result, "load", classify_error(types, message, "load"), message)
+            return None
         passed.append("syntax")
         if not (isinstance(tree, dict) and isinstance(tree.get("part"), dict) and "features" in tree):
-            return _failed(result, "part_defined", "no_part", "the document has no `part` header or `features`")
+            _failed(result, "part_defined", "no_part", "the document has no `part` header or `features`")
+            return None
         passed.append("part_defined")
     _mark("load")
     try:
@@ -382,12 +390,13 @@ def _load(req: dict, result: dict):
             result["program"] = render_program(part.to_tree())
     except BaseException as exc:  # noqa: BLE001
         types, message = _exc_info(exc)
-        return _failed(result, "load", classify_error(types, message, "load"), message)
+        _failed(result, "load", classify_error(types, message, "load"), message)
+        return None
     passed.append("load")
     return part
 
 
-def evaluate_request(req: dict) -> dict:
+def evaluate_request(req: dict[str, Any]) -> dict[str, Any]:
     """Gates ``load`` to ``point_cloud`` for one prediction (runs in a forked child).
 
     Args:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -41,7 +42,8 @@ def normalization(bbox_min: Iterable[float], bbox_max: Iterable[float]) -> tuple
 
 def normalize(points: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarray:
     """``(points - centre) / scale`` in float64."""
-    return (np.asarray(points, dtype=np.float64) - centre) / scale
+    normalized: np.ndarray = (np.asarray(points, dtype=np.float64) - centre) / scale
+    return normalized
 
 
 def directed_sq(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
@@ -50,7 +52,8 @@ def directed_sq(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
     return float(np.mean(dist ** 2)), dist
 
 
-def cloud_metrics(pred: np.ndarray, ref: np.ndarray, bbox_min, bbox_max, tau: float = FSCORE_TAU) -> dict:
+def cloud_metrics(pred: np.ndarray, ref: np.ndarray, bbox_min: Iterable[float], bbox_max: Iterable[float],
+                  tau: float = FSCORE_TAU) -> dict[str, Any]:
     """Chamfer distance and F-score of a predicted cloud against the reference (both raw)."""
     centre, scale = normalization(bbox_min, bbox_max)
     p, r = normalize(pred, centre, scale), normalize(ref, centre, scale)
@@ -63,7 +66,7 @@ def cloud_metrics(pred: np.ndarray, ref: np.ndarray, bbox_min, bbox_max, tau: fl
             "fscore": fscore, "fscore_precision": precision, "fscore_recall": recall}
 
 
-def summarize(values: Iterable[float]) -> dict:
+def summarize(values: Iterable[float]) -> dict[str, Any]:
     """``n``, mean, median, P90, P95 (linear interpolation) and max; None when empty."""
     arr = np.asarray([v for v in values if v is not None], dtype=np.float64)
     if arr.size == 0:

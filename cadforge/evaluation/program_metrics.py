@@ -41,7 +41,7 @@ class ProgramInfo:
     def __init__(self, module: ast.Module | None):
         self.calls: list[ast.Call] = []
         self.bindings: dict[str, int] = {}
-        self.params: dict[str, tuple] = {}
+        self.params: dict[str, tuple[Any, ...]] = {}
         if module is None:
             return
         found = [n for n in ast.walk(module) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
@@ -97,14 +97,14 @@ the largest real comparisons, a 17 KB feature tree against a shuffled copy, take
 million). Over budget, the similarity is skipped."""
 
 
-class _Budget(dict):
+class _Budget(dict[str, Any]):
     """difflib's ``b2j`` index that counts the candidate positions each lookup hands out."""
 
-    def __init__(self, index: dict, limit: int):
+    def __init__(self, index: dict[str, Any], limit: int):
         super().__init__(index)
         self.left = limit
 
-    def get(self, key, default=None):  # difflib's find_longest_match calls b2j.get per character
+    def get(self, key: Any, default: Any = None) -> Any:  # difflib's find_longest_match calls b2j.get per character
         found = dict.get(self, key, default)
         self.left -= 1 + len(found or ())
         if self.left < 0:
@@ -186,7 +186,9 @@ def _canon(node: ast.AST, bindings: dict[str, int], mapping: dict[int, int] | No
     """A comparable form of an argument expression (see the module docstring)."""
     if depth > _DEPTH:
         return ("deep",)
-    rec = lambda n: _canon(n, bindings, mapping, depth + 1)  # noqa: E731
+    def rec(n: ast.AST) -> Any:
+        return _canon(n, bindings, mapping, depth + 1)
+
     if isinstance(node, ast.Constant):
         v = node.value
         if isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -226,13 +228,13 @@ def _dump(node: ast.AST) -> str:
         return f"<deep {type(node).__name__}>"
 
 
-def _call_args(call: ast.Call, bindings: dict[str, int], mapping: dict[int, int] | None):
+def _call_args(call: ast.Call, bindings: dict[str, int], mapping: dict[int, int] | None) -> Any:
     positional = tuple(_canon(a, bindings, mapping) for a in call.args)
     keywords = {(k.arg or "**"): _canon(k.value, bindings, mapping) for k in call.keywords}
     return positional, keywords
 
 
-def compare(pred: ProgramInfo, ref: ProgramInfo, pred_ops: list[str] | None = None) -> dict:
+def compare(pred: ProgramInfo, ref: ProgramInfo, pred_ops: list[str] | None = None) -> dict[str, Any]:
     """Operation, argument and parameter metrics of a prediction against the reference.
 
     Args:
@@ -287,7 +289,7 @@ def _value_slots(node: ast.AST, depth: int = 0) -> tuple[int, int]:
     return 0, 0
 
 
-def parametric_coverage(info: ProgramInfo) -> dict:
+def parametric_coverage(info: ProgramInfo) -> dict[str, Any]:
     """Share of the numeric values in modeling calls that are reached through ``params[...]``.
 
     Each argument value (each element of a list or point) is one slot: parametric when its

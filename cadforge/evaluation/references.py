@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -33,7 +35,7 @@ class Reference:
     bbox_min: list[float]
     bbox_max: list[float]
     template: str | None = None
-    _texts: dict = field(default_factory=dict, repr=False)
+    _texts: dict[str, str] = field(default_factory=dict, repr=False)
 
     def text(self, fmt: str = "program") -> str:
         """The reference in a prediction format (program, tree or IR text)."""
@@ -158,7 +160,7 @@ class InputSummary:
     missing: int
     unknown_ids: int
 
-    def stats(self) -> dict:
+    def stats(self) -> dict[str, Any]:
         """The ``predictions`` section of the report (counts, and the first bad rows)."""
         p = self.predictions
         return {"rows": p.rows, "parsed": p.parsed, "bad_rows": len(p.bad), "duplicates": p.duplicates,
@@ -182,7 +184,7 @@ def summarize_inputs(preds: Predictions, known: set[str]) -> InputSummary:
     return InputSummary(preds, len(known), len(known - set(preds.texts)), len(set(preds.texts) - known))
 
 
-def _physical_lines(fh, limit: int):
+def _physical_lines(fh: BinaryIO, limit: int) -> Iterator[tuple[int, bytes | None]]:
     """``(line number, bytes)`` per line; ``bytes`` is None for a line over ``limit``, whose rest
     is read and dropped in 1 MiB pieces (never held)."""
     number = 0

@@ -8,6 +8,7 @@ statistics are over the samples whose point cloud was sampled (``CD n``).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +51,7 @@ DEFINITIONS = {
 }
 
 
-def _mean(values) -> float | None:
+def _mean(values: Iterable[Any]) -> float | None:
     vals = [float(v) for v in values if v is not None]
     return sum(vals) / len(vals) if vals else None
 
@@ -59,16 +60,16 @@ def _ratio(num: int, den: int) -> float | None:
     return num / den if den else None
 
 
-def _pooled(rows, num: str, den: str) -> float | None:
+def _pooled(rows: list[dict[str, Any]], num: str, den: str) -> float | None:
     d = sum(r.get(den) or 0 for r in rows)
     return _ratio(sum(r.get(num) or 0 for r in rows), d)
 
 
-def _cd_rows(rows):
+def _cd_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in rows if r.get("gates", {}).get("point_cloud") and r.get("chamfer") is not None]
 
 
-def summary(rows: list[dict]) -> dict:
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Aggregate metrics of a set of rows."""
     n = len(rows)
     gates = {g: _ratio(sum(1 for r in rows if r["gates"].get(g)), n) for g in GATES}
@@ -88,7 +89,7 @@ def summary(rows: list[dict]) -> dict:
             "param_accuracy": _pooled(rows, "params_agree", "params_total")}
 
 
-def headline(s: dict) -> list[dict]:
+def headline(s: dict[str, Any]) -> list[dict[str, Any]]:
     """The paper's table, in its order, then the metrics it does not have."""
     g, cd = s["gate_rates"], s["chamfer"]
     items = [("Test samples", s["n"], "count"), ("Python syntax-valid rate", g["syntax"], "pct"),
@@ -120,13 +121,13 @@ def _fmt(value: Any, kind: str) -> str:
     return f"{value:.6f}"
 
 
-def _level_name(level) -> str:
+def _level_name(level: object) -> str:
     return f"L{level}" if isinstance(level, int) else "unknown"
 
 
-def by_level(rows: list[dict]) -> list[dict]:
+def by_level(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The per-level table (test n, build, STEP valid, code sim., op F1, CD n, mean/median CD)."""
-    groups: dict[str, list[dict]] = {}
+    groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(_level_name(r.get("level")), []).append(r)
     out = []
@@ -139,12 +140,12 @@ def by_level(rows: list[dict]) -> list[dict]:
     return out
 
 
-def taxonomy(rows: list[dict]) -> dict:
+def taxonomy(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """``{gate: {"failed": n, "classes": {class: {"count", "examples"}}}}`` (sorted example ids)."""
-    out: dict[str, dict] = {}
+    out: dict[str, dict[str, Any]] = {}
     for gate in GATES:
         failed = sorted((r for r in rows if r.get("failed_gate") == gate), key=lambda r: r["sample_id"])
-        classes: dict[str, dict] = {}
+        classes: dict[str, dict[str, Any]] = {}
         for r in failed:
             entry = classes.setdefault(r.get("failure_class") or "exec_error", {"count": 0, "examples": []})
             entry["count"] += 1
@@ -155,7 +156,7 @@ def taxonomy(rows: list[dict]) -> dict:
     return out
 
 
-def build_report(rows: list[dict], context: dict) -> dict:
+def build_report(rows: list[dict[str, Any]], context: dict[str, Any]) -> dict[str, Any]:
     """The full report from one row per sample of the split."""
     rows = sorted(rows, key=lambda r: r["sample_id"])
     s = summary(rows)
@@ -164,13 +165,13 @@ def build_report(rows: list[dict], context: dict) -> dict:
             "rows": [{k: r.get(k) for k in ROW_FIELDS if k in r} for r in rows]}
 
 
-def write_json(path: Path, doc: dict) -> None:
+def write_json(path: Path, doc: dict[str, Any]) -> None:
     """Write the report durably (:func:`cadforge.fsio.write_json`: temporary file beside it,
     fsync, rename, fsync of the folder; mode follows the umask; lone surrogates become U+FFFD)."""
     fsio.write_json(path, doc)
 
 
-def render_markdown(report: dict) -> str:
+def render_markdown(report: dict[str, Any]) -> str:
     """The headline, per-level and failure tables as Markdown."""
     lines = [f"## Text-to-program benchmark: {report.get('release')} / {report.get('split')} "
              f"({report.get('format')}, isolation: {report.get('isolation')})", "", "| Metric | Value |", "|---|---|"]

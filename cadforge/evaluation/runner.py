@@ -50,14 +50,14 @@ _STATUS_CLASS: dict[object, str] = {"timeout": "timeout", "crash": "crash", "oom
 class RunResult:
     """What :func:`evaluate` did: the report, where it went, and how fast."""
 
-    report: dict
+    report: dict[str, Any]
     report_path: Path
     rows_path: Path
     evaluated: int
     reused: int
     seconds: float
     workers: int
-    sandbox: dict
+    sandbox: dict[str, Any]
     startup_s: float = 0.0
 
     @property
@@ -76,9 +76,9 @@ def side_path(out: Path, suffix: str) -> Path:
     return out.with_name(out.name + suffix)
 
 
-def load_rows(path: Path) -> dict[str, dict]:
+def load_rows(path: Path) -> dict[str, dict[str, Any]]:
     """Stored rows by key (a torn last line is ignored)."""
-    rows: dict[str, dict] = {}
+    rows: dict[str, dict[str, Any]] = {}
     if path.is_file():
         with open(path, encoding="utf-8", errors="replace") as fh:
             for line in fh:
@@ -120,7 +120,7 @@ def _finite(value: object) -> object:
     return value
 
 
-def json_line(obj: dict) -> bytes:
+def json_line(obj: dict[str, Any]) -> bytes:
     """One JSON line as UTF-8, whatever the row holds: lone surrogates become U+FFFD,
     non-finite floats null, other values (numpy scalars) their Python value or text."""
     try:
@@ -145,7 +145,7 @@ class _Appender:
                 self.fh.write(b"\n")
         self.fh.seek(0, os.SEEK_END)
 
-    def write(self, obj: dict) -> None:
+    def write(self, obj: dict[str, Any]) -> None:
         data = json_line(obj)
         with self.lock:
             self.fh.write(data)
@@ -170,7 +170,7 @@ def _decode_points(data: object, count: int) -> np.ndarray | None:
     return pts if np.isfinite(pts).all() else None
 
 
-def interpret_reply(reply: dict, fmt: str, point_count: int) -> tuple[list[str], dict | None, dict]:
+def interpret_reply(reply: dict[str, Any], fmt: str, point_count: int) -> tuple[list[str], dict[str, Any] | None, dict[str, Any]]:
     """Gates passed, failure and checked values from a server reply (which is not trusted)."""
     status = reply.get("status")
     value = reply.get("value") if status == "ok" else None
@@ -228,7 +228,7 @@ class _RefCache:
 
 
 def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxServer | None, point_count: int,
-                 ref_info: ProgramInfo | None = None, before_sandbox: Callable[[], None] | None = None) -> dict:
+                 ref_info: ProgramInfo | None = None, before_sandbox: Callable[[], None] | None = None) -> dict[str, Any]:
     """Evaluate one prediction against its reference.
 
     ``server`` may be None only when the prediction fails the static gates; ``before_sandbox``
@@ -237,8 +237,8 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
     t0 = time.perf_counter()
     passed, failure, module = static_gates(text, fmt)
     pred_info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
-    extra: dict = {}
-    reply_info: dict = {}
+    extra: dict[str, Any] = {}
+    reply_info: dict[str, Any] = {}
     if failure is None:
         payload = {"format": fmt, "text": text, "seed": ref.seed, "point_count": point_count}
         if before_sandbox is not None:
@@ -268,11 +268,11 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
     return row
 
 
-def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, ref_info: ProgramInfo) -> dict:
+def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, ref_info: ProgramInfo) -> dict[str, Any]:
     """Code similarity and the program metrics: bounded work, and a nesting too deep for the
     evaluator's parsers scores as an empty prediction instead of ending the run."""
     sim = bounded_similarity(text, ref.text(fmt))
-    out: dict = {"code_similarity": sim.value}
+    out: dict[str, Any] = {"code_similarity": sim.value}
     if sim.note:
         out["code_similarity_note"] = sim.note
     try:
@@ -282,7 +282,7 @@ def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, r
     return out
 
 
-def nesting_row(ref: Reference, fmt: str, key: str) -> dict:
+def nesting_row(ref: Reference, fmt: str, key: str) -> dict[str, Any]:
     """The row of a prediction nested too deeply for the evaluator's own parsers."""
     metrics = compare(ProgramInfo(None), parse_program(ref.text("program")), pred_ops=[])
     return {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
@@ -291,7 +291,7 @@ def nesting_row(ref: Reference, fmt: str, key: str) -> dict:
             "code_similarity_note": "skipped", **metrics, "chamfer": None, "fscore": None}
 
 
-def missing_row(ref: Reference, fmt: str) -> dict:
+def missing_row(ref: Reference, fmt: str) -> dict[str, Any]:
     """The row of a sample without a prediction (every gate failed, metrics zero)."""
     metrics = compare(ProgramInfo(None), parse_program(ref.text("program")), pred_ops=[])
     return {"key": None, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
@@ -300,7 +300,7 @@ def missing_row(ref: Reference, fmt: str) -> dict:
             "fscore": None}
 
 
-def _crash_row(ref: Reference, text: str, fmt: str, key: str, attempts: int) -> dict:
+def _crash_row(ref: Reference, text: str, fmt: str, key: str, attempts: int) -> dict[str, Any]:
     passed, _, module = static_gates(text, fmt)
     info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
     metrics = _text_metrics(text, fmt, ref, info, parse_program(ref.text("program")))
@@ -339,7 +339,7 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
     point_count = release_point_count(release)
     rows_path, attempts_path = side_path(out, ".rows.jsonl"), side_path(out, ".attempts.jsonl")
     stored, attempts = load_rows(rows_path), _attempt_counts(attempts_path)
-    rows: dict[str, dict] = {}
+    rows: dict[str, dict[str, Any]] = {}
     todo: list[tuple[Reference, str, str]] = []
     appender = _Appender(rows_path)
     attempt_log = _Appender(attempts_path, fsync=False)
@@ -376,10 +376,12 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
                      sandbox_info, startup)
 
 
-def _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, progress) -> dict:
+def _run(todo: list[tuple[Reference, str, str]], rows: dict[str, dict[str, Any]], fmt: str, workers: int,
+         config: SandboxConfig, point_count: int, appender: _Appender, attempt_log: _Appender,
+         progress: Callable[[int, int], None] | None) -> dict[str, Any]:
     if not todo:
         return {}
-    jobs: queue.Queue = queue.Queue()
+    jobs: queue.Queue[tuple[Reference, str, str]] = queue.Queue()
     for item in todo:
         jobs.put(item)
     cache, lock, errors = _RefCache(), threading.Lock(), []

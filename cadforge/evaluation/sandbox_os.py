@@ -187,7 +187,7 @@ def _env(scratch: str) -> dict[str, str]:
             "PYTHONDONTWRITEBYTECODE": "1", "PYTHONHASHSEED": "0"}
 
 
-_PROBES: dict[tuple, dict] = {}
+_PROBES: dict[tuple[Any, ...], dict[str, Any]] = {}
 _PROBE_LOCK = threading.Lock()
 
 
@@ -207,7 +207,7 @@ def require_sandbox(config: SandboxConfig) -> None:
             raise SandboxUnavailable(f"the OS sandbox is unavailable: {probe['reason']}")
 
 
-def probe_sandbox(config: SandboxConfig = DEFAULT_CONFIG) -> dict:
+def probe_sandbox(config: SandboxConfig = DEFAULT_CONFIG) -> dict[str, Any]:
     """Check that bubblewrap runs Python here, unprivileged inside:
     ``{"ok", "reason", "userns", "bwrap", "version"}``.
 
@@ -226,8 +226,8 @@ def probe_sandbox(config: SandboxConfig = DEFAULT_CONFIG) -> dict:
         return result
 
 
-def _probe_run(exe: str, config: SandboxConfig) -> dict:
-    result: dict = {}
+def _probe_run(exe: str, config: SandboxConfig) -> dict[str, Any]:
+    result: dict[str, Any] = {}
     try:
         version = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
         result["version"] = version.stdout.strip() or None
@@ -278,7 +278,7 @@ class SandboxServer:
         if config.isolation not in ("bwrap", "none"):
             raise ValueError(f"isolation must be 'bwrap' or 'none', got {config.isolation!r}")
         self.config = config
-        self.info: dict = {}
+        self.info: dict[str, Any] = {}
         self.starts = 0
         self._proc: _Proc | None = None
         self._next_id = 0
@@ -286,7 +286,7 @@ class SandboxServer:
         self._lock = threading.Lock()
 
     # lifecycle -----------------------------------------------------------------------------
-    def _argv(self) -> tuple[list[str], str | None, dict | None]:
+    def _argv(self) -> tuple[list[str], str | None, dict[str, Any] | None]:
         py = [sys.executable, "-I", "-B", "-c", _SERVER_CODE]
         if self.config.isolation == "none":
             self._host_scratch = self._host_scratch or tempfile.mkdtemp(prefix="cadforge-eval-")
@@ -301,7 +301,7 @@ class SandboxServer:
             argv += ["--drop-uid", str(sandbox_uid())]
         return argv, None, _env(SCRATCH)
 
-    def start(self) -> dict:
+    def start(self) -> dict[str, Any]:
         """Start the server (if not running) and return its ready report."""
         with self._lock:
             self._ensure()
@@ -381,7 +381,7 @@ class SandboxServer:
         self.start()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     # protocol ------------------------------------------------------------------------------
@@ -413,7 +413,7 @@ class SandboxServer:
         except (ValueError, RecursionError, MemoryError):
             return "malformed reply"
 
-    def request(self, kind: str, payload: dict, timeout_s: float | None = None) -> dict:
+    def request(self, kind: str, payload: dict[str, Any], timeout_s: float | None = None) -> dict[str, Any]:
         """Run one request; returns ``{"status", "value", "error_type", "message", "stage", ...}``.
 
         Never raises for what the prediction does; raises :class:`SandboxUnavailable` only when

@@ -25,6 +25,7 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 PRELOAD = ("numpy", "cadquery", "cadforge", "cadforge.cad.program", "cadforge.cad.feature_tree", "cadforge.cad.training_ir",
@@ -188,7 +189,7 @@ def _stage(output: str) -> str | None:
     return output[at + len(STAGE_MARK):].split("\n", 1)[0].strip()[:32] or None
 
 
-def _handle(req: dict, scratch: str, seccomp_ok: bool) -> dict:
+def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, Any]:
     from cadforge.evaluation import editability_eval, gates
     from cadforge.release.sandbox import Limits, run_isolated
 
@@ -216,12 +217,12 @@ def _handle(req: dict, scratch: str, seccomp_ok: bool) -> dict:
     return reply
 
 
-def _child_entry(fn, payload):
+def _child_entry(fn: Callable[[dict[str, Any]], Any], payload: dict[str, Any]) -> Any:
     close_protocol_fds()
     return fn(payload)
 
 
-def _write(fd: int, obj: dict) -> None:
+def _write(fd: int, obj: dict[str, Any]) -> None:
     try:
         data = json.dumps(obj, allow_nan=False).encode() + b"\n"
     except (TypeError, ValueError) as exc:

@@ -7,9 +7,11 @@
 from __future__ import annotations
 
 import json
+import os
 import random
 import re
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -134,7 +136,7 @@ def text_numbers(text: str) -> list[float]:
     return [float(_WORDS.index(w.lower())) if w.lower() in _WORDS else float(w) for w in found]
 
 
-def _leaves(data: Any):
+def _leaves(data: Any) -> Iterator[float]:
     if isinstance(data, (dict, list, tuple)):
         for value in data.values() if isinstance(data, dict) else data:
             yield from _leaves(value)
@@ -142,19 +144,19 @@ def _leaves(data: Any):
         yield data
 
 
-def allowed_numbers(facts: dict) -> set[float]:
+def allowed_numbers(facts: dict[str, Any]) -> set[float]:
     """Every number a text may contain: each numeric fact as is, at 0.1 resolution and to 3 digits."""
     return {float(v) for x in _leaves(facts) for v in (x, fmt_mm(x), sig(x))}
 
 
-def _value(data: Any, values: dict | None = None, digits: int | None = 6) -> Any:
+def _value(data: Any, values: dict[str, Any] | None = None, digits: int | None = 6) -> Any:
     if isinstance(data, dict):
         known = values or {}
         data = known[data["param"]] if "param" in data else parse_expression(data["expr"]).evaluate(known.__getitem__)
     return data if digits is None or data is None or isinstance(data, int) else round(float(data), digits) + 0.0
 
 
-def _feature_facts(step: int, node: dict, semantic: dict, values: dict) -> dict:
+def _feature_facts(step: int, node: dict[str, Any], semantic: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
     spec = OPERATIONS[node["op"]]
     dims, options, points, refs = [], {}, {}, {}
     for arg in spec.args:
@@ -163,7 +165,7 @@ def _feature_facts(step: int, node: dict, semantic: dict, values: dict) -> dict:
             ref = data if isinstance(data, dict) else {}
             unit = "deg" if isinstance(kind, Scalar) else "count" if isinstance(kind, Count) else "length"
             dims.append({"arg": arg.name, "value": _value(data, values), "unit": unit, "param": ref.get("param"),
-                         "expr": ref.get("expr"), "semantic_type": semantic.get(ref.get("param"))})
+                         "expr": ref.get("expr"), "semantic_type": None if ref.get("param") is None else semantic.get(ref["param"])})
         elif isinstance(kind, (Choice, Flag)):
             options[arg.name] = data
         elif isinstance(kind, (Point, PointList)):
@@ -184,7 +186,7 @@ def _feature_facts(step: int, node: dict, semantic: dict, values: dict) -> dict:
             "refs": refs, "holes": holes if node["op"] in HOLE_OPS else 0}
 
 
-def record_facts(tree: dict, shape, *, level: int, template: str, mass: dict | None = None) -> dict:
+def record_facts(tree: dict[str, Any], shape: Any, *, level: int, template: str, mass: dict[str, Any] | None = None) -> dict[str, Any]:
     """JSON-ready facts of a validated record (a feature tree and its built solid).
 
     Args:
@@ -258,7 +260,7 @@ def _join(items: list[str]) -> str:
 class _Namer:
     """Readable references to features as seen from one step (the running solid is "the body")."""
 
-    def __init__(self, facts: dict):
+    def __init__(self, facts: dict[str, Any]):
         self.features = facts["features"]
         self.by_id = {f["id"]: f for f in self.features}
         self.tools = {f["refs"]["tool"]["ref"] for f in self.features if "tool" in f["refs"]}
@@ -271,12 +273,12 @@ class _Namer:
             return "the body"
         return f"the {f['name']}" if _NAMEISH.fullmatch(f["id"]) else f"the {f['name']} from step {f['step']}"
 
-    def selection(self, data: dict, step: int) -> str:
+    def selection(self, data: dict[str, Any], step: int) -> str:
         entity = "edges" if "edges" in data else "faces"
         return f"the {_SELECTOR_WORDS[entity].get(data[entity], f'selected {entity}')} of {self.ref(data['ref'], step)}"
 
 
-def _fields(f: dict, namer: _Namer, units: str) -> dict:
+def _fields(f: dict[str, Any], namer: _Namer, units: str) -> dict[str, Any]:
     raw, opt, step = {d["arg"]: d["value"] for d in f["dims"]}, f["options"], f["step"]
     fields: dict[str, Any] = {"label_words": f["label"].replace("_", " "), "at": ""}
     for d in f["dims"]:
@@ -313,13 +315,13 @@ def _fields(f: dict, namer: _Namer, units: str) -> dict:
     return fields
 
 
-def construction_step(f: dict, facts: dict, numbered: bool = True) -> str:
+def construction_step(f: dict[str, Any], facts: dict[str, Any], numbered: bool = True) -> str:
     """A feature fact's construction step, ``"2. Round the vertical edges of the plate ..."`` (unnumbered: a clause)."""
     text = STEP_TEMPLATES[f["op"]].format_map(_fields(f, _Namer(facts), facts["units"]))
     return f"{f['step']}. {text}." if numbered else text[:1].lower() + text[1:]
 
 
-def _feature_np(f: dict, facts: dict, tools: set[str], words: bool) -> tuple[str, str] | None:
+def _feature_np(f: dict[str, Any], facts: dict[str, Any], tools: set[str], words: bool) -> tuple[str, str] | None:
     """(singular phrase, plural core) of a visible feature for captions; None for construction-only steps."""
     if f["id"] in tools or f["role"] == "construction" or f["returns"] != "solid" or "target" not in f["refs"]:
         return None
@@ -353,7 +355,7 @@ def _feature_np(f: dict, facts: dict, tools: set[str], words: bool) -> tuple[str
     return text, f"sets of {text}"
 
 
-def feature_phrases(facts: dict, words: bool = True) -> list[str]:
+def feature_phrases(facts: dict[str, Any], words: bool = True) -> list[str]:
     """Caption noun phrases of the part's visible features, identical ones merged with a count."""
     tools, found = _Namer(facts).tools, dict[str, list[Any]]()
     for np in filter(None, (_feature_np(f, facts, tools, words) for f in facts["features"])):
@@ -361,19 +363,19 @@ def feature_phrases(facts: dict, words: bool = True) -> list[str]:
     return [text if n == 1 else f"{_count(n, words)} {plural}" for text, (plural, n) in found.items()]
 
 
-def _size(facts: dict) -> str:
+def _size(facts: dict[str, Any]) -> str:
     s = facts["size"]
     return f"{fmt_mm(s['length'])} x {fmt_mm(s['width'])} x {fmt_mm(s['height'])} {facts['units']}"
 
 
-def _noun(facts: dict, pick: int = 0) -> str:
+def _noun(facts: dict[str, Any], pick: int = 0) -> str:
     words, options = facts["template"].replace("_", " "), [facts["category"]]
     if re.fullmatch(r"[A-Za-z ]+", words):
         options.insert(0, " ".join(w.upper() if len(w) == 1 else w for w in words.split(" ")))
-    return options[pick % len(options)]
+    return str(options[pick % len(options)])
 
 
-def deterministic_descriptions(facts: dict, tree: dict) -> dict:
+def deterministic_descriptions(facts: dict[str, Any], tree: dict[str, Any]) -> dict[str, Any]:
     """The ``text/descriptions.json`` content of a sample, rendered only from its facts.
 
     Args:
@@ -442,7 +444,7 @@ _INTROS = ("This is {a_noun} of {size}.", "The part is {a_noun} measuring {size}
 _SEQUENCE = ("To build it, {steps_txt}.", "The model is made as follows: {steps_txt}.", "Construction: {steps_txt}.")
 
 
-def template_paraphrases(facts: dict, tree: dict, seed: int) -> dict:
+def template_paraphrases(facts: dict[str, Any], tree: dict[str, Any], seed: int) -> dict[str, Any]:
     """One ``llm_descriptions.jsonl`` row made without an LLM, deterministic for (facts, tree, seed).
 
     Args:
@@ -481,7 +483,8 @@ def template_paraphrases(facts: dict, tree: dict, seed: int) -> dict:
 
 
 # files --------------------------------------------------------------------------------------
-def write_text_files(sample_dir, descriptions: dict, llm_rows: list[dict], *, fsync: bool = True) -> list[Path]:
+def write_text_files(sample_dir: str | os.PathLike[str], descriptions: dict[str, Any], llm_rows: list[dict[str, Any]], *,
+                     fsync: bool = True) -> list[Path]:
     """Write ``text/descriptions.json`` and ``text/llm_descriptions.jsonl`` in a sample folder, each atomically.
 
     Args:

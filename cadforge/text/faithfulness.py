@@ -51,7 +51,7 @@ class Mismatch:
     text: str
     detail: str
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     def __str__(self) -> str:
@@ -71,7 +71,7 @@ _THINK_RE = re.compile(r"<think>.*?</think>", re.DOTALL | re.IGNORECASE)
 _FENCE_RE = re.compile(r"```[A-Za-z0-9_-]*[ \t]*\n?(.*?)```", re.DOTALL)
 
 
-def parse_answer(content: Any) -> dict:
+def parse_answer(content: Any) -> dict[str, Any]:
     """The JSON object of a chat answer: bare, in a Markdown fence, after ``<think>`` or among prose.
 
     Raises:
@@ -139,7 +139,7 @@ _FEATURE_RES = [(name, re.compile(rf"\b(?:{forms})\b", re.IGNORECASE)) for name,
 class RecordIndex:
     """The facts of one record, indexed for the checker: numbers by kind, count sets, features present."""
 
-    def __init__(self, facts: dict):
+    def __init__(self, facts: dict[str, Any]):
         self.facts = facts
         feats = facts.get("features", [])
         kinds: dict[str, list[float]] = {"length": [], "angle": [], "area": [], "volume": [], "count": []}
@@ -175,7 +175,7 @@ class RecordIndex:
         self.counts = self._count_sets(facts)
 
     @staticmethod
-    def _present(facts: dict) -> set[str]:
+    def _present(facts: dict[str, Any]) -> set[str]:
         """Features the record has: by its OP tokens, its feature labels, or the names it gives its part and
         features (``ribbed_heatsink_mount``, a box called ``fin``); never by the generic template description."""
         feats = facts.get("features", [])
@@ -194,7 +194,7 @@ class RecordIndex:
         return present
 
     @staticmethod
-    def _count_sets(facts: dict) -> dict[str, set[float]]:
+    def _count_sets(facts: dict[str, Any]) -> dict[str, set[float]]:
         feats = facts.get("features", [])
         ops = facts.get("op_counts", {})
         holes = [f for f in feats if f.get("op") in HOLE_OPS]
@@ -227,7 +227,7 @@ class RecordIndex:
         }
 
 
-def record_index(facts: dict | RecordIndex) -> RecordIndex:
+def record_index(facts: dict[str, Any] | RecordIndex) -> RecordIndex:
     return facts if isinstance(facts, RecordIndex) else RecordIndex(facts)
 
 
@@ -262,7 +262,7 @@ _NEGATION = {"no", "not", "without", "none", "zero", "neither", "nor", "lacks", 
 _NEGATION_STOP = {"with", "has", "have", "but", "plus", "featuring", "including", "includes", "carries", "carrying",
                   "while", "though", "although", "yet"}
 # noun (head of a counted phrase) -> (count set, words allowed between the count and the noun, qualifiers or None)
-_COUNT_NOUNS: tuple[tuple[str, str, int, frozenset | None], ...] = (
+_COUNT_NOUNS: tuple[tuple[str, str, int, frozenset[str] | None], ...] = (
     ("hole_feature", r"hole features?", 1, None),
     ("pattern", r"pattern features?|patterns?", 1, None),
     ("operation_type", r"(?:operation|feature) types?|(?:types|kinds) of operations?", 1, None),
@@ -308,7 +308,7 @@ class _Num:
     counted: bool = False
 
 
-def _number_value(m: re.Match) -> tuple[float, str]:
+def _number_value(m: re.Match[str]) -> tuple[float, str]:
     if m.group("word"):
         words = re.split(r"[- ]", m.group("word").lower())
         total = 0.0
@@ -370,7 +370,8 @@ def _tokens(text: str, nums: list[_Num]) -> list[tuple[int, int, str, Any]]:
     return sorted(toks, key=lambda t: t[0])
 
 
-def _count_before(text: str, toks: list, index: int, window: int, quals: frozenset | None):
+def _count_before(text: str, toks: list[Any], index: int, window: int,
+                  quals: frozenset[str] | None) -> tuple[float, Any] | None:
     """The count written before token ``index`` (``four ... holes``, ``no holes``), as (value, number or None)."""
     start = toks[index][0] if index < len(toks) else len(text)
     pair = _PAIR_RE.search(text[max(0, start - 80):start])
@@ -398,7 +399,7 @@ def _count_before(text: str, toks: list, index: int, window: int, quals: frozens
     return None
 
 
-def _negated(toks: list, index: int) -> bool:
+def _negated(toks: list[Any], index: int) -> bool:
     for _s, _e, kind, value in reversed(toks[max(0, index - 6):index]):
         if kind == "punct":
             return False
@@ -413,7 +414,7 @@ def _negated(toks: list, index: int) -> bool:
     return False
 
 
-def check_text(text: str, facts: dict | RecordIndex, field: str = "text") -> list[Mismatch]:
+def check_text(text: str, facts: dict[str, Any] | RecordIndex, field: str = "text") -> list[Mismatch]:
     """The mismatches of one text against a record (numbers, counts, units, invented features)."""
     index = record_index(facts)
     norm = normalize_text(text)
@@ -470,7 +471,7 @@ def check_text(text: str, facts: dict | RecordIndex, field: str = "text") -> lis
     return out
 
 
-def check_answer(answer: Any, facts: dict | RecordIndex) -> list[Mismatch]:
+def check_answer(answer: Any, facts: dict[str, Any] | RecordIndex) -> list[Mismatch]:
     """Every mismatch of a parsed answer (``{"caption", "description", "prompts"}``) against a record.
 
     An empty list means the answer is faithful. Shape problems (not an object, a missing key, a value of the wrong
@@ -509,7 +510,7 @@ def check_answer(answer: Any, facts: dict | RecordIndex) -> list[Mismatch]:
     return out
 
 
-def clean_answer(answer: dict) -> dict:
+def clean_answer(answer: dict[str, Any]) -> dict[str, Any]:
     """The three fields of an accepted answer, stripped (other keys of the answer are dropped)."""
     return {"caption": answer["caption"].strip(), "description": answer["description"].strip(),
             "prompts": [p.strip() for p in answer["prompts"]]}

@@ -32,10 +32,9 @@ from pydantic import Field, SecretStr, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
 from tenacity import Retrying, retry_if_exception_type, stop_after_attempt, wait_exponential, wait_random
 
-from cadforge.errors import EnrichError, PermanentError, TransientError
+from cadforge.errors import EnrichError, MalformedAnswer, PermanentError, TransientError
 from cadforge.text.faithfulness import (
     MISMATCH_TYPES,
-    MalformedAnswer,
     Mismatch,
     RecordIndex,
     check_answer,
@@ -134,13 +133,13 @@ class ChatClient:
                                  limits=httpx.Limits(max_connections=settings.concurrency + 2,
                                                      max_keepalive_connections=settings.concurrency + 2))
         self.use_response_format = settings.response_format != "none"
-        self.stats: Counter = Counter()
+        self.stats: Counter[str] = Counter()
         self._lock = threading.Lock()
 
     def __enter__(self) -> ChatClient:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def close(self) -> None:
@@ -150,7 +149,7 @@ class ChatClient:
         with self._lock:
             self.stats[key] += n
 
-    def _wait(self, retry_state) -> float:
+    def _wait(self, retry_state: Any) -> float:
         s = self.settings
         base = wait_exponential(multiplier=s.backoff_initial, max=s.backoff_max) + wait_random(0, s.backoff_initial)
         exc = retry_state.outcome.exception() if retry_state.outcome else None
@@ -158,7 +157,7 @@ class ChatClient:
             return min(exc.retry_after, s.backoff_max)
         return base(retry_state)
 
-    def complete(self, messages: list[dict], seed: int | None = None) -> str:
+    def complete(self, messages: list[dict[str, Any]], seed: int | None = None) -> str:
         """The content of the first choice, retrying transient failures; raises TransientError when they last."""
         retrying = Retrying(stop=stop_after_attempt(self.settings.max_retries + 1), wait=self._wait,
                             retry=retry_if_exception_type(TransientError), reraise=True,
@@ -168,7 +167,7 @@ class ChatClient:
                 return self._once(messages, seed)
         raise AssertionError("unreachable")  # pragma: no cover
 
-    def _once(self, messages: list[dict], seed: int | None) -> str:
+    def _once(self, messages: list[dict[str, Any]], seed: int | None) -> str:
         s = self.settings
         body: dict[str, Any] = {"model": s.model, "messages": messages, "temperature": s.temperature,
                                 "max_tokens": s.max_tokens, "stream": False}
@@ -213,14 +212,15 @@ class SampleRecord:
 
     sample_id: str
     seed: int
-    descriptions: dict
-    tree: dict
+    descriptions: dict[str, Any]
+    tree: dict[str, Any]
     ir: str
-    metadata: dict = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def facts(self) -> dict:
-        return self.descriptions["facts"]
+    def facts(self) -> dict[str, Any]:
+        facts: dict[str, Any] = self.descriptions["facts"]
+        return facts
 
     @classmethod
     def load(cls, folder: Path) -> SampleRecord:
@@ -237,7 +237,7 @@ def strip_ir_ranges(ir: str) -> str:
     return re.sub(r"^(PART .*?) SEED \S+", r"\1", text, flags=re.MULTILINE)[:IR_CHARS]
 
 
-def record_payload(rec: SampleRecord) -> dict:
+def record_payload(rec: SampleRecord) -> dict[str, Any]:
     """The record the LLM sees: deterministic text, key facts and the IR (no template description)."""
     f, d = rec.facts, rec.descriptions
     return {
@@ -252,7 +252,7 @@ def record_payload(rec: SampleRecord) -> dict:
     }
 
 
-def build_messages(rec: SampleRecord) -> list[dict]:
+def build_messages(rec: SampleRecord) -> list[dict[str, Any]]:
     """The chat messages of a record's first request."""
     record = json.dumps(record_payload(rec), indent=1, ensure_ascii=False)
     return [{"role": "system", "content": SYSTEM_PROMPT},
@@ -263,7 +263,7 @@ def build_messages(rec: SampleRecord) -> list[dict]:
 class EnrichResult:
     """The row of one record and how it was made."""
 
-    row: dict
+    row: dict[str, Any]
     source: str
     attempts: int
     failures: list[list[str]]

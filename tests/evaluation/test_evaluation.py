@@ -241,6 +241,20 @@ def test_tree_and_ir_predictions(fmt, refs, server):
     assert row["arg_accuracy"] == 1.0
 
 
+def _run(ref, server, pred):
+    key = prediction_key(ref.sample_id, pred, "program", 2048, ref.seed, EVALUATOR_VERSION)
+    return evaluate_row(ref, pred, "program", key, server, 2048)
+
+
+def _gates_up_to(row, failed):
+    want = {g: (failed is None or GATES.index(g) < GATES.index(failed)) for g in GATES}
+    assert row["gates"] == want and row["failed_gate"] == failed, row["message"]
+
+
+def _replace_line(lines, at, new):
+    return "\n".join(lines[:at] + [new] + lines[at + 1:])
+
+
 def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp_path):
     ref = refs["circular_flange"]
     text = ref.text("program")
@@ -250,14 +264,6 @@ def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp
     assert n >= 3
     ref_cloud = ref.points()
 
-    def run(pred):
-        key = prediction_key(ref.sample_id, pred, "program", 2048, ref.seed, EVALUATOR_VERSION)
-        return evaluate_row(ref, pred, "program", key, server, 2048)
-
-    def gates_up_to(row, failed):
-        want = {g: (failed is None or GATES.index(g) < GATES.index(failed)) for g in GATES}
-        assert row["gates"] == want and row["failed_gate"] == failed, row["message"]
-
     def similarity(pred):
         return difflib.SequenceMatcher(None, pred, text).ratio()
 
@@ -266,10 +272,9 @@ def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp
     m = re.match(r"params\.add\('(\w+)', ([0-9.]+), min=([0-9.]+), max=([0-9.]+)", lines[pline])
     new_value = round(float(m.group(2)) * 1.1, 3)
     assert new_value <= float(m.group(4))
-    pred = "\n".join(lines[:pline] + [lines[pline].replace(f", {m.group(2)},", f", {new_value},", 1)]
-                     + lines[pline + 1:])
-    row = run(pred)
-    gates_up_to(row, None)
+    pred = _replace_line(lines, pline, lines[pline].replace(f", {m.group(2)},", f", {new_value},", 1))
+    row = _run(ref, server, pred)
+    _gates_up_to(row, None)
     n_params = sum(1 for line in lines if line.startswith("params.add("))
     assert (row["op_f1"], row["op_lcs"], row["arg_accuracy"]) == (1.0, 1.0, 1.0)
     assert row["param_accuracy"] == pytest.approx((n_params - 1) / n_params)
@@ -280,8 +285,8 @@ def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp
 
     # an operation removed (the last one)
     pred = "\n".join(lines[:calls[-1]] + lines[calls[-1] + 1:])
-    row = run(pred)
-    gates_up_to(row, None)
+    row = _run(ref, server, pred)
+    _gates_up_to(row, None)
     assert (row["op_precision"], row["op_recall"], row["op_lcs"]) == (1.0, (n - 1) / n, (n - 1) / n)
     assert row["op_f1"] == pytest.approx(2 * (n - 1) / (2 * n - 1))
     assert (row["arg_matched"], row["arg_agree"]) == (n - 1, n - 1)
@@ -290,18 +295,26 @@ def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp
 
     # a syntax error: every gate fails, no operation is read
     pred = text + "part = (\n"
-    row = run(pred)
-    gates_up_to(row, "syntax")
+    row = _run(ref, server, pred)
+    _gates_up_to(row, "syntax")
     assert row["failure_class"] == "syntax" and row["chamfer"] is None
     assert (row["op_precision"], row["op_recall"], row["op_f1"], row["op_lcs"]) == (0.0, 0.0, 0.0, 0.0)
     assert row["code_similarity"] == pytest.approx(similarity(pred))
 
+
+def test_broken_predictions_fail_exactly_the_expected_gate(refs, server):
+    ref = refs["circular_flange"]
+    text = ref.text("program")
+    lines = text.split("\n")
+    calls = call_lines(text)
+    n = len(calls)
+
     # an unknown operation: fails to load
     last = lines[calls[-1]]
     method = re.search(r"= part\.(\w+)\(", last).group(1)
-    pred = "\n".join(lines[:calls[-1]] + [last.replace(f"part.{method}(", "part.frobnicate(")] + lines[calls[-1] + 1:])
-    row = run(pred)
-    gates_up_to(row, "load")
+    pred = _replace_line(lines, calls[-1], last.replace(f"part.{method}(", "part.frobnicate("))
+    row = _run(ref, server, pred)
+    _gates_up_to(row, "load")
     assert row["failure_class"] == "unknown_operation"
     assert (row["op_precision"], row["op_recall"], row["op_lcs"]) == ((n - 1) / n,) * 3
     assert (row["arg_matched"], row["arg_agree"]) == (n - 1, n - 1)
@@ -309,32 +322,31 @@ def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp
     # a misspelt keyword: fails to load; operations all match, one call's arguments do not
     first = lines[calls[0]]
     kw = re.search(r"\((\w+)=", first).group(1)
-    pred = "\n".join(lines[:calls[0]] + [first.replace(f"({kw}=", f"({kw}_typo=", 1)] + lines[calls[0] + 1:])
-    row = run(pred)
-    gates_up_to(row, "load")
+    pred = _replace_line(lines, calls[0], first.replace(f"({kw}=", f"({kw}_typo=", 1))
+    row = _run(ref, server, pred)
+    _gates_up_to(row, "load")
     assert row["failure_class"] == "bad_keyword" and row["op_f1"] == 1.0
     assert (row["arg_matched"], row["arg_agree"]) == (n, n - 1)
 
     # an argument value changed (an integer literal): builds; op F1 blind, argument accuracy not
     at = next(i for i in calls if re.search(r"\b\w+=\d+(?=[,)])", lines[i]))
     lit = re.search(r"\b(\w+)=(\d+)(?=[,)])", lines[at])
-    pred = "\n".join(lines[:at] + [lines[at].replace(lit.group(0), f"{lit.group(1)}={int(lit.group(2)) + 1}", 1)]
-                     + lines[at + 1:])
-    row = run(pred)
-    gates_up_to(row, None)
+    pred = _replace_line(lines, at, lines[at].replace(lit.group(0), f"{lit.group(1)}={int(lit.group(2)) + 1}", 1))
+    row = _run(ref, server, pred)
+    _gates_up_to(row, None)
     assert row["op_f1"] == 1.0 and (row["arg_matched"], row["arg_agree"]) == (n, n - 1)
     assert row["chamfer"] > 0
 
     # a selector that resolves to nothing: loads, fails to build
     assert ".top_face()" in text
     pred = text.replace(".top_face()", ".faces('%TORUS')", 1)
-    row = run(pred)
-    gates_up_to(row, "build")
+    row = _run(ref, server, pred)
+    _gates_up_to(row, "build")
     assert row["failure_class"] == "unresolved_selector" and row["op_f1"] == 1.0
 
     # an invalid solid: two disjoint boxes joined
-    row = run(TWO_BOXES)
-    gates_up_to(row, "solid_valid")
+    row = _run(ref, server, TWO_BOXES)
+    _gates_up_to(row, "solid_valid")
     assert row["failure_class"] == "invalid_solid" and "2 solids" in row["message"]
     assert (row["op_f1"], row["op_lcs"]) == (0.0, 0.0)
 
