@@ -206,16 +206,20 @@ class ChatClient:
 
 
 # one record -------------------------------------------------------------------------------------
+JsonObject = dict[str, Any]
+"""A parsed JSON object (``descriptions.json``, ``feature_tree.json``, ``metadata.json``)."""
+
+
 @dataclass
 class SampleRecord:
     """What enrichment reads of a sample: ids, seed, facts, deterministic text, feature tree, training IR."""
 
     sample_id: str
     seed: int
-    descriptions: dict[str, Any]
-    tree: dict[str, Any]
+    descriptions: JsonObject
+    tree: JsonObject
     ir: str
-    metadata: dict[str, Any] = field(default_factory=dict)
+    metadata: JsonObject = field(default_factory=dict)
 
     @property
     def facts(self) -> dict[str, Any]:
