@@ -7,7 +7,7 @@ receive them from here, so a route module holds no state of its own.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Annotated, Any, Optional
 
 from fastapi import Depends, HTTPException, Request
@@ -30,30 +30,19 @@ _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="an API 
 _bearer = HTTPBearer(auto_error=False, description="an API key of CADFORGE_API_KEYS as a bearer token")
 
 
-def get_settings(request: Request) -> ApiSettings:
-    settings: ApiSettings = request.app.state.settings
-    return settings
+def _app_state(name: str) -> Callable[[Request], Any]:
+    """A dependency returning ``app.state.<name>`` (set once by ``create_app``)."""
+    def get(request: Request) -> Any:
+        return getattr(request.app.state, name)
+
+    get.__name__ = f"get_{name}"
+    return get
 
 
-def get_engine(request: Request) -> Engine:
-    engine: Engine = request.app.state.engine
-    return engine
-
-
-def get_redis(request: Request) -> Redis:
-    redis: Redis = request.app.state.redis
-    return redis
-
-
-def get_metrics(request: Request) -> HttpMetrics:
-    metrics: HttpMetrics = request.app.state.metrics
-    return metrics
-
-
-SettingsDep = Annotated[ApiSettings, Depends(get_settings)]
-EngineDep = Annotated[Engine, Depends(get_engine)]
-RedisDep = Annotated[Redis, Depends(get_redis)]
-MetricsDep = Annotated[HttpMetrics, Depends(get_metrics)]
+SettingsDep = Annotated[ApiSettings, Depends(_app_state("settings"))]
+EngineDep = Annotated[Engine, Depends(_app_state("engine"))]
+RedisDep = Annotated[Redis, Depends(_app_state("redis"))]
+MetricsDep = Annotated[HttpMetrics, Depends(_app_state("metrics"))]
 
 
 def get_conn(engine: EngineDep) -> Iterator[Connection]:

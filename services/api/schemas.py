@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Any, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from cadforge.release.spec import ReleaseSpec
+from services.common.store.views import ReleaseRow
 
 
 class ReleaseRequest(ReleaseSpec):
@@ -63,15 +63,8 @@ class RecentSample(BaseModel):
     image: str = Field(description="URL of its isometric view")
 
 
-class ReleaseSummary(BaseModel):
-    id: int
-    name: str
-    status: str
-    samples: int
-    accepted: int
-    created_at: datetime
-    started_at: Optional[datetime] = None
-    completed_at: Optional[datetime] = None
+class ReleaseSummary(ReleaseRow):
+    pass  # the store's row (its fields); no docstring, so the OpenAPI schema has no description
 
 
 class ReleaseDetail(ReleaseSummary):

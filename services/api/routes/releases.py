@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
 from datetime import datetime, timedelta, timezone
 from typing import Annotated, Any, Optional
 
@@ -56,7 +55,8 @@ def create(body: ReleaseRequest, response: Response, settings: SettingsDep, engi
 def list_releases(conn: ConnDep, limit: Annotated[int, Query(ge=1, le=1000)] = 100,
                   status: Annotated[Optional[str], Query(pattern=r"^[a-z]{1,20}$")] = None) -> ReleaseList:
     """Releases, newest first."""
-    return ReleaseList(releases=[ReleaseSummary(**asdict(r)) for r in views.list_releases(conn, status, limit)])
+    return ReleaseList(releases=[ReleaseSummary.model_validate(r, from_attributes=True)
+                                 for r in views.list_releases(conn, status, limit)])
 
 
 @reads.get("/releases/{release_id}", response_model=ReleaseDetail, responses=NOT_FOUND)

@@ -6,13 +6,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from datetime import datetime
+from typing import Optional
 
+from pydantic import BaseModel
 from sqlalchemy import Connection, text
 
 
-@dataclass(frozen=True)
-class ReleaseListing:
-    """A row of ``GET /releases``: the release and its accepted samples (sum over its levels)."""
+class ReleaseRow(BaseModel):
+    """A release and its accepted samples (sum over its levels): a row of ``GET /releases``, whose
+    ``ReleaseSummary`` schema is this model."""
 
     id: int
     name: str
@@ -20,8 +22,8 @@ class ReleaseListing:
     samples: int
     accepted: int
     created_at: datetime
-    started_at: datetime | None
-    completed_at: datetime | None
+    started_at: Optional[datetime] = None
+    completed_at: Optional[datetime] = None
 
 
 @dataclass(frozen=True)
@@ -50,16 +52,15 @@ class StateCounts:
     failures: dict[str, int] = field(default_factory=dict)
 
 
-def list_releases(conn: Connection, status: str | None, limit: int) -> list[ReleaseListing]:
+def list_releases(conn: Connection, status: str | None, limit: int) -> list[ReleaseRow]:
     """Releases (of ``status``, or all), newest first."""
     rows = conn.execute(text(
         "SELECT r.id, r.name, r.status, r.samples, r.created_at, r.started_at, r.completed_at, "
         "  coalesce((SELECT sum(accepted) FROM quotas q WHERE q.release_id = r.id), 0) AS accepted "
         "FROM releases r WHERE (CAST(:st AS text) IS NULL OR r.status = :st) ORDER BY r.id DESC LIMIT :n"),
         {"st": status, "n": limit}).mappings().all()
-    return [ReleaseListing(id=r["id"], name=r["name"], status=r["status"], samples=r["samples"],
-                           accepted=int(r["accepted"]), created_at=r["created_at"], started_at=r["started_at"],
-                           completed_at=r["completed_at"]) for r in rows]
+    return [ReleaseRow(id=r["id"], name=r["name"], status=r["status"], samples=r["samples"], accepted=int(r["accepted"]),
+                       created_at=r["created_at"], started_at=r["started_at"], completed_at=r["completed_at"]) for r in rows]
 
 
 def level_counts(conn: Connection, release_id: int) -> list[LevelCount]:
