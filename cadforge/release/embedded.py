@@ -30,7 +30,6 @@ from cadforge.release.engine import (
     record_outcome,
     remove_path,
     unrecorded_folders,
-    verified_metadata,
 )
 from cadforge.release.execution import Producer, execute_candidate, preload_pipeline
 from cadforge.release.layout import STAGING_DIR, STATE_FILE
@@ -40,8 +39,7 @@ from cadforge.release.sample import produce_sample
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.sqlite_store import SqliteReleaseStore
 
-__all__ = ["ReleaseFolderError", "RunSummary", "check_output_folder", "generate_release", "reconcile",
-           "verified_metadata"]
+__all__ = ["ReleaseFolderError", "RunSummary", "check_output_folder", "generate_release", "reconcile"]
 
 
 @dataclass

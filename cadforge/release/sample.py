@@ -16,12 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from cadforge.errors import SampleFailure
-from cadforge.fsio import fsync_path, fsync_tree, sha256_file, sha256_text  # noqa: F401 - importable here too
+from cadforge.fsio import sha256_file, sha256_text
 from cadforge.fsio import write_text as _write_durably
 from cadforge.release.layout import SAMPLE_FILES, sample_id, sample_relpath
 from cadforge.release.records import AttemptOutcome, Candidate, SampleSummary
 
-__all__ = ["FAILURE_REASONS", "produce_sample", "sha256_file", "sha256_text"]
+__all__ = ["FAILURE_REASONS", "produce_sample"]
 
 FAILURE_REASONS = ("exec_error", "build_error", "invalid_solid", "step_error", "export_error", "timeout",
                    "crash", "oom", "duplicate_signature")
