@@ -129,7 +129,7 @@ class SqliteReleaseStore:
             return int(row[0])
 
     def record_unplanned(self, candidate: Candidate, signature: str | None, reason: str, message: str) -> None:
-        self.record_failure(candidate, signature, reason, message, None, "scheduler", candidate.attempt + 2)
+        self._fail(candidate, signature, reason, message, None, "scheduler", exhausted=False)  # the engine exhausts
 
     def exhaust(self, slot: int, next_attempt: int) -> None:
         self.db.execute("UPDATE slots SET next_attempt = ?, status = 'exhausted' WHERE slot = ?", (next_attempt, slot))
@@ -137,16 +137,18 @@ class SqliteReleaseStore:
     # recording ------------------------------------------------------------------------------------
     def record_failure(self, candidate: Candidate, signature: str | None, reason: str, message: str,
                        wall_s: float | None, worker: str | None, max_attempts: int) -> bool:
-        c = candidate
+        self._fail(candidate, signature, reason, message, wall_s, worker, exhausted=candidate.attempt + 1 >= max_attempts)
+        return True
+
+    def _fail(self, c: Candidate, signature: str | None, reason: str, message: str, wall_s: float | None,
+              worker: str | None, exhausted: bool) -> None:
         with self.transaction() as db:
             db.execute("INSERT OR REPLACE INTO attempts VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                        (c.slot, c.attempt, c.template, c.seed, reason, message[:2000], wall_s, worker))
             if signature is not None and reason != "duplicate_signature":
                 db.execute("DELETE FROM signatures WHERE signature = ? AND slot = ?", (signature, c.slot))
-            exhausted = c.attempt + 1 >= max_attempts
             db.execute("UPDATE slots SET next_attempt = ?, status = ? WHERE slot = ?",
                        (c.attempt + 1, "exhausted" if exhausted else "pending", c.slot))
-            return True
 
     def record_sample(self, candidate: Candidate, summary: SampleSummary, wall_s: float | None,
                       worker: str | None) -> Recorded:
