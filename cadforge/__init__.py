@@ -18,7 +18,7 @@ _LAZY = {
 __all__ = ["Part", "Parameters", "__version__"]
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> object:
     if name in _LAZY:
         import importlib
 

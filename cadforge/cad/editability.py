@@ -15,22 +15,26 @@ component compared relative to its own scale with tolerance :data:`CHANGE_TOLERA
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
+import cadquery as cq
 import numpy as np
+from numpy.typing import NDArray
 from OCP.Bnd import Bnd_Box
 from OCP.BRepBndLib import BRepBndLib
 from OCP.BRepGProp import BRepGProp
 from OCP.GProp import GProp_GProps
 
 from cadforge.cad.part import Part
-from cadforge.errors import CadforgeError
+from cadforge.errors import CadforgeError, ParameterError
 
 EDIT_FRACTIONS = (-0.25, -0.10, 0.10, 0.25)
 CHANGE_TOLERANCE = 1e-7
 
 
-def geometry_fingerprint(shape) -> dict[str, np.ndarray]:
+def geometry_fingerprint(shape: cq.Shape) -> dict[str, NDArray[np.float64]]:
     """Volume, area, bbox, centre of mass and inertia tensor of a solid."""
     vol, area = GProp_GProps(), GProp_GProps()
     BRepGProp.VolumeProperties_s(shape.wrapped, vol)
@@ -46,12 +50,12 @@ def geometry_fingerprint(shape) -> dict[str, np.ndarray]:
             "centre": np.array([com.X(), com.Y(), com.Z()]), "inertia": inertia.ravel()}
 
 
-def geometry_changed(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+def geometry_changed(a: dict[str, NDArray[np.float64]], b: dict[str, NDArray[np.float64]]) -> bool:
     """True when two fingerprints differ beyond the tolerance."""
     diag = float(np.linalg.norm(a["bbox"][3:] - a["bbox"][:3])) or 1.0
     scales = {"volume": abs(a["volume"][0]) or 1.0, "area": abs(a["area"][0]) or 1.0, "bbox": diag,
               "centre": diag, "inertia": float(np.abs(a["inertia"]).max()) or 1.0}
-    return any(np.abs(a[k] - b[k]).max() > CHANGE_TOLERANCE * scales[k] for k in scales)
+    return any(bool(np.abs(a[k] - b[k]).max() > CHANGE_TOLERANCE * scales[k]) for k in scales)
 
 
 @dataclass
@@ -85,21 +89,27 @@ class EditReport:
         names = list(dict.fromkeys(e.parameter for e in self.edits))
         return [n for n in names if not any(e.parameter == n and e.outcome == "moved" for e in self.edits)]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"edits": [asdict(e) for e in self.edits], "moved": self.count("moved"),
                 "no_change": self.count("no_change"), "broke": self.count("broke"),
                 "clamped_noop": self.count("clamped_noop"), "moved_rate": self.moved_rate,
                 "dead_parameters": self.dead_parameters}
 
 
-def probe_edits(part: Part, fractions=EDIT_FRACTIONS) -> EditReport:
+def _bound(value: float | None) -> float:
+    if value is None:  # pragma: no cover - Parameters.add gives every independent parameter both bounds
+        raise ParameterError("an independent parameter without a bound")
+    return value
+
+
+def probe_edits(part: Part, fractions: Sequence[float] = EDIT_FRACTIONS) -> EditReport:
     """Run the editability probe on a part (its parameters are restored afterwards)."""
     reference = geometry_fingerprint(part.build())
     report = EditReport()
     for param in part.params.independent():
         original = param.value
         for frac in fractions:
-            new = min(max(original * (1 + frac), param.min), param.max)
+            new = min(max(original * (1 + frac), _bound(param.min)), _bound(param.max))
             new = round(new, 9)
             if new == original:
                 report.edits.append(EditResult(param.name, frac, original, new, "clamped_noop"))

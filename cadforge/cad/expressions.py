@@ -57,37 +57,37 @@ class Expr:
         return self.render(lambda n: f"params[{n!r}]", spaced=True)
 
     # arithmetic -----------------------------------------------------------------------------
-    def _bin(self, op: str, other, reflected: bool = False) -> Expr:
+    def _bin(self, op: str, other: object, reflected: bool = False) -> Expr:
         other_expr = as_expr(other)
         if other_expr is None:
-            return NotImplemented
+            return NotImplemented  # type: ignore[no-any-return]  # Python then tries the other operand
         return BinOp(op, other_expr, self) if reflected else BinOp(op, self, other_expr)
 
-    def __add__(self, other):
+    def __add__(self, other: Expr | Number) -> Expr:
         return self._bin("+", other)
 
-    def __radd__(self, other):
+    def __radd__(self, other: Expr | Number) -> Expr:
         return self._bin("+", other, True)
 
-    def __sub__(self, other):
+    def __sub__(self, other: Expr | Number) -> Expr:
         return self._bin("-", other)
 
-    def __rsub__(self, other):
+    def __rsub__(self, other: Expr | Number) -> Expr:
         return self._bin("-", other, True)
 
-    def __mul__(self, other):
+    def __mul__(self, other: Expr | Number) -> Expr:
         return self._bin("*", other)
 
-    def __rmul__(self, other):
+    def __rmul__(self, other: Expr | Number) -> Expr:
         return self._bin("*", other, True)
 
-    def __truediv__(self, other):
+    def __truediv__(self, other: Expr | Number) -> Expr:
         return self._bin("/", other)
 
-    def __rtruediv__(self, other):
+    def __rtruediv__(self, other: Expr | Number) -> Expr:
         return self._bin("/", other, True)
 
-    def __neg__(self):
+    def __neg__(self) -> Expr:
         return Neg(self)
 
     def __repr__(self) -> str:
@@ -100,17 +100,17 @@ class Const(Expr):
 
     value: Number
 
-    def evaluate(self, lookup):
+    def evaluate(self, lookup: Callable[[str], float]) -> float:
         return float(self.value)
 
-    def names(self):
+    def names(self) -> list[str]:
         return []
 
-    def render(self, name_format, spaced):
+    def render(self, name_format: Callable[[str], str], spaced: bool) -> str:
         return format_number(self.value)
 
     @property
-    def precedence(self):  # type: ignore[override]
+    def precedence(self) -> int:  # type: ignore[override]
         return 3 if self.value < 0 else 4
 
 
@@ -120,13 +120,13 @@ class Name(Expr):
 
     name: str
 
-    def evaluate(self, lookup):
+    def evaluate(self, lookup: Callable[[str], float]) -> float:
         return float(lookup(self.name))
 
-    def names(self):
+    def names(self) -> list[str]:
         return [self.name]
 
-    def render(self, name_format, spaced):
+    def render(self, name_format: Callable[[str], str], spaced: bool) -> str:
         return name_format(self.name)
 
 
@@ -137,13 +137,13 @@ class Neg(Expr):
     operand: Expr
     precedence = 3
 
-    def evaluate(self, lookup):
+    def evaluate(self, lookup: Callable[[str], float]) -> float:
         return -self.operand.evaluate(lookup)
 
-    def names(self):
+    def names(self) -> list[str]:
         return self.operand.names()
 
-    def render(self, name_format, spaced):
+    def render(self, name_format: Callable[[str], str], spaced: bool) -> str:
         inner = self.operand.render(name_format, spaced)
         if self.operand.precedence < 4:
             inner = f"({inner})"
@@ -159,10 +159,10 @@ class BinOp(Expr):
     right: Expr
 
     @property
-    def precedence(self):  # type: ignore[override]
+    def precedence(self) -> int:  # type: ignore[override]
         return _PRECEDENCE[self.op]
 
-    def evaluate(self, lookup):
+    def evaluate(self, lookup: Callable[[str], float]) -> float:
         a, b = self.left.evaluate(lookup), self.right.evaluate(lookup)
         if self.op == "+":
             return a + b
@@ -174,12 +174,12 @@ class BinOp(Expr):
             raise ZeroDivisionError(f"division by zero in {self.to_text()}")
         return a / b
 
-    def names(self):
+    def names(self) -> list[str]:
         out = self.left.names()
         out += [n for n in self.right.names() if n not in out]
         return out
 
-    def render(self, name_format, spaced):
+    def render(self, name_format: Callable[[str], str], spaced: bool) -> str:
         left = self.left.render(name_format, spaced)
         right = self.right.render(name_format, spaced)
         if self.left.precedence < self.precedence:
@@ -190,7 +190,7 @@ class BinOp(Expr):
         return f"{left}{sep}{self.op}{sep}{right}"
 
 
-def as_expr(value) -> Expr | None:
+def as_expr(value: object) -> Expr | None:
     """Wrap a number as :class:`Const`; return an Expr unchanged; None for anything else."""
     if isinstance(value, Expr):
         return value

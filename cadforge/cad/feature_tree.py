@@ -22,9 +22,10 @@ from cadforge.errors import DependencyError, FormatError, OperationError
 
 
 @cache
-def load_schema(name: str = "feature_tree") -> dict:
+def load_schema(name: str = "feature_tree") -> dict[str, Any]:
     """A JSON Schema shipped in ``cadforge/schema/``."""
-    return json.loads(resources.files("cadforge.schema").joinpath(f"{name}.schema.json").read_text())
+    schema: dict[str, Any] = json.loads(resources.files("cadforge.schema").joinpath(f"{name}.schema.json").read_text())
+    return schema
 
 
 def _path(error: jsonschema.ValidationError) -> str:
@@ -67,7 +68,7 @@ def _decode(data: Any, part: Part, ids: set[str], where: str) -> Any:
     return handle
 
 
-def part_shell(tree: dict) -> Part:
+def part_shell(tree: dict[str, Any]) -> Part:
     """A Part with the tree's header and parameters and no features yet (schema not checked)."""
     params = Parameters()
     for i, p in enumerate(tree["parameters"]):
@@ -83,7 +84,7 @@ def part_shell(tree: dict) -> Part:
     return Part(info["name"], params=params, category=info["category"], units=info["units"], seed=info["seed"])
 
 
-def add_feature(part: Part, node: dict, where: str) -> None:
+def add_feature(part: Part, node: dict[str, Any], where: str) -> None:
     """Record one tree node on ``part`` through the checked operation call, and check its deps."""
     spec = OPERATIONS.get(node["op"])
     if spec is None:
@@ -115,13 +116,13 @@ def tree_to_part(tree: Any) -> Part:
     return part
 
 
-def dumps_tree(tree: dict) -> str:
+def dumps_tree(tree: dict[str, Any]) -> str:
     """Canonical JSON text of a tree (stable key order from construction, 2-space indent)."""
     return json.dumps(tree, indent=2, ensure_ascii=False) + "\n"
 
 
-def loads_tree(text: str) -> dict:
-    """Parse tree JSON text; malformed JSON is a FormatError with the line."""
+def loads_tree(text: str) -> Any:
+    """Parse tree JSON text (its shape is checked by :func:`tree_to_part`); malformed JSON is a FormatError with the line."""
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import cadquery as cq
+from cadquery.occ_impl.shapes import Mixin3D
 from OCP.Bnd import Bnd_Box
 from OCP.BRepBndLib import BRepBndLib
 
@@ -28,18 +30,18 @@ def run_booleans_sequentially() -> None:
     if getattr(bool_op, "sequential", False):
         return
 
-    def sequential_bool_op(self, args, tools, op, parallel=False):
+    def sequential_bool_op(self: Any, args: Any, tools: Any, op: Any, parallel: bool = False) -> Any:
         return bool_op(self, args, tools, op, parallel=False)
 
-    sequential_bool_op.sequential = True
-    shapes.Shape._bool_op = sequential_bool_op
+    setattr(sequential_bool_op, "sequential", True)  # noqa: B010  (marks the patch: applied once)
+    setattr(shapes.Shape, "_bool_op", sequential_bool_op)  # noqa: B010  (OCCT's own API, patched)
     set_options = getattr(shapes, "_set_builder_options", None)
     if set_options is not None:
-        def sequential_builder_options(builder, tol):
+        def sequential_builder_options(builder: Any, tol: Any) -> None:
             set_options(builder, tol)
             builder.SetRunParallel(False)
 
-        shapes._set_builder_options = sequential_builder_options
+        setattr(shapes, "_set_builder_options", sequential_builder_options)  # noqa: B010
 
 
 run_booleans_sequentially()
@@ -126,10 +128,18 @@ def single_solid(shape: cq.Shape) -> cq.Shape:
     return shape
 
 
-def require_solid(shape, where: str) -> cq.Shape:
+def require_solid(shape: object, where: str) -> cq.Shape:
     if not isinstance(shape, cq.Shape) or not shape.Solids():
         raise BuildError(f"{where}: expected a solid")
     return shape
+
+
+def solid_body(shape: object, where: str) -> Mixin3D:
+    """``shape`` as a 3D body (a solid or a compound of solids: what fillets, chamfers and shells work on)."""
+    body = require_solid(shape, where)
+    if not isinstance(body, Mixin3D):  # pragma: no cover - every shape holding solids is one
+        raise BuildError(f"{where}: expected a solid")
+    return body
 
 
 def fuse(target: cq.Shape, *tools: cq.Shape) -> cq.Shape:

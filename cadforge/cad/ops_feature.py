@@ -14,6 +14,7 @@ feature tree, as in most CAD systems; no helical geometry is modeled.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import cadquery as cq
 
@@ -29,6 +30,7 @@ from cadforge.cad.kernel import (
     require_solid,
     rotate_2d,
     size_of,
+    solid_body,
 )
 from cadforge.cad.registry import LENGTH, OPTIONAL_LENGTH, POINT2, SCALAR, Arg, Choice, Count, FeatureRef, Selection, operation
 from cadforge.errors import BuildError
@@ -40,11 +42,12 @@ _POSITION = Arg("position", POINT2, (0, 0), "centre in the face's workplane coor
 _SKETCH = Arg("sketch", FeatureRef("sketch"))
 
 
-def _depth(target, depth):
+def _depth(target: cq.Shape, depth: float | None) -> float:
     return size_of(target) * 2 if depth is None else depth
 
 
-def _drill(target, face, centres, radius, depth, where):
+def _drill(target: cq.Shape, face: cq.Face, centres: Sequence[tuple[float, float]], radius: float, depth: float | None,
+           where: str) -> cq.Shape:
     require_solid(target, where)
     if radius <= 0:
         raise BuildError(f"{where}: diameter must be positive")
@@ -54,14 +57,14 @@ def _drill(target, face, centres, radius, depth, where):
     return cut(target, *tools)
 
 
-def _offset(position, local):
+def _offset(position: tuple[float, float], local: tuple[float, float]) -> tuple[float, float]:
     return (position[0] + local[0], position[1] + local[1])
 
 
 @operation("OP_HOLE", returns="solid", labels=("through_hole", "blind_hole", "mounting_hole", "bore"),
            role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), _DEPTH, _POSITION])
-def hole(target, face, diameter, depth, position):
+def hole(target: cq.Shape, face: cq.Face, diameter: float, depth: float | None, position: tuple[float, float]) -> cq.Shape:
     """A drilled hole normal to a face."""
     return _drill(target, face, [position], diameter / 2, depth, "hole")
 
@@ -69,7 +72,15 @@ def hole(target, face, diameter, depth, position):
 @operation("OP_COUNTERBORE", returns="solid", labels=("counterbored_hole",), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("cbore_diameter", LENGTH),
                  Arg("cbore_depth", LENGTH), _DEPTH, _POSITION])
-def counterbore(target, face, diameter, cbore_diameter, cbore_depth, depth, position):
+def counterbore(
+    target: cq.Shape,
+    face: cq.Face,
+    diameter: float,
+    cbore_diameter: float,
+    cbore_depth: float,
+    depth: float | None,
+    position: tuple[float, float],
+) -> cq.Shape:
     """A hole with a flat-bottomed counterbore."""
     if not cbore_diameter > diameter > 0 or cbore_depth <= 0:
         raise BuildError("counterbore: need cbore_diameter > diameter > 0 and cbore_depth > 0")
@@ -85,7 +96,15 @@ def counterbore(target, face, diameter, cbore_diameter, cbore_depth, depth, posi
 @operation("OP_COUNTERSINK", returns="solid", labels=("countersunk_hole",), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("csk_diameter", LENGTH),
                  Arg("csk_angle", SCALAR, 90, "included angle, degrees"), _DEPTH, _POSITION])
-def countersink(target, face, diameter, csk_diameter, csk_angle, depth, position):
+def countersink(
+    target: cq.Shape,
+    face: cq.Face,
+    diameter: float,
+    csk_diameter: float,
+    csk_angle: float,
+    depth: float | None,
+    position: tuple[float, float],
+) -> cq.Shape:
     """A hole with a conical countersink."""
     if not csk_diameter > diameter > 0 or not 30 <= csk_angle <= 150:
         raise BuildError("countersink: need csk_diameter > diameter > 0 and csk_angle in [30, 150]")
@@ -101,7 +120,14 @@ def countersink(target, face, diameter, csk_diameter, csk_angle, depth, position
 @operation("OP_THREADED_HOLE", returns="solid", labels=("tapped_hole",), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH, doc="nominal thread diameter"),
                  Arg("pitch", LENGTH), _DEPTH, _POSITION])
-def threaded_hole(target, face, diameter, pitch, depth, position):
+def threaded_hole(
+    target: cq.Shape,
+    face: cq.Face,
+    diameter: float,
+    pitch: float,
+    depth: float | None,
+    position: tuple[float, float],
+) -> cq.Shape:
     """A tapped hole (cosmetic thread: the minor diameter is drilled)."""
     minor = diameter - 1.0825 * pitch
     if minor <= 0:
@@ -112,7 +138,16 @@ def threaded_hole(target, face, diameter, pitch, depth, position):
 @operation("OP_HOLE_PATTERN", returns="solid", labels=("hole_row", "vent_holes"), role="pattern_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("count", Count(2)), Arg("spacing", LENGTH),
                  Arg("angle", SCALAR, 0, "direction of the row in the face plane, degrees"), _DEPTH, _POSITION])
-def hole_pattern(target, face, diameter, count, spacing, angle, depth, position):
+def hole_pattern(
+    target: cq.Shape,
+    face: cq.Face,
+    diameter: float,
+    count: int,
+    spacing: float,
+    angle: float,
+    depth: float | None,
+    position: tuple[float, float],
+) -> cq.Shape:
     """A row of equal holes centred on ``position``."""
     centres = [_offset(position, rotate_2d(((i - (count - 1) / 2) * spacing, 0), angle)) for i in range(count)]
     return _drill(target, face, centres, diameter / 2, depth, "hole_pattern")
@@ -121,7 +156,17 @@ def hole_pattern(target, face, diameter, count, spacing, angle, depth, position)
 @operation("OP_HOLE_GRID", returns="solid", labels=("hole_grid", "bolt_grid"), role="pattern_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("columns", Count(1)), Arg("rows", Count(1)),
                  Arg("column_spacing", LENGTH), Arg("row_spacing", LENGTH), _DEPTH, _POSITION])
-def hole_grid(target, face, diameter, columns, rows, column_spacing, row_spacing, depth, position):
+def hole_grid(
+    target: cq.Shape,
+    face: cq.Face,
+    diameter: float,
+    columns: int,
+    rows: int,
+    column_spacing: float,
+    row_spacing: float,
+    depth: float | None,
+    position: tuple[float, float],
+) -> cq.Shape:
     """A rectangular grid of equal holes centred on ``position``."""
     centres = [_offset(position, ((i - (columns - 1) / 2) * column_spacing, (j - (rows - 1) / 2) * row_spacing))
                for j in range(rows) for i in range(columns)]
@@ -131,14 +176,23 @@ def hole_grid(target, face, diameter, columns, rows, column_spacing, row_spacing
 @operation("OP_BOLT_CIRCLE", returns="solid", labels=("bolt_circle", "flange_bolt_holes"), role="pattern_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("count", Count(2)), Arg("radius", LENGTH),
                  Arg("start_angle", SCALAR, 0, "degrees"), _DEPTH, _POSITION])
-def bolt_circle(target, face, diameter, count, radius, start_angle, depth, position):
+def bolt_circle(
+    target: cq.Shape,
+    face: cq.Face,
+    diameter: float,
+    count: int,
+    radius: float,
+    start_angle: float,
+    depth: float | None,
+    position: tuple[float, float],
+) -> cq.Shape:
     """Equal holes evenly spaced on a circle around ``position``."""
     centres = [_offset(position, rotate_2d((radius, 0), start_angle + 360 * i / count)) for i in range(count)]
     return _drill(target, face, centres, diameter / 2, depth, "bolt_circle")
 
 
 # face features ------------------------------------------------------------------------------
-def _face_profile(face, sketch: cq.Sketch, position, angle=0) -> Profile:
+def _face_profile(face: cq.Face, sketch: cq.Sketch, position: tuple[float, float], angle: float = 0) -> Profile:
     plane = plane_from_face(face)
     loc = cq.Location(cq.Vector(position[0], position[1], 0), cq.Vector(0, 0, 1), angle)
     built = sketch.moved(loc)._faces.Faces()
@@ -148,7 +202,16 @@ def _face_profile(face, sketch: cq.Sketch, position, angle=0) -> Profile:
 @operation("OP_POCKET", returns="solid", labels=("rect_pocket", "recess"), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("length", LENGTH), Arg("width", LENGTH), Arg("depth", LENGTH),
                  Arg("corner_radius", LENGTH, 0), _POSITION, Arg("angle", SCALAR, 0)])
-def pocket(target, face, length, width, depth, corner_radius, position, angle):
+def pocket(
+    target: cq.Shape,
+    face: cq.Face,
+    length: float,
+    width: float,
+    depth: float,
+    corner_radius: float,
+    position: tuple[float, float],
+    angle: float,
+) -> cq.Shape:
     """A blind rectangular pocket (optionally with rounded corners) sunk into a face."""
     if min(length, width, depth) <= 0 or corner_radius < 0 or corner_radius * 2 >= min(length, width):
         raise BuildError("pocket: need positive sizes and corner_radius below half the smaller side")
@@ -163,7 +226,7 @@ def pocket(target, face, length, width, depth, corner_radius, position, angle):
 @operation("OP_BOSS", returns="solid", labels=("cylindrical_boss", "standoff_boss", "locating_pin"),
            role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("height", LENGTH), _POSITION])
-def boss(target, face, diameter, height, position):
+def boss(target: cq.Shape, face: cq.Face, diameter: float, height: float, position: tuple[float, float]) -> cq.Shape:
     """A cylindrical boss standing on a face."""
     if diameter <= 0 or height <= 0:
         raise BuildError("boss: diameter and height must be positive")
@@ -174,7 +237,15 @@ def boss(target, face, diameter, height, position):
 @operation("OP_SLOT_CUT", returns="solid", labels=("slot_cutout", "adjustment_slot"), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("length", LENGTH, doc="distance between end centres"), Arg("width", LENGTH),
                  _DEPTH, _POSITION, Arg("angle", SCALAR, 0)])
-def slot_cut(target, face, length, width, depth, position, angle):
+def slot_cut(
+    target: cq.Shape,
+    face: cq.Face,
+    length: float,
+    width: float,
+    depth: float | None,
+    position: tuple[float, float],
+    angle: float,
+) -> cq.Shape:
     """An obround slot cut into a face (through all when ``depth`` is None)."""
     if length <= 0 or width <= 0:
         raise BuildError("slot_cut: length and width must be positive")
@@ -185,7 +256,7 @@ def slot_cut(target, face, length, width, depth, position, angle):
 
 @operation("OP_FACE_EXTRUDE_ADD", returns="solid", labels=("face_pad", "raised_pad", "mounting_ear"),
            role="secondary_feature", args=[_TARGET, _SKETCH, Arg("distance", LENGTH)])
-def face_extrude_add(target, sketch: Profile, distance):
+def face_extrude_add(target: cq.Shape, sketch: Profile, distance: float) -> cq.Shape:
     """Extrude a sketch outward along its normal and join it to the target."""
     if distance <= 0:
         raise BuildError("face_extrude_add: distance must be positive")
@@ -194,7 +265,7 @@ def face_extrude_add(target, sketch: Profile, distance):
 
 @operation("OP_FACE_EXTRUDE_CUT", returns="solid", labels=("face_cutout", "service_opening", "window_cutout"),
            role="secondary_feature", args=[_TARGET, _SKETCH, Arg("depth", OPTIONAL_LENGTH, None)])
-def face_extrude_cut(target, sketch: Profile, depth):
+def face_extrude_cut(target: cq.Shape, sketch: Profile, depth: float | None) -> cq.Shape:
     """Extrude a sketch into the target (against its normal) and cut it."""
     lead = size_of(target) * 0.01
     return cut(require_solid(target, "face_extrude_cut"), extrude_profile(sketch, -(_depth(target, depth) + lead), start=lead))
@@ -202,7 +273,7 @@ def face_extrude_cut(target, sketch: Profile, depth):
 
 @operation("OP_PROFILE_CUT", returns="solid", labels=("profile_cutout", "lightening_cut"),
            role="secondary_feature", args=[_TARGET, _SKETCH])
-def profile_cut(target, sketch: Profile):
+def profile_cut(target: cq.Shape, sketch: Profile) -> cq.Shape:
     """Cut a sketch through the whole target in both directions of its normal."""
     length = size_of(target) * 4
     return cut(require_solid(target, "profile_cut"), extrude_profile(sketch, length, start=-length / 2))
@@ -210,7 +281,7 @@ def profile_cut(target, sketch: Profile):
 
 @operation("OP_RIB", returns="solid", labels=("stiffening_rib", "gusset_web", "cooling_fin"), role="secondary_feature",
            args=[_TARGET, _SKETCH, Arg("thickness", LENGTH)])
-def rib(target, sketch: Profile, thickness):
+def rib(target: cq.Shape, sketch: Profile, thickness: float) -> cq.Shape:
     """A web of ``thickness`` centred on a sketch plane, joined to the target."""
     if thickness <= 0:
         raise BuildError("rib: thickness must be positive")
@@ -219,7 +290,7 @@ def rib(target, sketch: Profile, thickness):
 
 @operation("OP_GROOVE", returns="solid", labels=("turned_groove", "seal_groove"), role="secondary_feature",
            args=[_TARGET, _SKETCH, Arg("axis", Choice("Z", "X", "Y"), "Z"), Arg("angle", SCALAR, 360)])
-def groove(target, sketch: Profile, axis, angle):
+def groove(target: cq.Shape, sketch: Profile, axis: str, angle: float) -> cq.Shape:
     """Revolve a sketch about a global axis and cut it from the target."""
     from cadforge.cad.kernel import AXES
 
@@ -231,27 +302,30 @@ def groove(target, sketch: Profile, axis, angle):
 @operation("OP_FILLET", returns="solid", labels=("edge_fillet", "corner_round", "blend_fillet"),
            role="finishing_feature",
            args=[_TARGET, Arg("edges", Selection("edges")), Arg("radius", LENGTH)])
-def fillet(target, edges, radius):
+def fillet(target: cq.Shape, edges: list[cq.Edge], radius: float) -> cq.Shape:
     """Round the selected edges of the target."""
     if radius <= 0:
         raise BuildError("fillet: radius must be positive")
-    return require_solid(target, "fillet").fillet(radius, edges)
+    body: cq.Shape = solid_body(target, "fillet").fillet(radius, edges)
+    return body
 
 
 @operation("OP_CHAMFER", returns="solid", labels=("edge_chamfer", "lead_in_chamfer"), role="finishing_feature",
            args=[_TARGET, Arg("edges", Selection("edges")), Arg("distance", LENGTH)])
-def chamfer(target, edges, distance):
+def chamfer(target: cq.Shape, edges: list[cq.Edge], distance: float) -> cq.Shape:
     """Bevel the selected edges of the target (equal distances)."""
     if distance <= 0:
         raise BuildError("chamfer: distance must be positive")
-    return require_solid(target, "chamfer").chamfer(distance, None, edges)
+    body: cq.Shape = solid_body(target, "chamfer").chamfer(distance, None, edges)
+    return body
 
 
 @operation("OP_SHELL", returns="solid", labels=("shelled_body", "hollowed_enclosure"), role="primary_feature",
            args=[_TARGET, Arg("faces", Selection("faces"), doc="faces to open"), Arg("thickness", LENGTH)])
-def shell(target, faces, thickness):
+def shell(target: cq.Shape, faces: list[cq.Face], thickness: float) -> cq.Shape:
     """Hollow the target inward to a wall ``thickness``, opening the selected faces."""
     if thickness <= 0:
         raise BuildError("shell: thickness must be positive")
-    return require_solid(target, "shell").hollow(faces, -thickness, kind="intersection")
+    body: cq.Shape = solid_body(target, "shell").hollow(faces, -thickness, kind="intersection")
+    return body
 

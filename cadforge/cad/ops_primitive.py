@@ -26,7 +26,7 @@ def _positive(where: str, **values: float) -> None:
             raise BuildError(f"{where}: {name} must be positive, got {value:g}")
 
 
-def _along(axis: str, shape: cq.Shape, origin) -> cq.Shape:
+def _along(axis: str, shape: cq.Shape, origin: tuple[float, float, float]) -> cq.Shape:
     """Rotate a Z-up shape built at the world origin onto ``axis`` and move it to ``origin``."""
     if axis == "X":
         shape = shape.rotate((0, 0, 0), (0, 1, 0), 90)
@@ -39,7 +39,7 @@ def _along(axis: str, shape: cq.Shape, origin) -> cq.Shape:
            role="base_feature",
            args=[Arg("length", LENGTH, doc="size along X"), Arg("width", LENGTH, doc="size along Y"),
                  Arg("height", LENGTH, doc="size along Z"), _ORIGIN_ARG])
-def box(length, width, height, origin):
+def box(length: float, width: float, height: float, origin: tuple[float, float, float]) -> cq.Shape:
     """A rectangular block."""
     _positive("box", length=length, width=width, height=height)
     return cq.Solid.makeBox(length, width, height, cq.Vector(origin) - cq.Vector(length / 2, width / 2, 0))
@@ -48,7 +48,7 @@ def box(length, width, height, origin):
 @operation("OP_PLATE", returns="solid", labels=("base_plate", "mounting_plate", "cover_plate"),
            role="base_feature",
            args=[Arg("length", LENGTH), Arg("width", LENGTH), Arg("thickness", LENGTH), _ORIGIN_ARG])
-def plate(length, width, thickness, origin):
+def plate(length: float, width: float, thickness: float, origin: tuple[float, float, float]) -> cq.Shape:
     """A flat rectangular plate (a box whose smallest size is its thickness)."""
     _positive("plate", length=length, width=width, thickness=thickness)
     return cq.Solid.makeBox(length, width, thickness, cq.Vector(origin) - cq.Vector(length / 2, width / 2, 0))
@@ -57,7 +57,7 @@ def plate(length, width, thickness, origin):
 @operation("OP_CYLINDER", returns="solid", labels=("cylindrical_stock", "shaft_body", "round_boss_body"),
            role="base_feature",
            args=[Arg("radius", LENGTH), Arg("height", LENGTH), _AXIS_ARG, _ORIGIN_ARG])
-def cylinder(radius, height, axis, origin):
+def cylinder(radius: float, height: float, axis: str, origin: tuple[float, float, float]) -> cq.Shape:
     """A solid cylinder."""
     _positive("cylinder", radius=radius, height=height)
     return _along(axis, cq.Solid.makeCylinder(radius, height), origin)
@@ -66,7 +66,7 @@ def cylinder(radius, height, axis, origin):
 @operation("OP_CONE", returns="solid", labels=("conical_body", "tapered_tip"), role="base_feature",
            args=[Arg("bottom_radius", LENGTH), Arg("top_radius", LENGTH), Arg("height", LENGTH),
                  _AXIS_ARG, _ORIGIN_ARG])
-def cone(bottom_radius, top_radius, height, axis, origin):
+def cone(bottom_radius: float, top_radius: float, height: float, axis: str, origin: tuple[float, float, float]) -> cq.Shape:
     """A cone or truncated cone (``top_radius`` may be 0)."""
     _positive("cone", height=height)
     if bottom_radius < 0 or top_radius < 0 or bottom_radius + top_radius <= 0:
@@ -76,7 +76,7 @@ def cone(bottom_radius, top_radius, height, axis, origin):
 
 @operation("OP_SPHERE", returns="solid", labels=("spherical_body", "ball_knob"), role="base_feature",
            args=[Arg("radius", LENGTH), Arg("origin", POINT3, ORIGIN, "centre")])
-def sphere(radius, origin):
+def sphere(radius: float, origin: tuple[float, float, float]) -> cq.Shape:
     """A full sphere."""
     _positive("sphere", radius=radius)
     return cq.Solid.makeSphere(radius, cq.Vector(origin), angleDegrees1=-90, angleDegrees2=90)
@@ -84,7 +84,7 @@ def sphere(radius, origin):
 
 @operation("OP_TORUS", returns="solid", labels=("toroidal_ring", "o_ring_body"), role="base_feature",
            args=[Arg("major_radius", LENGTH), Arg("minor_radius", LENGTH), Arg("origin", POINT3, ORIGIN, "centre")])
-def torus(major_radius, minor_radius, origin):
+def torus(major_radius: float, minor_radius: float, origin: tuple[float, float, float]) -> cq.Shape:
     """A torus around the Z axis."""
     _positive("torus", minor_radius=minor_radius)
     if major_radius <= minor_radius:
@@ -96,7 +96,7 @@ def torus(major_radius, minor_radius, origin):
            args=[Arg("length", LENGTH, doc="base size along X"), Arg("width", LENGTH, doc="size along Y"),
                  Arg("height", LENGTH), Arg("top_length", LENGTH, doc="length of the top face (0: a ridge)"),
                  _ORIGIN_ARG])
-def wedge(length, width, height, top_length, origin):
+def wedge(length: float, width: float, height: float, top_length: float, origin: tuple[float, float, float]) -> cq.Shape:
     """A wedge: a block whose top face is shortened to ``top_length`` from the -X end."""
     _positive("wedge", length=length, width=width, height=height)
     if not 0 <= top_length < length:
@@ -111,7 +111,7 @@ def wedge(length, width, height, top_length, origin):
 @operation("OP_TUBE", returns="solid", labels=("tube_body", "sleeve_body", "spacer_body"), role="base_feature",
            args=[Arg("outer_radius", LENGTH), Arg("inner_radius", LENGTH), Arg("height", LENGTH),
                  _AXIS_ARG, _ORIGIN_ARG])
-def tube(outer_radius, inner_radius, height, axis, origin):
+def tube(outer_radius: float, inner_radius: float, height: float, axis: str, origin: tuple[float, float, float]) -> cq.Shape:
     """A hollow cylinder."""
     _positive("tube", inner_radius=inner_radius, height=height)
     if inner_radius >= outer_radius:
@@ -123,7 +123,7 @@ def tube(outer_radius, inner_radius, height, axis, origin):
 @operation("OP_PRISM", returns="solid", labels=("polygonal_prism", "hex_body"), role="base_feature",
            args=[Arg("sides", Count(3)), Arg("diameter", LENGTH, doc="circumscribed diameter"),
                  Arg("height", LENGTH), _AXIS_ARG, _ORIGIN_ARG])
-def prism(sides, diameter, height, axis, origin):
+def prism(sides: int, diameter: float, height: float, axis: str, origin: tuple[float, float, float]) -> cq.Shape:
     """A regular polygonal prism (one vertex on +X)."""
     _positive("prism", diameter=diameter, height=height)
     r = diameter / 2

@@ -8,6 +8,7 @@ Sketch coordinates are local to the sketch plane: for a named plane the CadQuery
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import cadquery as cq
 
@@ -24,7 +25,7 @@ def _profile(plane: cq.Plane, face: cq.Face) -> Profile:
     return Profile(plane, place(face, plane))
 
 
-def _sketch(plane, build, center, angle=0) -> Profile:
+def _sketch(plane: cq.Plane, build: Callable[[cq.Sketch], cq.Sketch], center: tuple[float, float], angle: float = 0) -> Profile:
     sk = cq.Sketch().push([cq.Location(cq.Vector(center[0], center[1], 0), cq.Vector(0, 0, 1), angle)])
     return _profile(plane, sketch_face(build(sk)))
 
@@ -38,14 +39,14 @@ def _positive(where: str, **values: float) -> None:
 # workplanes ---------------------------------------------------------------------------------
 @operation("OP_WORKPLANE", returns="plane", labels=("offset_workplane",), role="construction",
            args=[Arg("plane", Choice("XY", "XZ", "YZ"), "XY"), Arg("offset", LENGTH, 0, "along the normal")])
-def workplane(plane, offset):
+def workplane(plane: str, offset: float) -> cq.Plane:
     """A base plane moved along its normal."""
     return offset_plane(cq.Plane.named(plane), offset)
 
 
 @operation("OP_SKETCH_ON_FACE", returns="plane", labels=("face_workplane",), role="construction",
            args=[Arg("face", Selection("faces", single=True)), Arg("offset", LENGTH, 0, "along the outward normal")])
-def sketch_on_face(face, offset):
+def sketch_on_face(face: cq.Face, offset: float) -> cq.Plane:
     """A workplane on a planar face (origin at the face's bounding-box centre, normal outward)."""
     return plane_from_face(face, offset)
 
@@ -53,7 +54,7 @@ def sketch_on_face(face, offset):
 # closed sketches ----------------------------------------------------------------------------
 @operation("OP_SKETCH_RECT", returns="sketch", labels=("rectangular_profile",), role="construction",
            args=[_PLANE, Arg("width", LENGTH), Arg("height", LENGTH), _CENTER, _ANGLE])
-def sketch_rectangle(plane, width, height, center, angle):
+def sketch_rectangle(plane: cq.Plane, width: float, height: float, center: tuple[float, float], angle: float) -> Profile:
     """A rectangle (``width`` along local x, ``height`` along local y)."""
     _positive("sketch_rectangle", width=width, height=height)
     return _sketch(plane, lambda s: s.rect(width, height), center, angle)
@@ -61,7 +62,14 @@ def sketch_rectangle(plane, width, height, center, angle):
 
 @operation("OP_SKETCH_ROUNDED_RECT", returns="sketch", labels=("rounded_rect_profile",), role="construction",
            args=[_PLANE, Arg("width", LENGTH), Arg("height", LENGTH), Arg("corner_radius", LENGTH), _CENTER, _ANGLE])
-def sketch_rounded_rectangle(plane, width, height, corner_radius, center, angle):
+def sketch_rounded_rectangle(
+    plane: cq.Plane,
+    width: float,
+    height: float,
+    corner_radius: float,
+    center: tuple[float, float],
+    angle: float,
+) -> Profile:
     """A rectangle with rounded corners."""
     _positive("sketch_rounded_rectangle", width=width, height=height, corner_radius=corner_radius)
     if corner_radius * 2 >= min(width, height):
@@ -71,7 +79,7 @@ def sketch_rounded_rectangle(plane, width, height, corner_radius, center, angle)
 
 @operation("OP_SKETCH_CIRCLE", returns="sketch", labels=("circular_profile",), role="construction",
            args=[_PLANE, Arg("radius", LENGTH), _CENTER])
-def sketch_circle(plane, radius, center):
+def sketch_circle(plane: cq.Plane, radius: float, center: tuple[float, float]) -> Profile:
     """A circle."""
     _positive("sketch_circle", radius=radius)
     return _sketch(plane, lambda s: s.circle(radius), center)
@@ -79,7 +87,7 @@ def sketch_circle(plane, radius, center):
 
 @operation("OP_SKETCH_ANNULUS", returns="sketch", labels=("annular_profile",), role="construction",
            args=[_PLANE, Arg("outer_radius", LENGTH), Arg("inner_radius", LENGTH), _CENTER])
-def sketch_annulus(plane, outer_radius, inner_radius, center):
+def sketch_annulus(plane: cq.Plane, outer_radius: float, inner_radius: float, center: tuple[float, float]) -> Profile:
     """A ring between two concentric circles."""
     _positive("sketch_annulus", inner_radius=inner_radius)
     if inner_radius >= outer_radius:
@@ -89,7 +97,7 @@ def sketch_annulus(plane, outer_radius, inner_radius, center):
 
 @operation("OP_SKETCH_POLYGON", returns="sketch", labels=("polygon_profile",), role="construction",
            args=[_PLANE, Arg("sides", Count(3)), Arg("diameter", LENGTH, doc="circumscribed diameter"), _CENTER, _ANGLE])
-def sketch_polygon(plane, sides, diameter, center, angle):
+def sketch_polygon(plane: cq.Plane, sides: int, diameter: float, center: tuple[float, float], angle: float) -> Profile:
     """A regular polygon."""
     _positive("sketch_polygon", diameter=diameter)
     return _sketch(plane, lambda s: s.regularPolygon(diameter / 2, sides), center, angle)
@@ -98,7 +106,7 @@ def sketch_polygon(plane, sides, diameter, center, angle):
 @operation("OP_SKETCH_SLOT", returns="sketch", labels=("slot_profile",), role="construction",
            args=[_PLANE, Arg("length", LENGTH, doc="distance between the end centres"), Arg("width", LENGTH),
                  _CENTER, _ANGLE])
-def sketch_slot(plane, length, width, center, angle):
+def sketch_slot(plane: cq.Plane, length: float, width: float, center: tuple[float, float], angle: float) -> Profile:
     """An obround slot."""
     _positive("sketch_slot", length=length, width=width)
     return _sketch(plane, lambda s: s.slot(length, width), center, angle)
@@ -106,7 +114,7 @@ def sketch_slot(plane, length, width, center, angle):
 
 @operation("OP_SKETCH_POLYLINE", returns="sketch", labels=("polyline_profile", "irregular_profile"),
            role="construction", args=[_PLANE, Arg("points", PointList(3), doc="vertices, closed automatically")])
-def sketch_polyline(plane, points):
+def sketch_polyline(plane: cq.Plane, points: list[tuple[float, float]]) -> Profile:
     """A closed polygon through the given points."""
     wire = cq.Wire.makePolygon([cq.Vector(x, y, 0) for x, y in points], close=True)
     return _profile(plane, local_face(wire))
@@ -115,7 +123,7 @@ def sketch_polyline(plane, points):
 @operation("OP_SKETCH_ARC_PROFILE", returns="sketch", labels=("arched_profile",), role="construction",
            args=[_PLANE, Arg("width", LENGTH), Arg("height", LENGTH, doc="height of the straight sides"),
                  Arg("arc_height", LENGTH, doc="rise of the top arc above the sides"), _CENTER])
-def sketch_arc_profile(plane, width, height, arc_height, center):
+def sketch_arc_profile(plane: cq.Plane, width: float, height: float, arc_height: float, center: tuple[float, float]) -> Profile:
     """A tombstone profile: a rectangle whose top side is a circular arc (base centred on ``center``)."""
     _positive("sketch_arc_profile", width=width, height=height, arc_height=arc_height)
     cx, cy = center
@@ -128,7 +136,7 @@ def sketch_arc_profile(plane, width, height, arc_height, center):
 
 @operation("OP_SKETCH_SPLINE", returns="sketch", labels=("spline_profile", "organic_profile"),
            role="construction", args=[_PLANE, Arg("points", PointList(3), doc="points of a closed smooth curve")])
-def sketch_spline(plane, points):
+def sketch_spline(plane: cq.Plane, points: list[tuple[float, float]]) -> Profile:
     """A closed periodic spline through the given points."""
     edge = cq.Edge.makeSpline([cq.Vector(x, y, 0) for x, y in points], periodic=True)
     return _profile(plane, local_face(cq.Wire.assembleEdges([edge])))
@@ -137,7 +145,7 @@ def sketch_spline(plane, points):
 # paths --------------------------------------------------------------------------------------
 @operation("OP_PATH_POLYLINE", returns="path", labels=("sweep_path",), role="construction",
            args=[_PLANE, Arg("points", PointList(2), doc="open polyline vertices")])
-def path_polyline(plane, points):
+def path_polyline(plane: cq.Plane, points: list[tuple[float, float]]) -> cq.Wire:
     """An open polyline path in a plane."""
     return cq.Wire.makePolygon([plane.toWorldCoords(p) for p in points], close=False)
 
@@ -145,7 +153,7 @@ def path_polyline(plane, points):
 @operation("OP_PATH_BEND", returns="path", labels=("bent_pipe_path",), role="construction",
            args=[_PLANE, Arg("length_a", LENGTH, doc="first leg, along local +y"),
                  Arg("length_b", LENGTH, doc="second leg, along local +x"), Arg("bend_radius", LENGTH)])
-def path_bend(plane, length_a, length_b, bend_radius):
+def path_bend(plane: cq.Plane, length_a: float, length_b: float, bend_radius: float) -> cq.Wire:
     """An L-shaped path with a circular bend, starting at the plane origin along local +y."""
     _positive("path_bend", bend_radius=bend_radius)
     if bend_radius >= min(length_a, length_b):
@@ -162,13 +170,13 @@ def path_bend(plane, length_a, length_b, bend_radius):
 
 @operation("OP_PATH_ARC", returns="path", labels=("arc_path",), role="construction",
            args=[_PLANE, Arg("radius", LENGTH), Arg("angle", SCALAR, 90, "sweep angle, degrees")])
-def path_arc(plane, radius, angle):
+def path_arc(plane: cq.Plane, radius: float, angle: float) -> cq.Wire:
     """A circular arc starting at the plane origin along local +y, turning toward +x."""
     _positive("path_arc", radius=radius)
     if not 0 < angle < 360:
         raise BuildError("path_arc: angle must be in (0, 360)")
 
-    def at(theta_deg):
+    def at(theta_deg: float) -> cq.Vector:
         t = math.radians(theta_deg)
         return plane.toWorldCoords((radius - radius * math.cos(t), radius * math.sin(t)))
 

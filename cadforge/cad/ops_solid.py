@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import cadquery as cq
 
 from cadforge.cad.kernel import AXES, Profile, cut, extrude_profile, fuse, intersect, require_solid, single_solid, size_of
@@ -32,7 +34,7 @@ _MODE = Arg("mode", Choice("add", "cut"), "add", "join the copies to the target 
            args=[_SKETCH, Arg("distance", LENGTH),
                  Arg("direction", Choice("normal", "reverse", "both"), "normal", "'both' is symmetric"),
                  Arg("taper", SCALAR, 0, "draft angle, degrees")])
-def extrude(sketch: Profile, distance, direction, taper):
+def extrude(sketch: Profile, distance: float, direction: str, taper: float) -> cq.Shape:
     """Extrude a sketch along its plane normal."""
     if distance <= 0:
         raise BuildError(f"extrude: distance must be positive, got {distance:g}")
@@ -45,7 +47,7 @@ def extrude(sketch: Profile, distance, direction, taper):
 
 @operation("OP_REVOLVE", returns="solid", labels=("revolved_body", "turned_profile"), role="base_feature",
            args=[_SKETCH, Arg("angle", SCALAR, 360, "degrees"), _AXIS])
-def revolve(sketch: Profile, angle, axis):
+def revolve(sketch: Profile, angle: float, axis: str) -> cq.Shape:
     """Revolve a sketch about a global axis."""
     if not 0 < angle <= 360:
         raise BuildError("revolve: angle must be in (0, 360]")
@@ -54,7 +56,7 @@ def revolve(sketch: Profile, angle, axis):
 
 @operation("OP_LOFT", returns="solid", labels=("lofted_transition", "lofted_body"), role="primary_feature",
            args=[Arg("sections", FeatureList("sketch")), Arg("ruled", Flag(), False)])
-def loft(sections: list[Profile], ruled):
+def loft(sections: list[Profile], ruled: bool) -> cq.Shape:
     """A solid through two or more section sketches (outer wires)."""
     return cq.Solid.makeLoft([s.outer for s in sections], ruled)
 
@@ -62,7 +64,7 @@ def loft(sections: list[Profile], ruled):
 @operation("OP_SWEEP", returns="solid", labels=("swept_profile_body",), role="primary_feature",
            args=[_SKETCH, Arg("path", FeatureRef("path")),
                  Arg("transition", Choice("round", "right", "transformed"), "round")])
-def sweep(sketch: Profile, path, transition):
+def sweep(sketch: Profile, path: cq.Wire, transition: Literal["round", "right", "transformed"]) -> cq.Shape:
     """Sweep a sketch (placed at the path's start) along a path."""
     return single_solid(cq.Solid.sweep(sketch.outer, sketch.inners, path, True, False, None, transition))
 
@@ -70,7 +72,7 @@ def sweep(sketch: Profile, path, transition):
 @operation("OP_SWEEP_TUBE", returns="solid", labels=("swept_tube", "pipe_run"), role="primary_feature",
            args=[Arg("path", FeatureRef("path")), Arg("radius", LENGTH),
                  Arg("inner_radius", OPTIONAL_LENGTH, None, "bore radius (None: solid rod)")])
-def sweep_tube(path: cq.Wire, radius, inner_radius):
+def sweep_tube(path: cq.Wire, radius: float, inner_radius: float | None) -> cq.Shape:
     """A round tube (or rod) along a path, mitred where a polyline path turns.
 
     Mitred ("right") corners keep every face a plane or a cylinder. Rounded corners would be
@@ -89,21 +91,21 @@ def sweep_tube(path: cq.Wire, radius, inner_radius):
 # booleans -----------------------------------------------------------------------------------
 @operation("OP_JOIN", returns="solid", labels=("joined_body", "merged_feature"), role="primary_feature",
            args=[_TARGET, _TOOL])
-def join(target, tool):
+def join(target: cq.Shape, tool: cq.Shape) -> cq.Shape:
     """Boolean union."""
     return fuse(require_solid(target, "join"), require_solid(tool, "join"))
 
 
 @operation("OP_CUT", returns="solid", labels=("cut_body", "clearance_cut"), role="secondary_feature",
            args=[_TARGET, _TOOL])
-def cut_solid(target, tool):
+def cut_solid(target: cq.Shape, tool: cq.Shape) -> cq.Shape:
     """Boolean difference (target minus tool)."""
     return cut(require_solid(target, "cut"), require_solid(tool, "cut"))
 
 
 @operation("OP_INTERSECT", returns="solid", labels=("intersected_body", "trimmed_envelope"),
            role="primary_feature", args=[_TARGET, _TOOL])
-def intersect_solid(target, tool):
+def intersect_solid(target: cq.Shape, tool: cq.Shape) -> cq.Shape:
     """Boolean intersection."""
     return intersect(require_solid(target, "intersect"), require_solid(tool, "intersect"))
 
@@ -111,20 +113,20 @@ def intersect_solid(target, tool):
 # transforms ---------------------------------------------------------------------------------
 @operation("OP_TRANSLATE", returns="solid", labels=("positioned_body",), role="construction",
            args=[_TARGET, Arg("offset", POINT3)])
-def translate(target, offset):
+def translate(target: cq.Shape, offset: tuple[float, float, float]) -> cq.Shape:
     """Move a solid."""
     return target.translate(cq.Vector(*offset))
 
 
 @operation("OP_ROTATE", returns="solid", labels=("rotated_body",), role="construction",
            args=[_TARGET, _AXIS, Arg("angle", SCALAR, doc="degrees")])
-def rotate(target, axis, angle):
+def rotate(target: cq.Shape, axis: str, angle: float) -> cq.Shape:
     """Rotate a solid about a global axis through the origin."""
     return target.rotate(cq.Vector(0, 0, 0), AXES[axis], angle)
 
 
 # patterns -----------------------------------------------------------------------------------
-def _combine(target, copies, mode):
+def _combine(target: cq.Shape, copies: list[cq.Shape], mode: str) -> cq.Shape:
     return fuse(target, *copies) if mode == "add" else cut(target, *copies)
 
 
@@ -132,7 +134,7 @@ def _combine(target, copies, mode):
            role="pattern_feature",
            args=[_TARGET, _TOOL, Arg("count", Count(2)), Arg("spacing", LENGTH),
                  Arg("direction", Choice("X", "Y", "Z"), "X"), _MODE])
-def linear_pattern(target, tool, count, spacing, direction, mode):
+def linear_pattern(target: cq.Shape, tool: cq.Shape, count: int, spacing: float, direction: str, mode: str) -> cq.Shape:
     """``count`` copies of a tool solid, ``spacing`` apart along an axis, joined to or cut from the target."""
     step = AXES[direction] * spacing
     return _combine(require_solid(target, "linear_pattern"), [tool.translate(step * i) for i in range(count)], mode)
@@ -141,7 +143,7 @@ def linear_pattern(target, tool, count, spacing, direction, mode):
 @operation("OP_CIRCULAR_PATTERN", returns="solid", labels=("circular_feature_pattern", "spoke_array"),
            role="pattern_feature",
            args=[_TARGET, _TOOL, Arg("count", Count(2)), Arg("angle", SCALAR, 360, "total angle, degrees"), _AXIS, _MODE])
-def circular_pattern(target, tool, count, angle, axis, mode):
+def circular_pattern(target: cq.Shape, tool: cq.Shape, count: int, angle: float, axis: str, mode: str) -> cq.Shape:
     """``count`` copies of a tool rotated about a global axis (evenly over 360, else spanning ``angle``)."""
     step = angle / count if abs(angle - 360) < 1e-9 else angle / (count - 1)
     copies = [tool.rotate(cq.Vector(0, 0, 0), AXES[axis], step * i) for i in range(count)]
@@ -150,7 +152,7 @@ def circular_pattern(target, tool, count, angle, axis, mode):
 
 @operation("OP_MIRROR", returns="solid", labels=("mirrored_half", "symmetric_body"), role="pattern_feature",
            args=[_TARGET, Arg("plane", Choice("YZ", "XZ", "XY"), "YZ", "mirror plane through the origin")])
-def mirror(target, plane):
+def mirror(target: cq.Shape, plane: Literal["YZ", "XZ", "XY"]) -> cq.Shape:
     """Join a solid with its mirror image."""
     return fuse(target, target.mirror(plane))
 
@@ -158,12 +160,12 @@ def mirror(target, plane):
 @operation("OP_SPLIT", returns="solid", labels=("split_half", "trimmed_body"), role="secondary_feature",
            args=[_TARGET, Arg("plane", Choice("YZ", "XZ", "XY"), "XY"), Arg("offset", LENGTH, 0),
                  Arg("keep", Choice("positive", "negative"), "positive")])
-def split(target, plane, offset, keep):
+def split(target: cq.Shape, plane: str, offset: float, keep: str) -> cq.Shape:
     """Keep the part of a solid on one side of a plane parallel to a base plane."""
     normal = {"YZ": AXES["X"], "XZ": AXES["Y"], "XY": AXES["Z"]}[plane]
     big = size_of(target) * 4
     centre = target.BoundingBox().center
-    half = cq.Solid.makeBox(big, big, big, cq.Vector(-big / 2, -big / 2, 0))
+    half: cq.Shape = cq.Solid.makeBox(big, big, big, cq.Vector(-big / 2, -big / 2, 0))
     if keep == "negative":
         half = half.mirror("XY")
     if plane == "YZ":

@@ -49,7 +49,7 @@ class Parameter:
         return self.expr is not None
 
 
-def _check_range(name: str, value: float, lo, hi) -> None:
+def _check_range(name: str, value: float, lo: Number | None, hi: Number | None) -> None:
     if lo is not None and value < lo - 1e-12 * max(1.0, abs(lo)):
         raise ParameterError(f"parameter {name!r} = {format_number(value)} is below its min {format_number(lo)}")
     if hi is not None and value > hi + 1e-12 * max(1.0, abs(hi)):
@@ -71,7 +71,7 @@ class Parameters:
         self._params: dict[str, Parameter] = {}
 
     # declaration ------------------------------------------------------------------------------
-    def add(self, name: str, value, min: Number | None = None, max: Number | None = None,
+    def add(self, name: str, value: Expr | Number, min: Number | None = None, max: Number | None = None,
             semantic_type: str = "generic") -> None:
         """Declare a parameter.
 
@@ -171,7 +171,7 @@ class Parameters:
     def set(self, name: str, value: Number) -> None:
         """Change an independent parameter's value, checking its range."""
         param = self.get(name)
-        if param.is_derived:
+        if param.expr is not None:
             raise ParameterError(f"parameter {name!r} is derived ({param.expr.to_text()}); edit its inputs instead")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ParameterError(f"parameter {name!r}: value must be a finite number, got {value!r}")

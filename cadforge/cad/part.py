@@ -11,10 +11,13 @@ from __future__ import annotations
 import json
 import keyword
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
-from cadforge.cad.expressions import parse_expression
+import cadquery as cq
+
+from cadforge.cad.expressions import Expr, parse_expression
 from cadforge.cad.handles import Handle
 from cadforge.cad.parameters import RESERVED_NAMES, Parameters
 from cadforge.cad.part_operations import PartOperations
@@ -26,6 +29,8 @@ from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.errors import BuildError, CadforgeError, DependencyError, OperationError, SelectorError
 
 SCHEMA_VERSION = "1.0"
+_Stamp = tuple[tuple[float, ...], tuple[Any, ...]]
+"""What a feature's last build depended on: the values of the parameters it reads, its dependencies' stamps."""
 _TOKEN_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 
@@ -45,12 +50,12 @@ class Feature:
     def spec(self) -> OpSpec:
         return OPERATIONS[self.op]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "op": self.op, "label": self.label, "role": self.role,
                 "args": self.args, "deps": list(self.deps), "selectors": list(self.selectors)}
 
 
-def _walk_refs(data: Any):
+def _walk_refs(data: Any) -> Iterator[dict[str, Any]]:
     if isinstance(data, list):
         for item in data:
             yield from _walk_refs(item)
@@ -64,22 +69,20 @@ class _BuildContext:
         self.params = part.params
         self.values: dict[str, Any] = {}
         self.current = ""
-        self._exprs: dict[str, Any] = {}
+        self._exprs: dict[str, Expr] = {}
 
-    def expression(self, text: str):
+    def expression(self, text: str) -> Expr:
         if text not in self._exprs:
             self._exprs[text] = parse_expression(text)
         return self._exprs[text]
 
-    def value(self, ref: str):
+    def value(self, ref: str) -> Any:
         return self.values[ref]
 
-    def select(self, ref: str, entity: str, selector: str) -> list:
-        import cadquery as cq
-
+    def select(self, ref: str, entity: str, selector: str) -> list[Any]:
         shape = self.values[ref]
         try:
-            found = getattr(cq.Workplane().add(shape), entity)(selector).vals()
+            found: list[Any] = getattr(cq.Workplane().add(shape), entity)(selector).vals()
         except Exception as exc:  # a malformed selector string
             raise SelectorError(f"{self.current}: selector {ref}.{entity}({selector!r}) failed: {exc}") from None
         if not found:
@@ -109,8 +112,8 @@ class Part(PartOperations):
         self.params = params if params is not None else Parameters()
         self.nodes: list[Feature] = []
         self._counters: dict[str, int] = {}
-        self._node_cache: dict[str, tuple[tuple, Any]] = {}
-        self._reads_cache: dict[tuple, list[str]] = {}
+        self._node_cache: dict[str, tuple[_Stamp, Any]] = {}
+        self._reads_cache: dict[tuple[str, int], list[str]] = {}
         self.last_validation: dict[str, Any] = {}
 
     # recording --------------------------------------------------------------------------------
@@ -205,11 +208,11 @@ class Part(PartOperations):
         depends on, changed since the last build (so a parameter edit re-runs only its downstream).
         """
         ctx = _BuildContext(self)
-        stamps: dict[str, tuple] = {}
+        stamps: dict[str, _Stamp] = {}
         for node in self.nodes:
             spec = node.spec
             ctx.current = f"{node.id} ({node.op})"
-            stamp = (tuple(self.params.value(n) for n in self._reads(node)), tuple(stamps[d] for d in node.deps))
+            stamp: _Stamp = (tuple(self.params.value(n) for n in self._reads(node)), tuple(stamps[d] for d in node.deps))
             stamps[node.id] = stamp
             cached = self._node_cache.get(node.id)
             if cached is not None and cached[0] == stamp:
@@ -240,7 +243,7 @@ class Part(PartOperations):
         if key not in self._reads_cache:
             names: list[str] = []
 
-            def walk(data):
+            def walk(data: Any) -> None:
                 if isinstance(data, list):
                     for item in data:
                         walk(item)
@@ -254,9 +257,10 @@ class Part(PartOperations):
             self._reads_cache[key] = sorted(set(names))
         return self._reads_cache[key]
 
-    def build(self):
+    def build(self) -> cq.Shape:
         """Build the part and return its solid (a cadquery ``Shape``)."""
-        return self.build_features()[self.result_id]
+        solid: cq.Shape = self.build_features()[self.result_id]
+        return solid
 
     def validate(self) -> bool:
         """True when the part builds into exactly one valid, closed solid of positive volume.
@@ -269,7 +273,7 @@ class Part(PartOperations):
             self.last_validation = {"ok": False, "reason": "build_error", "message": str(exc)}
             return False
         self.last_validation = check_solid(shape)
-        return self.last_validation["ok"]
+        return bool(self.last_validation["ok"])
 
     # conversions ------------------------------------------------------------------------------
     def to_tree(self) -> dict[str, Any]:

@@ -32,7 +32,7 @@ def quantize(value: float) -> float:
     return 0.0 if q == 0 else q
 
 
-def _values(tree: dict) -> dict[str, float]:
+def _values(tree: dict[str, Any]) -> dict[str, float]:
     values: dict[str, float] = {}
     for p in tree["parameters"]:
         values[p["name"]] = parse_expression(p["expr"]).evaluate(values.__getitem__) if p["expr"] else float(p["value"])
@@ -57,7 +57,7 @@ def _canonical(data: Any, values: dict[str, float], index: dict[str, int]) -> An
     return out
 
 
-def canonical_construction(tree: dict) -> dict:
+def canonical_construction(tree: dict[str, Any]) -> dict[str, Any]:
     """The id-free, name-free, quantized form of a tree that the signature hashes."""
     values = _values(tree)
     index = {node["id"]: i for i, node in enumerate(tree["features"])}
@@ -69,7 +69,7 @@ def canonical_construction(tree: dict) -> dict:
     return {"version": SIGNATURE_VERSION, "units": tree["part"]["units"], "steps": steps}
 
 
-def construction_signature(tree: dict) -> str:
+def construction_signature(tree: dict[str, Any]) -> str:
     """sha256 hex digest of :func:`canonical_construction`."""
     text = json.dumps(canonical_construction(tree), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()

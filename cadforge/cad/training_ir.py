@@ -94,7 +94,7 @@ def _parse_value(text: str, params: set[str], line: int) -> Any:
     return {"expr": expr.to_text()}
 
 
-def _number(text: str, line: int, what: str):
+def _number(text: str, line: int, what: str) -> int | float:
     try:
         value = ast.literal_eval(text)
     except (ValueError, SyntaxError):
@@ -110,7 +110,81 @@ def _expect(fields: list[str], i: int, keyword: str, line: int) -> None:
         raise FormatError(f"expected {keyword}, got {got!r}", line=line)
 
 
-def ir_to_tree(text: str) -> dict:
+def _header(line: str) -> dict[str, Any]:
+    head = line.split(" ")
+    if len(head) != 8 or head[0] != "PART" or head[2] != "CAT" or head[4] != "UNITS" or head[6] != "SEED":
+        raise FormatError("first line must be 'PART <name> CAT <category> UNITS <units> SEED <int>'", line=1)
+    seed = _number(head[7], 1, "SEED")
+    return {"name": head[1], "category": head[3], "units": head[5], "seed": seed}
+
+
+def _param_record(fields: list[str], n: int, names: set[str]) -> dict[str, Any]:
+    """A ``PARAM`` line as a tree parameter (its expression may name the earlier ones)."""
+    if len(fields) < 5:
+        raise FormatError("PARAM needs a name, a value and SEM <type>", line=n)
+    p: dict[str, Any] = {"name": fields[1], "value": _number(fields[2], n, "PARAM value"), "min": None, "max": None,
+                         "semantic_type": None, "expr": None}
+    i = 3
+    for key in ("MIN", "MAX"):
+        if i < len(fields) and fields[i] == key:
+            p[key.lower()] = _number(fields[i + 1] if i + 1 < len(fields) else "", n, key)
+            i += 2
+    if i < len(fields) and fields[i] == "EXPR":
+        try:
+            p["expr"] = parse_expression(fields[i + 1], known=dict.fromkeys(names)).to_text()
+        except (FormatError, IndexError) as exc:
+            raise FormatError(f"bad EXPR: {exc}", line=n) from None
+        i += 2
+    _expect(fields, i, "SEM", n)
+    if i + 2 != len(fields):
+        raise FormatError("PARAM line must end with SEM <semantic_type>", line=n)
+    p["semantic_type"] = fields[i + 1]
+    return p
+
+
+def _feature_record(fields: list[str], n: int, names: set[str]) -> dict[str, Any]:
+    """An ``F`` line as a tree node (arguments as given; defaults are filled in by the Part API)."""
+    if len(fields) < 9:
+        raise FormatError("F line needs: F <id> OP_<X> SEM <label> ROLE <role> DEP <ids|->", line=n)
+    _expect(fields, 3, "SEM", n)
+    _expect(fields, 5, "ROLE", n)
+    _expect(fields, 7, "DEP", n)
+    deps: list[str] = []
+    i = 8
+    while i < len(fields) and fields[i] != "ARGS":
+        if fields[i] != "-":
+            deps.append(fields[i])
+        i += 1
+    if fields[2] not in OPERATIONS:
+        raise FormatError(f"unknown operation {fields[2]!r}", line=n)
+    given: dict[str, Any] = {}
+    for item in fields[i + 1:]:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise FormatError(f"argument {item!r} is not name=value", line=n)
+        if key in given:
+            raise FormatError(f"argument {key!r} given twice", line=n)
+        given[key] = _parse_value(value, names, n)
+    return {"id": fields[1], "op": fields[2], "label": fields[4], "role": fields[6], "args": given, "deps": deps}
+
+
+def _check_through_part(tree: dict[str, Any], features: list[tuple[int, dict[str, Any]]]) -> dict[str, Any]:
+    """Load the parsed records as a Part (defaults, deps and selectors checked and filled in); its tree."""
+    try:
+        part = part_shell(tree)
+    except FormatError:
+        raise
+    except Exception as exc:
+        raise FormatError(str(exc), line=2) from None
+    for n, node in features:
+        try:
+            add_feature(part, node, f"F {node['id']}")
+        except Exception as exc:
+            raise FormatError(str(exc), line=n) from None
+    return part.to_tree()
+
+
+def ir_to_tree(text: str) -> dict[str, Any]:
     """Parse a training IR into a feature tree, then check it by loading it as a Part.
 
     Raises:
@@ -122,13 +196,9 @@ def ir_to_tree(text: str) -> dict:
         raw.pop()
     if not raw:
         raise FormatError("empty IR", line=1)
-    head = raw[0].split(" ")
-    if len(head) != 8 or head[0] != "PART" or head[2] != "CAT" or head[4] != "UNITS" or head[6] != "SEED":
-        raise FormatError("first line must be 'PART <name> CAT <category> UNITS <units> SEED <int>'", line=1)
-    seed = _number(head[7], 1, "SEED")
-    tree: dict = {"schema_version": SCHEMA_VERSION,
-                  "part": {"name": head[1], "category": head[3], "units": head[5], "seed": seed},
-                  "parameters": [], "features": [], "result": ""}
+    tree: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "part": _header(raw[0]),
+                            "parameters": [], "features": [], "result": ""}
+    features: list[tuple[int, dict[str, Any]]] = []
     names: set[str] = set()
     ended = False
     for n, line_text in enumerate(raw[1:], start=2):
@@ -138,71 +208,16 @@ def ir_to_tree(text: str) -> dict:
         if fields[0] == "END" and len(fields) == 1:
             ended = True
         elif fields[0] == "PARAM":
-            if len(fields) < 5:
-                raise FormatError("PARAM needs a name, a value and SEM <type>", line=n)
-            p = {"name": fields[1], "value": _number(fields[2], n, "PARAM value"), "min": None, "max": None,
-                 "semantic_type": None, "expr": None}
-            i = 3
-            for key in ("MIN", "MAX"):
-                if i < len(fields) and fields[i] == key:
-                    p[key.lower()] = _number(fields[i + 1] if i + 1 < len(fields) else "", n, key)
-                    i += 2
-            if i < len(fields) and fields[i] == "EXPR":
-                try:
-                    p["expr"] = parse_expression(fields[i + 1], known=dict.fromkeys(names)).to_text()
-                except (FormatError, IndexError) as exc:
-                    raise FormatError(f"bad EXPR: {exc}", line=n) from None
-                i += 2
-            _expect(fields, i, "SEM", n)
-            if i + 2 != len(fields):
-                raise FormatError("PARAM line must end with SEM <semantic_type>", line=n)
-            p["semantic_type"] = fields[i + 1]
-            names.add(p["name"])
-            tree["parameters"].append(p)
+            param = _param_record(fields, n, names)
+            names.add(param["name"])
+            tree["parameters"].append(param)
         elif fields[0] == "F":
-            if len(fields) < 9:
-                raise FormatError("F line needs: F <id> OP_<X> SEM <label> ROLE <role> DEP <ids|->", line=n)
-            node = {"id": fields[1], "op": fields[2], "label": None, "role": None, "args": {}, "deps": []}
-            _expect(fields, 3, "SEM", n)
-            node["label"] = fields[4]
-            _expect(fields, 5, "ROLE", n)
-            node["role"] = fields[6]
-            _expect(fields, 7, "DEP", n)
-            i = 8
-            while i < len(fields) and fields[i] != "ARGS":
-                if fields[i] != "-":
-                    node["deps"].append(fields[i])
-                i += 1
-            spec = OPERATIONS.get(node["op"])
-            if spec is None:
-                raise FormatError(f"unknown operation {node['op']!r}", line=n)
-            given = {}
-            for item in fields[i + 1:]:
-                key, sep, value = item.partition("=")
-                if not sep:
-                    raise FormatError(f"argument {item!r} is not name=value", line=n)
-                if key in given:
-                    raise FormatError(f"argument {key!r} given twice", line=n)
-                given[key] = _parse_value(value, names, n)
-            node["args"] = given
-            tree["features"].append((n, node))
+            features.append((n, _feature_record(fields, n, names)))
         else:
             raise FormatError(f"unknown record {fields[0]!r}", line=n)
     if not ended:
         raise FormatError("missing END", line=len(raw) + 1)
-    # Defaults, deps and selectors are checked and filled in through the Part API.
-    try:
-        part = part_shell(tree)
-    except FormatError:
-        raise
-    except Exception as exc:
-        raise FormatError(str(exc), line=2) from None
-    for n, node in tree["features"]:
-        try:
-            add_feature(part, node, f"F {node['id']}")
-        except Exception as exc:
-            raise FormatError(str(exc), line=n) from None
-    return part.to_tree()
+    return _check_through_part(tree, features)
 
 
 def tokenize_ir(text: str) -> list[str]:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
+import cadquery as cq
 from OCP.BRep import BRep_Tool
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.GProp import GProp_GProps
 
 
-def mass_properties(shape) -> dict[str, float]:
+def mass_properties(shape: cq.Shape | Any) -> dict[str, float]:
     """Volume and surface area from BRepGProp."""
     wrapped = getattr(shape, "wrapped", shape)
     vol, area = GProp_GProps(), GProp_GProps()
@@ -19,12 +20,12 @@ def mass_properties(shape) -> dict[str, float]:
     return {"volume": vol.Mass(), "area": area.Mass()}
 
 
-def topology_counts(shape) -> dict[str, int]:
+def topology_counts(shape: cq.Shape) -> dict[str, int]:
     """Numbers of distinct faces, edges and vertices (TopExp maps)."""
     return {"faces": len(shape.Faces()), "edges": len(shape.Edges()), "vertices": len(shape.Vertices())}
 
 
-def check_solid(shape) -> dict[str, Any]:
+def check_solid(shape: cq.Shape) -> dict[str, Any]:
     """Check a shape is exactly one BRepCheck-valid solid with closed shells and positive volume.
 
     Returns:

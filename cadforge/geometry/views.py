@@ -315,14 +315,14 @@ def project_visible_edges(shape: Any, direction: Vec3, up: Vec3, *, exact: bool 
 
 def _write_png(image: Image.Image, path: Path, atomic: bool) -> None:
     """Write a PNG without metadata; when ``atomic``, durably through :func:`cadforge.fsio.atomic_write`."""
-    save = dict(format="PNG", compress_level=6, compress_type=zlib.Z_RLE)  # RLE: fastest and smallest here
+    options = {"compress_level": 6, "compress_type": zlib.Z_RLE}  # RLE: fastest and smallest here
     if not atomic:
-        image.save(path, **save)
+        image.save(path, "PNG", **options)
         return
     from cadforge.fsio import atomic_write
 
     with atomic_write(path, "wb") as fh:
-        image.save(fh, **save)
+        image.save(fh, "PNG", **options)
 
 
 def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin: float = 0.06,

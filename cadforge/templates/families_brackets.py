@@ -7,8 +7,12 @@ so that any combination inside them keeps walls, webs and margins positive.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
+from cadforge.cad.handles import Handle
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import CORNERS, scaled
+from cadforge.templates.placement import CORNERS, Coord, Point2, scaled
 
 
 @template("gusset_plate", level=2, category="bracket")
@@ -39,6 +43,7 @@ def gusset_plate(s: Sampler, part) -> None:
     face = gusset.top_face()  # bounding-box centre (a/2, b/2)
     count = s.integer(2, 3)
     centre_f, spacing_f = (0.425, 0.25) if count == 2 else (0.45, 0.17)
+    rows: list[tuple[str, dict[str, Any]]]
     rows = [("leg_a_holes", dict(spacing=scaled(a, spacing_f), position=(scaled(a, centre_f - 0.5), inset - b / 2))),
             ("leg_b_holes", dict(spacing=scaled(b, spacing_f), position=(inset - a / 2, scaled(b, centre_f - 0.5)), angle=90))]
     if s.chance(0.5):
@@ -74,7 +79,7 @@ def motor_bracket(s: Sampler, part) -> None:
             body = part.fillet(target=body, edges=body.edges("|X"), radius=s.param("bend_radius", 0.5, 1.8, "radius", 0.1),
                                label=s.choice(["blend_fillet", "edge_fillet"])).named("bends")
         motor_face = upright.faces("<Y")  # bounding-box centre (0, depth/2 - t, (t + size)/2)
-        centre = (0, t / 2)
+        centre: Point2 = (0, t / 2)
     else:
         ear = s.param("ear_length", 12, 20, "length")
         plate = part.plate(length=size + ear * 2, width=size, thickness=t,
@@ -162,7 +167,7 @@ def u_bracket(s: Sampler, part) -> None:
     else:
         cross_d = s.param("pin_diameter", 5, 14, "diameter")
         cross_pos = (0, t / 2)  # the <X face is the arm: centre height h/2; pin at (h + t)/2
-    steps = []
+    steps: list[Callable[..., Handle]] = []
     steps.append(lambda b: part.hole(target=b, face=channel.faces("<X"), diameter=cross_d, position=cross_pos,
                                      label=s.choice(["bore", "through_hole"])).named("cross_hole"))
     base_d = s.param("base_hole_diameter", 4, 8, "diameter")
@@ -234,11 +239,14 @@ def hinge_leaf(s: Sampler, part) -> None:
     y = -(rk + gap) / 2
     xs = [scaled(length, -0.25), scaled(length, 0.25)] if knuckles == 2 or s.chance(0.4) else \
         [scaled(length, -1 / 3), 0, scaled(length, 1 / 3)]
-    steps = [lambda b: part.hole(target=b, face=knuckle.faces("<X"), diameter=pin_d,
+    steps: list[Callable[..., Handle]] = [lambda b: part.hole(target=b, face=knuckle.faces("<X"), diameter=pin_d,
                                  label=s.choice(["bore", "through_hole"])).named("pin_bore")]
     for i, x in enumerate(xs):
-        steps.append(lambda b, x=x, i=i: part.countersink(target=b, face=leaf.top_face(), diameter=hole_d,
-                                                          csk_diameter=hole_d * 2, position=(x, y)).named(f"screw_{i + 1}"))
+        def screw(b: Handle, x: Coord = x, i: int = i) -> Handle:
+            return part.countersink(target=b, face=leaf.top_face(), diameter=hole_d,
+                                    csk_diameter=hole_d * 2, position=(x, y)).named(f"screw_{i + 1}")
+
+        steps.append(screw)
     if s.chance(0.5):
         steps = steps[1:] + steps[:1]
     for step in steps:
@@ -360,11 +368,11 @@ def z_bracket_gusseted(s: Sampler, part) -> None:
         body = part.chamfer(target=z, edges=z.edges(s.choice(["<X", ">X"])),
                             distance=s.param("end_chamfer", 0.3, 1.2, "offset", 0.1), label="edge_chamfer").named("end_bevel")
     if per_corner == 1:
-        ys = [0]
+        ys: list[Coord] = [0]
     else:
         gi = s.param("gusset_inset", 5, 8 if web_hole else 12, "offset")
         ys = [depth / 2 - gi, -(depth / 2 - gi)]
-    steps = []
+    steps: list[Callable[..., Handle]] = []
     k = 0
     for corner in (1, 2):
         for y in ys:

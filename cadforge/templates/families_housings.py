@@ -6,7 +6,12 @@ the two modules register in this order (module name order), keeping the template
 
 from __future__ import annotations
 
+from cadforge.cad.expressions import Name
+from cadforge.cad.handles import Handle
+from cadforge.cad.part import Part
+from cadforge.errors import OperationError
 from cadforge.templates import Sampler, template
+from cadforge.templates.placement import Coord, Point2
 from cadforge.templates.threads import thread_param
 
 
@@ -54,9 +59,12 @@ def drilled_block(s: Sampler, part) -> None:
     through = s.chance(0.6)
     depth = None if through else s.param("hole_depth", 6, 13, "depth")
     label = "through_hole" if through else "blind_hole"
-    dx, dy = (length / 2 - margin, width / 2 - margin) if count > 1 else (0, 0)
-    spots = {1: [(0, 0)], 2: [(-dx, 0), (dx, 0)], 3: [(-dx, 0), (0, 0), (dx, 0)],
-             4: [(-dx, -dy), (dx, -dy), (dx, dy), (-dx, dy)]}[count]
+    dx: Coord
+    dy: Coord
+    dx, dy = (length / 2 - margin, width / 2 - margin) if margin is not None else (0, 0)
+    layouts: dict[int, list[Point2]] = {1: [(0, 0)], 2: [(-dx, 0), (dx, 0)], 3: [(-dx, 0), (0, 0), (dx, 0)],
+                                        4: [(-dx, -dy), (dx, -dy), (dx, dy), (-dx, dy)]}
+    spots = layouts[count]
     for i, spot in enumerate(spots):
         body = part.hole(target=body, face=block.top_face(), diameter=hole_d, depth=depth, position=spot,
                          label=s.choice([label, "mounting_hole"])).named(f"hole_{i + 1}")
@@ -121,22 +129,12 @@ def pocketed_block(s: Sampler, part) -> None:
 
 
 # level 3 --------------------------------------------------------------------------------------
-@template("intersected_mounting_block", level=3, category="block")
-def intersected_mounting_block(s: Sampler, part) -> None:
-    """A mounting block trimmed by intersecting it with a cylinder or a lofted envelope, then drilled."""
-    kind = s.choice(["rounded_ends", "crowned", "lofted"])
-    length = s.param("length", 80, 140, "length")
-    width = s.param("width", 25, 42, "width") if kind == "rounded_ends" else s.param("width", 36, 60, "width")
-    height = s.param("height", 24, 45, "height")
-    block = part.box(length=length, width=width, height=height, label="mounting_block").named("block")
-    stock = block
-    if kind == "crowned" and s.chance(0.6):
-        stock = part.fillet(target=block, edges=block.edges("|Z"), radius=s.param("corner_radius", 2, 6, "radius"),
-                            label="corner_round").named("rounded_block")
-    if s.chance(0.5):
-        stock = part.chamfer(target=stock, edges=stock.edges(s.choice(["<Z", "|X"])),
-                             distance=s.param("edge_chamfer", 0.8, 2.5, "offset", 0.1), label="edge_chamfer").named("broken_block")
-    hole_d = s.param("hole_diameter", 4, 7, "diameter")
+def _trim_envelope(s: Sampler, part: Part, kind: str, length: Name, width: Name, height: Name,
+                   hole_d: Name) -> tuple[Handle, Coord, Coord, Coord | None]:
+    """The solid a mounting block is intersected with, the hole offsets it leaves and, crowned, the end margin."""
+    end_margin: Coord | None = None
+    hole_x: Coord
+    row_y: Coord
     if kind == "rounded_ends":
         trim = s.param("end_trim", 2, 9, "offset")
         envelope = part.cylinder(radius=length / 2 - trim, height=height * 1.2, origin=(0, 0, -height * 0.1),
@@ -167,6 +165,32 @@ def intersected_mounting_block(s: Sampler, part) -> None:
         envelope = part.loft(sections=[base, top], ruled=True, label="lofted_body").named("envelope")
         hole_x = length / 2 - draft - hole_d - s.param("end_wall", 3, 7, "wall")
         row_y = (width / 2 - draft) * 0.5
+    return envelope, hole_x, row_y, end_margin
+
+
+def _required(value: Coord | None) -> Coord:
+    if value is None:  # pragma: no cover - a crowned block always declares its end margin
+        raise OperationError("intersected_mounting_block: a crowned block without an end margin")
+    return value
+
+
+@template("intersected_mounting_block", level=3, category="block")
+def intersected_mounting_block(s: Sampler, part) -> None:
+    """A mounting block trimmed by intersecting it with a cylinder or a lofted envelope, then drilled."""
+    kind = s.choice(["rounded_ends", "crowned", "lofted"])
+    length = s.param("length", 80, 140, "length")
+    width = s.param("width", 25, 42, "width") if kind == "rounded_ends" else s.param("width", 36, 60, "width")
+    height = s.param("height", 24, 45, "height")
+    block = part.box(length=length, width=width, height=height, label="mounting_block").named("block")
+    stock = block
+    if kind == "crowned" and s.chance(0.6):
+        stock = part.fillet(target=block, edges=block.edges("|Z"), radius=s.param("corner_radius", 2, 6, "radius"),
+                            label="corner_round").named("rounded_block")
+    if s.chance(0.5):
+        stock = part.chamfer(target=stock, edges=stock.edges(s.choice(["<Z", "|X"])),
+                             distance=s.param("edge_chamfer", 0.8, 2.5, "offset", 0.1), label="edge_chamfer").named("broken_block")
+    hole_d = s.param("hole_diameter", 4, 7, "diameter")
+    envelope, hole_x, row_y, end_margin = _trim_envelope(s, part, kind, length, width, height, hole_d)
     body = part.intersect_solid(target=stock, tool=envelope,
                                 label=s.choice(["intersected_body", "trimmed_envelope"])).named("trimmed")
     cross = kind == "crowned" or s.chance(0.5)
@@ -204,7 +228,7 @@ def intersected_mounting_block(s: Sampler, part) -> None:
             tap_d, pitch = thread_param(s, "tap", 4, 7)
             for i, side in enumerate(s.choice([[">X"], ["<X"], [">X", "<X"]])):
                 body = part.threaded_hole(target=body, face=block.faces(side), diameter=tap_d, pitch=pitch,
-                                          depth=end_margin * 0.6).named(f"end_tap_{i + 1}")
+                                          depth=_required(end_margin) * 0.6).named(f"end_tap_{i + 1}")
     else:
         tap_d, pitch = thread_param(s, "tap", 4, 7)
         for i, sx in enumerate((-1, 1)):
@@ -249,6 +273,8 @@ def pillow_block(s: Sampler, part) -> None:
                                 cbore_diameter=(radius - wall * 0.5) * 2, cbore_depth=housing_len * 0.2).named("bore")
     slot_w = s.param("slot_width", 5, 8, "width")
     y = radius + ear / 2
+    slot_len: Coord
+    spots: list[Point2]
     if s.chance(0.5):
         slot_len = s.param("slot_length", 6, 16, "length")
         spots, angle = [(0, -y), (0, y)], 0
@@ -283,7 +309,7 @@ def manifold_block(s: Sampler, part) -> None:
     body = part.threaded_hole(target=body, face=block.faces(outlet), diameter=gallery_d + end_d, pitch=end_pitch,
                               depth=length * 0.15).named("outlet_port")
     tap_d, tap_pitch = thread_param(s, "gauge_port", 4, 7)
-    top_spots = [(length / 4, 0)] if s.chance(0.4) else [(-length / 4, 0), (length / 4, 0)]
+    top_spots: list[Point2] = [(length / 4, 0)] if s.chance(0.4) else [(-length / 4, 0), (length / 4, 0)]
     for i, spot in enumerate(top_spots):
         body = part.threaded_hole(target=body, face=block.top_face(), diameter=tap_d, pitch=tap_pitch,
                                   depth=height / 2 + gallery_d * 0.25, position=spot).named(f"gauge_port_{i + 1}")
@@ -296,7 +322,7 @@ def manifold_block(s: Sampler, part) -> None:
                                 position=(0, 0)).named(f"side_port_{i + 1}")
     margin = s.param("mount_margin", 6, 9, "offset")
     mount = s.choice(["through", "tapped", "counterbored"])
-    corners = [(sx * (length / 2 - margin), sy * (width / 2 - margin)) for sx, sy in [(-1, -1), (1, -1), (1, 1), (-1, 1)]]
+    corners: list[Point2] = [(sx * (length / 2 - margin), sy * (width / 2 - margin)) for sx, sy in [(-1, -1), (1, -1), (1, 1), (-1, 1)]]
     if mount == "through":
         part.hole_grid(target=body, face=block.top_face(), diameter=s.param("mount_hole_diameter", 4, 7, "diameter"),
                        columns=2, rows=2, column_spacing=length - margin * 2, row_spacing=width - margin * 2,

@@ -7,6 +7,7 @@ Registered after :mod:`cadforge.templates.families_housings` (module name order)
 from __future__ import annotations
 
 from cadforge.templates import Sampler, template
+from cadforge.templates.placement import Coord, Point2
 from cadforge.templates.threads import thread_param
 
 
@@ -82,7 +83,7 @@ def swept_pipe_bracket(s: Sampler, part) -> None:
         body = part.fillet(target=plate, edges=plate.edges("|Z"), radius=s.param("corner_radius", 3, 8, "radius"),
                            label="corner_round").named("rounded_plate")
     spacing = s.param("pipe_spacing", 22, 30, "spacing") if pipes == 2 else None
-    plane = part.workplane(plane="XZ", offset=spacing / 2 if pipes == 2 else 0).named("pipe_plane")
+    plane = part.workplane(plane="XZ", offset=spacing / 2 if spacing is not None else 0).named("pipe_plane")
     if s.chance(0.5):
         path = part.path_arc(plane=plane, radius=s.param("bend_radius", 25, 50, "radius"),
                              angle=s.choice([60, 75, 90, 120])).named("pipe_path")
@@ -202,7 +203,7 @@ def clamp_block(s: Sampler, part) -> None:
     head = s.choice([">X", "<X"])
     nut = "<X" if head == ">X" else ">X"
     pitch = s.param("screw_pitch", 0.5, 0.9, "spacing", 0.05)
-    offsets = [0] if screws == 1 else [0 - depth_y * 0.25, depth_y * 0.25]
+    offsets: list[Coord] = [0] if screws == 1 else [0 - depth_y * 0.25, depth_y * 0.25]
     for i, dy in enumerate(offsets):
         body = part.counterbore(target=body, face=block.faces(head), diameter=screw_d, cbore_diameter=screw_d * 1.8,
                                 cbore_depth=side * 0.5, depth=length / 2, position=(dy, screw_z)).named(f"screw_clearance_{i + 1}")
@@ -366,6 +367,7 @@ def bearing_pillow_housing(s: Sampler, part) -> None:
                               depth=pad_h + wall + shoulder + (seat_r - shoulder) * 0.3).named("grease_port")
     slot_w = s.param("slot_width", 5, 8, "width")
     y = radius + ear / 2
+    spots: list[Point2]
     if end_ribs:
         spots = [(0, 0 - y), (0, y)]
     else:

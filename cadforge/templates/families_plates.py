@@ -7,6 +7,9 @@ so that any combination inside them keeps walls, webs and margins positive.
 
 from __future__ import annotations
 
+from typing import Any
+
+from cadforge.cad.part import Part
 from cadforge.templates import Sampler, template
 from cadforge.templates.placement import CORNERS, polar, scaled
 
@@ -126,97 +129,107 @@ def washer_shim(s: Sampler, part) -> None:
 def sketch_profile_plate(s: Sampler, part) -> None:
     """A lobed spline cam plate on a hub, or an arched lifting lug with a pin hole and base holes."""
     if s.chance(0.5):
-        count = s.integer(5, 8)
-        turn = s.choice([0, 15, 30, 45])
-        radii = [s.param(f"lobe_radius_{i + 1}", 26, 45, "radius") for i in range(count)]
-        angles = [turn + 360 * i / count for i in range(count)]
-        t = s.param("thickness", 4, 12, "thickness")
-        hub_r = s.param("hub_radius", 8, 11, "radius")
-        hub_h = s.param("hub_projection", 2, 10, "height")
-        profile = part.sketch_spline(plane="XY", points=[polar(r, ang) for r, ang in zip(radii, angles)],
-                                     label=s.choice(["spline_profile", "organic_profile"])).named("outline")
-        plate = part.extrude(sketch=profile, distance=t, label="extruded_profile_body").named("cam_plate")
-        hub = part.cylinder(radius=hub_r, height=t + hub_h, origin=(0, 0, -hub_h),
-                            label=s.choice(["round_boss_body", "shaft_body"])).named("hub")
-        hub_tool = hub
-        if s.chance(0.5):
-            hub_tool = part.chamfer(target=hub, edges=hub.edges("<Z"),
-                                    distance=s.param("hub_chamfer", 0.4, 1.2, "offset", 0.1),
-                                    label="edge_chamfer").named("hub_chamfered")
-        body = part.join(target=plate, tool=hub_tool, label=s.choice(["joined_body", "merged_feature"])).named("cam")
-        face = hub.top_face()  # flush with the plate's top face, centred on the hub axis
-        bore_d = s.param("bore_diameter", 4, 9.5, "diameter")
-        body = part.hole(target=body, face=face, diameter=bore_d, label="bore").named("bore")
-        if s.chance(0.5):
-            depth = s.param("keyway_depth", 1, 2, "depth", 0.1)
-            key = part.sketch_rectangle(plane="XY", width=depth * 2, height=s.param("keyway_width", 1.5, 3, "width", 0.1),
-                                        center=(bore_d / 2, 0)).named("keyway_profile")
-            body = part.profile_cut(target=body, sketch=key, label="profile_cutout").named("keyway")
-        tip_inset = s.param("tip_inset", 7, 9, "offset")
-        hole_d = s.param("lobe_hole_diameter", 3, 5, "diameter")
-        kind = s.choice(["hole", "countersink", "counterbore"])
-        if kind == "counterbore":
-            cb_d = s.param("lobe_cbore_diameter", 6, 7.5, "diameter")
-            cb_depth = s.param("lobe_cbore_depth", 1, 2.5, "depth", 0.1)
-        step = 1 if count < (6 if kind != "hole" else 7) else 2
-        for i in range(0, count - (count % 2 if step == 2 else 0), step):
-            where = dict(target=body, face=face, diameter=hole_d, position=polar(radii[i] - tip_inset, angles[i]))
-            if kind == "hole":
-                body = part.hole(**where, label=s.choice(["through_hole", "mounting_hole"]))
-            elif kind == "countersink":
-                body = part.countersink(**where, csk_diameter=hole_d * 1.8)
-            else:
-                body = part.counterbore(**where, cbore_diameter=cb_d, cbore_depth=cb_depth)
-            body.named(f"lobe_hole_{i + 1}")
-        if s.chance(0.6):
-            part.bolt_circle(target=body, face=face, diameter=s.param("lightening_diameter", 3, 5, "diameter", 0.1),
-                             count=count, radius=s.param("lightening_radius", 15.5, 17.5, "radius", 0.1),
-                             start_angle=turn + 180 / count, label="bolt_circle").named("lightening_holes")
+        _cam_plate(s, part)
     else:
-        w = s.param("width", 44, 90, "width")
-        h = s.param("shoulder_height", 30, 60, "height")
-        rise = s.param("arc_rise", 12, 20, "height")
-        t = s.param("thickness", 5, 16, "thickness")
-        profile = part.sketch_arc_profile(plane="XY", width=w, height=h, arc_height=rise).named("lug_profile")
-        lug = part.extrude(sketch=profile, distance=t, label=s.choice(["extruded_plate", "extruded_profile_body"])).named("lug")
-        body = lug
-        dress = s.choice(["chamfer", "fillet", "none"])
-        if dress == "chamfer":
-            body = part.chamfer(target=lug, edges=lug.edges("<Y"), distance=s.param("base_chamfer", 0.5, 1.5, "offset", 0.1),
-                                label="edge_chamfer").named("base_bevel")
-        elif dress == "fillet":
-            body = part.fillet(target=lug, edges=lug.edges("<Y"), radius=s.param("base_edge_radius", 0.5, 1.5, "radius", 0.1),
-                               label=s.choice(["edge_fillet", "blend_fillet"])).named("base_rounded")
-        face = lug.top_face()  # bounding-box centre (0, (h + rise) / 2)
-        pin = (0, (h - rise) / 2)
-        pin_d = s.param("pin_diameter", 6, 14, "diameter")
-        boss = s.chance(0.4)
-        if boss:
-            body = part.boss(target=body, face=face, diameter=pin_d + s.param("boss_wall", 3, 4.5, "wall", 0.1) * 2,
-                             height=s.param("boss_height", 2, 6, "height"), position=pin,
-                             label=s.choice(["cylindrical_boss", "standoff_boss"])).named("pin_boss")
-        if not boss and s.chance(0.5):
-            body = part.counterbore(target=body, face=face, diameter=pin_d,
-                                    cbore_diameter=pin_d + s.param("bushing_recess", 3, 6, "offset"),
-                                    cbore_depth=s.param("recess_depth", 1, 3, "depth", 0.1), position=pin).named("pin_hole")
+        _lifting_lug(s, part)
+
+
+def _cam_plate(s: Sampler, part: Part) -> None:
+    """The cam plate: a lobed spline outline on a hub, with a bore, lobe holes and lightening holes."""
+    count = s.integer(5, 8)
+    turn = s.choice([0, 15, 30, 45])
+    radii = [s.param(f"lobe_radius_{i + 1}", 26, 45, "radius") for i in range(count)]
+    angles = [turn + 360 * i / count for i in range(count)]
+    t = s.param("thickness", 4, 12, "thickness")
+    hub_r = s.param("hub_radius", 8, 11, "radius")
+    hub_h = s.param("hub_projection", 2, 10, "height")
+    profile = part.sketch_spline(plane="XY", points=[polar(r, ang) for r, ang in zip(radii, angles)],
+                                 label=s.choice(["spline_profile", "organic_profile"])).named("outline")
+    plate = part.extrude(sketch=profile, distance=t, label="extruded_profile_body").named("cam_plate")
+    hub = part.cylinder(radius=hub_r, height=t + hub_h, origin=(0, 0, -hub_h),
+                        label=s.choice(["round_boss_body", "shaft_body"])).named("hub")
+    hub_tool = hub
+    if s.chance(0.5):
+        hub_tool = part.chamfer(target=hub, edges=hub.edges("<Z"),
+                                distance=s.param("hub_chamfer", 0.4, 1.2, "offset", 0.1),
+                                label="edge_chamfer").named("hub_chamfered")
+    body = part.join(target=plate, tool=hub_tool, label=s.choice(["joined_body", "merged_feature"])).named("cam")
+    face = hub.top_face()  # flush with the plate's top face, centred on the hub axis
+    bore_d = s.param("bore_diameter", 4, 9.5, "diameter")
+    body = part.hole(target=body, face=face, diameter=bore_d, label="bore").named("bore")
+    if s.chance(0.5):
+        depth = s.param("keyway_depth", 1, 2, "depth", 0.1)
+        key = part.sketch_rectangle(plane="XY", width=depth * 2, height=s.param("keyway_width", 1.5, 3, "width", 0.1),
+                                    center=(bore_d / 2, 0)).named("keyway_profile")
+        body = part.profile_cut(target=body, sketch=key, label="profile_cutout").named("keyway")
+    tip_inset = s.param("tip_inset", 7, 9, "offset")
+    hole_d = s.param("lobe_hole_diameter", 3, 5, "diameter")
+    kind = s.choice(["hole", "countersink", "counterbore"])
+    if kind == "counterbore":
+        cb_d = s.param("lobe_cbore_diameter", 6, 7.5, "diameter")
+        cb_depth = s.param("lobe_cbore_depth", 1, 2.5, "depth", 0.1)
+    step = 1 if count < (6 if kind != "hole" else 7) else 2
+    for i in range(0, count - (count % 2 if step == 2 else 0), step):
+        where: dict[str, Any] = dict(target=body, face=face, diameter=hole_d, position=polar(radii[i] - tip_inset, angles[i]))
+        if kind == "hole":
+            body = part.hole(**where, label=s.choice(["through_hole", "mounting_hole"]))
+        elif kind == "countersink":
+            body = part.countersink(**where, csk_diameter=hole_d * 1.8)
         else:
-            body = part.hole(target=body, face=face, diameter=pin_d, position=pin, label="bore").named("pin_hole")
-        inset = s.param("base_hole_inset", 7, 11, "offset")
-        base_d = s.param("base_hole_diameter", 4, 7, "diameter")
-        row_y = inset - (h + rise) / 2
-        layout = s.choice(["pair", "triple", "slot", "counterbored"])
-        if layout == "counterbored":
-            extra = s.param("base_cbore_extra", 2.5, 4, "offset", 0.1)
-            for i, sx in enumerate((1, -1)):
-                body = part.counterbore(target=body, face=face, diameter=base_d, cbore_diameter=base_d + extra,
-                                        cbore_depth=t * 0.3, position=(scaled(w / 4, sx), row_y)).named(f"base_screw_{i + 1}")
-        elif layout == "slot":
-            part.slot_cut(target=body, face=face, length=w * 0.4, width=base_d, position=(0, row_y),
-                          label="adjustment_slot").named("base_slot")
-        else:
-            count, spacing = (2, w / 2) if layout == "pair" else (3, w * 0.3)
-            part.hole_pattern(target=body, face=face, diameter=base_d, count=count, spacing=spacing,
-                              position=(0, row_y), label="hole_row").named("base_holes")
+            body = part.counterbore(**where, cbore_diameter=cb_d, cbore_depth=cb_depth)
+        body.named(f"lobe_hole_{i + 1}")
+    if s.chance(0.6):
+        part.bolt_circle(target=body, face=face, diameter=s.param("lightening_diameter", 3, 5, "diameter", 0.1),
+                         count=count, radius=s.param("lightening_radius", 15.5, 17.5, "radius", 0.1),
+                         start_angle=turn + 180 / count, label="bolt_circle").named("lightening_holes")
+
+
+def _lifting_lug(s: Sampler, part: Part) -> None:
+    """The lifting lug: an arched profile with a pin hole and base holes."""
+    w = s.param("width", 44, 90, "width")
+    h = s.param("shoulder_height", 30, 60, "height")
+    rise = s.param("arc_rise", 12, 20, "height")
+    t = s.param("thickness", 5, 16, "thickness")
+    profile = part.sketch_arc_profile(plane="XY", width=w, height=h, arc_height=rise).named("lug_profile")
+    lug = part.extrude(sketch=profile, distance=t, label=s.choice(["extruded_plate", "extruded_profile_body"])).named("lug")
+    body = lug
+    dress = s.choice(["chamfer", "fillet", "none"])
+    if dress == "chamfer":
+        body = part.chamfer(target=lug, edges=lug.edges("<Y"), distance=s.param("base_chamfer", 0.5, 1.5, "offset", 0.1),
+                            label="edge_chamfer").named("base_bevel")
+    elif dress == "fillet":
+        body = part.fillet(target=lug, edges=lug.edges("<Y"), radius=s.param("base_edge_radius", 0.5, 1.5, "radius", 0.1),
+                           label=s.choice(["edge_fillet", "blend_fillet"])).named("base_rounded")
+    face = lug.top_face()  # bounding-box centre (0, (h + rise) / 2)
+    pin = (0, (h - rise) / 2)
+    pin_d = s.param("pin_diameter", 6, 14, "diameter")
+    boss = s.chance(0.4)
+    if boss:
+        body = part.boss(target=body, face=face, diameter=pin_d + s.param("boss_wall", 3, 4.5, "wall", 0.1) * 2,
+                         height=s.param("boss_height", 2, 6, "height"), position=pin,
+                         label=s.choice(["cylindrical_boss", "standoff_boss"])).named("pin_boss")
+    if not boss and s.chance(0.5):
+        body = part.counterbore(target=body, face=face, diameter=pin_d,
+                                cbore_diameter=pin_d + s.param("bushing_recess", 3, 6, "offset"),
+                                cbore_depth=s.param("recess_depth", 1, 3, "depth", 0.1), position=pin).named("pin_hole")
+    else:
+        body = part.hole(target=body, face=face, diameter=pin_d, position=pin, label="bore").named("pin_hole")
+    inset = s.param("base_hole_inset", 7, 11, "offset")
+    base_d = s.param("base_hole_diameter", 4, 7, "diameter")
+    row_y = inset - (h + rise) / 2
+    layout = s.choice(["pair", "triple", "slot", "counterbored"])
+    if layout == "counterbored":
+        extra = s.param("base_cbore_extra", 2.5, 4, "offset", 0.1)
+        for i, sx in enumerate((1, -1)):
+            body = part.counterbore(target=body, face=face, diameter=base_d, cbore_diameter=base_d + extra,
+                                    cbore_depth=t * 0.3, position=(scaled(w / 4, sx), row_y)).named(f"base_screw_{i + 1}")
+    elif layout == "slot":
+        part.slot_cut(target=body, face=face, length=w * 0.4, width=base_d, position=(0, row_y),
+                      label="adjustment_slot").named("base_slot")
+    else:
+        count, spacing = (2, w / 2) if layout == "pair" else (3, w * 0.3)
+        part.hole_pattern(target=body, face=face, diameter=base_d, count=count, spacing=spacing,
+                          position=(0, row_y), label="hole_row").named("base_holes")
 
 
 @template("face_feature_cover", level=3, category="cover")

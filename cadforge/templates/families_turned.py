@@ -8,7 +8,7 @@ so that any combination inside them keeps walls, webs and margins positive.
 from __future__ import annotations
 
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import polar
+from cadforge.templates.placement import Coord, Point2, polar
 from cadforge.templates.turned_features import HEX_CORNER, OCT_CORNER, cut_flat, groove_rect, keyway_box, v_groove
 
 
@@ -185,11 +185,13 @@ def revolved_hub(s: Sampler, part) -> None:
     tf = s.param("flange_thickness", 5, 12, "thickness")
     top = tf + s.param("hub_length", 8, 30, "length")
     bored = s.chance(0.5)
-    x0 = rb if bored else 0
+    x0: Coord = rb if bored else 0
     pilot = s.chance(0.4)
     chamfered = s.chance(0.6)
     c = s.param("edge_chamfer", 0.5, 1.2, "offset", 0.05) if chamfered else None
     bc = s.param("bore_chamfer", 0.4, 1.0, "offset", 0.05) if bored and s.chance(0.6) else None
+    bottom: Coord
+    pts: list[Point2]
     if pilot:
         ph = s.param("pilot_height", 2, 5, "height")
         pilot_r = hub_r + s.param("pilot_step", 2, 6, "offset")
@@ -201,9 +203,9 @@ def revolved_hub(s: Sampler, part) -> None:
     if bc is not None:
         pts = [(rb, bottom + bc), (rb + bc, bottom)] + pts[1:]
     pts.append((flange_r, 0))
-    pts += [(flange_r, tf - c), (flange_r - c, tf)] if chamfered else [(flange_r, tf)]
+    pts += [(flange_r, tf - c), (flange_r - c, tf)] if c is not None else [(flange_r, tf)]
     pts.append((hub_r, tf))
-    pts += [(hub_r, top - c), (hub_r - c, top)] if chamfered else [(hub_r, top)]
+    pts += [(hub_r, top - c), (hub_r - c, top)] if c is not None else [(hub_r, top)]
     pts += [(rb + bc, top), (rb, top - bc)] if bc is not None else [(x0, top)]
     profile = part.sketch_polyline(plane="XZ", points=pts, label=s.choice(["polyline_profile", "irregular_profile"])).named("profile")
     rev = part.revolve(sketch=profile, angle=360, axis="Z", label=s.choice(["turned_profile", "revolved_body"])).named("hub_body")
@@ -256,7 +258,7 @@ def v_pulley(s: Sampler, part) -> None:
     gw = s.param("groove_top_width", 8, 13, "width", 0.05)
     gd = s.param("groove_depth", 6, 10, "depth", 0.05)
     land = s.param("rim_land", 2.5, 5, "width", 0.05)
-    pitch = gw
+    pitch: Coord = gw
     rim_w = gw + land * 2
     if n > 1:
         pitch = gw + s.param("groove_land", 2, 5, "width", 0.05)
@@ -267,6 +269,7 @@ def v_pulley(s: Sampler, part) -> None:
     outer_r = inner_r + rim_t + gd
     webbed = s.chance(0.65)
     one_sided = s.chance(0.5)
+    z0: Coord
     if one_sided:
         hub_ext = s.param("hub_extension", 10, 24, "length")
         z0, z1 = 0, rim_w + hub_ext

@@ -7,8 +7,9 @@ so that any combination inside them keeps walls, webs and margins positive.
 
 from __future__ import annotations
 
+from cadforge.cad.handles import Handle
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import polar
+from cadforge.templates.placement import Coord, Point2, polar
 from cadforge.templates.turned_features import HEX_CORNER, cut_flat, groove_rect, keyway_box, v_groove
 
 
@@ -24,9 +25,9 @@ def keyed_shaft(s: Sampler, part) -> None:
     sections = [(r_left, l_left), (r0, l_col), (r_right, l_right)]
     if s.chance(0.5):
         sections.append((r_right - s.param("end_step", 1, 2.5, "offset", 0.05), s.param("end_length", 12, 30, "length")))
-    z = 0
+    z: Coord = 0
     starts = []
-    body = None
+    body: Handle | None = None
     for i, (r, length) in enumerate(sections):
         starts.append(z)
         cyl = part.cylinder(radius=r, height=length, origin=(0, 0, z),
@@ -34,6 +35,7 @@ def keyed_shaft(s: Sampler, part) -> None:
         body = cyl if body is None else part.join(target=body, tool=cyl, label="joined_body").named(f"shaft_{i + 1}")
         z = z + length
     total = z
+    assert body is not None  # there are three or four sections
     ce = s.param("end_chamfer", 0.5, 1.5, "offset", 0.05)
     body = part.chamfer(target=body, edges=body.edges("<Z"), distance=ce, label="lead_in_chamfer").named("chamfer_left")
     body = part.chamfer(target=body, edges=body.edges(">Z"), distance=ce, label="lead_in_chamfer").named("chamfer_right")
@@ -89,7 +91,7 @@ def bushing_flanged(s: Sampler, part) -> None:
     c1 = s.param("lead_chamfer", 0.4, 1.2, "offset", 0.05) if s.chance(0.7) else None
     c2 = s.param("flange_chamfer", 0.4, 1.2, "offset", 0.05) if s.chance(0.7) else None
     c3 = s.param("bore_chamfer", 0.4, 1.2, "offset", 0.05) if s.chance(0.6) else None
-    pts = [(rb, 0)]
+    pts: list[Point2] = [(rb, 0)]
     pts += [(ro - c1, 0), (ro, c1)] if c1 is not None else [(ro, 0)]
     pts += [(ro, ls), (rf, ls)]
     pts += [(rf, top - c2), (rf - c2, top)] if c2 is not None else [(rf, top)]
@@ -178,12 +180,12 @@ def cable_gland(s: Sampler, part) -> None:
         ring = part.torus(major_radius=rn + tm + s.param("seal_gap", 0.5, 1.5, "clearance", 0.05), minor_radius=tm,
                           label="o_ring_body").named("seal_tool")
         body = part.cut_solid(target=body, tool=ring, label="cut_body").named("seal_groove")
-        zc = -gw if relief else None
+        zc = -gw if gw is not None else None
     else:
         ring = part.torus(major_radius=rn + tm * 0.5, minor_radius=tm, origin=(0, 0, -tm * 0.6),
                           label="o_ring_body").named("seal_ring")
         body = part.join(target=body, tool=ring, label="merged_feature").named("sealed")
-        zc = -(tm * 2 + gw) if relief else None
+        zc = -(tm * 2 + gw) if gw is not None else None
     if relief:
         sk = groove_rect(part, rn, s.param("relief_depth", 0.4, 1.2, "depth", 0.05), zc, gw, "relief_profile")
         part.groove(target=body, sketch=sk, axis="Z", label="turned_groove").named("thread_relief")

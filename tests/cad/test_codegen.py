@@ -6,16 +6,17 @@ import inspect
 
 import pytest
 
-from cadforge.cad.codegen import TARGET, main, render_module
+from cadforge.cad.codegen import TARGET, main, render_modules, stale
 from cadforge.cad.parameters import Parameters
 from cadforge.cad.part import Part
 from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.errors import OperationError
 
 
-def test_checked_in_module_is_current() -> None:
-    assert TARGET.read_text() == render_module(), "cadforge/cad/part_operations.py is stale: run python -m cadforge.cad.codegen"
+def test_checked_in_modules_are_current() -> None:
+    assert not stale(), "cadforge/cad/part_operations/ is stale: run python -m cadforge.cad.codegen"
     assert main(["--check"]) == 0
+    assert sorted(render_modules()) == sorted(p.name for p in TARGET.glob("*.py"))
 
 
 def test_every_operation_is_an_explicit_method_with_the_registry_signature() -> None:
