@@ -72,15 +72,8 @@ def hole(target: cq.Shape, face: cq.Face, diameter: float, depth: float | None, 
 @operation("OP_COUNTERBORE", returns="solid", labels=("counterbored_hole",), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("cbore_diameter", LENGTH),
                  Arg("cbore_depth", LENGTH), _DEPTH, _POSITION])
-def counterbore(
-    target: cq.Shape,
-    face: cq.Face,
-    diameter: float,
-    cbore_diameter: float,
-    cbore_depth: float,
-    depth: float | None,
-    position: tuple[float, float],
-) -> cq.Shape:
+def counterbore(target: cq.Shape, face: cq.Face, diameter: float, cbore_diameter: float, cbore_depth: float,
+                depth: float | None, position: tuple[float, float]) -> cq.Shape:
     """A hole with a flat-bottomed counterbore."""
     if not cbore_diameter > diameter > 0 or cbore_depth <= 0:
         raise BuildError("counterbore: need cbore_diameter > diameter > 0 and cbore_depth > 0")
@@ -96,15 +89,8 @@ def counterbore(
 @operation("OP_COUNTERSINK", returns="solid", labels=("countersunk_hole",), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("csk_diameter", LENGTH),
                  Arg("csk_angle", SCALAR, 90, "included angle, degrees"), _DEPTH, _POSITION])
-def countersink(
-    target: cq.Shape,
-    face: cq.Face,
-    diameter: float,
-    csk_diameter: float,
-    csk_angle: float,
-    depth: float | None,
-    position: tuple[float, float],
-) -> cq.Shape:
+def countersink(target: cq.Shape, face: cq.Face, diameter: float, csk_diameter: float, csk_angle: float,
+                depth: float | None, position: tuple[float, float]) -> cq.Shape:
     """A hole with a conical countersink."""
     if not csk_diameter > diameter > 0 or not 30 <= csk_angle <= 150:
         raise BuildError("countersink: need csk_diameter > diameter > 0 and csk_angle in [30, 150]")
@@ -120,14 +106,8 @@ def countersink(
 @operation("OP_THREADED_HOLE", returns="solid", labels=("tapped_hole",), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH, doc="nominal thread diameter"),
                  Arg("pitch", LENGTH), _DEPTH, _POSITION])
-def threaded_hole(
-    target: cq.Shape,
-    face: cq.Face,
-    diameter: float,
-    pitch: float,
-    depth: float | None,
-    position: tuple[float, float],
-) -> cq.Shape:
+def threaded_hole(target: cq.Shape, face: cq.Face, diameter: float, pitch: float, depth: float | None,
+                  position: tuple[float, float]) -> cq.Shape:
     """A tapped hole (cosmetic thread: the minor diameter is drilled)."""
     minor = diameter - 1.0825 * pitch
     if minor <= 0:
@@ -138,16 +118,8 @@ def threaded_hole(
 @operation("OP_HOLE_PATTERN", returns="solid", labels=("hole_row", "vent_holes"), role="pattern_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("count", Count(2)), Arg("spacing", LENGTH),
                  Arg("angle", SCALAR, 0, "direction of the row in the face plane, degrees"), _DEPTH, _POSITION])
-def hole_pattern(
-    target: cq.Shape,
-    face: cq.Face,
-    diameter: float,
-    count: int,
-    spacing: float,
-    angle: float,
-    depth: float | None,
-    position: tuple[float, float],
-) -> cq.Shape:
+def hole_pattern(target: cq.Shape, face: cq.Face, diameter: float, count: int, spacing: float, angle: float,
+                 depth: float | None, position: tuple[float, float]) -> cq.Shape:
     """A row of equal holes centred on ``position``."""
     centres = [_offset(position, rotate_2d(((i - (count - 1) / 2) * spacing, 0), angle)) for i in range(count)]
     return _drill(target, face, centres, diameter / 2, depth, "hole_pattern")
@@ -156,17 +128,8 @@ def hole_pattern(
 @operation("OP_HOLE_GRID", returns="solid", labels=("hole_grid", "bolt_grid"), role="pattern_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("columns", Count(1)), Arg("rows", Count(1)),
                  Arg("column_spacing", LENGTH), Arg("row_spacing", LENGTH), _DEPTH, _POSITION])
-def hole_grid(
-    target: cq.Shape,
-    face: cq.Face,
-    diameter: float,
-    columns: int,
-    rows: int,
-    column_spacing: float,
-    row_spacing: float,
-    depth: float | None,
-    position: tuple[float, float],
-) -> cq.Shape:
+def hole_grid(target: cq.Shape, face: cq.Face, diameter: float, columns: int, rows: int, column_spacing: float,
+              row_spacing: float, depth: float | None, position: tuple[float, float]) -> cq.Shape:
     """A rectangular grid of equal holes centred on ``position``."""
     centres = [_offset(position, ((i - (columns - 1) / 2) * column_spacing, (j - (rows - 1) / 2) * row_spacing))
                for j in range(rows) for i in range(columns)]
@@ -176,16 +139,8 @@ def hole_grid(
 @operation("OP_BOLT_CIRCLE", returns="solid", labels=("bolt_circle", "flange_bolt_holes"), role="pattern_feature",
            args=[_TARGET, _FACE, Arg("diameter", LENGTH), Arg("count", Count(2)), Arg("radius", LENGTH),
                  Arg("start_angle", SCALAR, 0, "degrees"), _DEPTH, _POSITION])
-def bolt_circle(
-    target: cq.Shape,
-    face: cq.Face,
-    diameter: float,
-    count: int,
-    radius: float,
-    start_angle: float,
-    depth: float | None,
-    position: tuple[float, float],
-) -> cq.Shape:
+def bolt_circle(target: cq.Shape, face: cq.Face, diameter: float, count: int, radius: float, start_angle: float,
+                depth: float | None, position: tuple[float, float]) -> cq.Shape:
     """Equal holes evenly spaced on a circle around ``position``."""
     centres = [_offset(position, rotate_2d((radius, 0), start_angle + 360 * i / count)) for i in range(count)]
     return _drill(target, face, centres, diameter / 2, depth, "bolt_circle")
@@ -202,16 +157,8 @@ def _face_profile(face: cq.Face, sketch: cq.Sketch, position: tuple[float, float
 @operation("OP_POCKET", returns="solid", labels=("rect_pocket", "recess"), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("length", LENGTH), Arg("width", LENGTH), Arg("depth", LENGTH),
                  Arg("corner_radius", LENGTH, 0), _POSITION, Arg("angle", SCALAR, 0)])
-def pocket(
-    target: cq.Shape,
-    face: cq.Face,
-    length: float,
-    width: float,
-    depth: float,
-    corner_radius: float,
-    position: tuple[float, float],
-    angle: float,
-) -> cq.Shape:
+def pocket(target: cq.Shape, face: cq.Face, length: float, width: float, depth: float, corner_radius: float,
+           position: tuple[float, float], angle: float) -> cq.Shape:
     """A blind rectangular pocket (optionally with rounded corners) sunk into a face."""
     if min(length, width, depth) <= 0 or corner_radius < 0 or corner_radius * 2 >= min(length, width):
         raise BuildError("pocket: need positive sizes and corner_radius below half the smaller side")
@@ -237,15 +184,8 @@ def boss(target: cq.Shape, face: cq.Face, diameter: float, height: float, positi
 @operation("OP_SLOT_CUT", returns="solid", labels=("slot_cutout", "adjustment_slot"), role="secondary_feature",
            args=[_TARGET, _FACE, Arg("length", LENGTH, doc="distance between end centres"), Arg("width", LENGTH),
                  _DEPTH, _POSITION, Arg("angle", SCALAR, 0)])
-def slot_cut(
-    target: cq.Shape,
-    face: cq.Face,
-    length: float,
-    width: float,
-    depth: float | None,
-    position: tuple[float, float],
-    angle: float,
-) -> cq.Shape:
+def slot_cut(target: cq.Shape, face: cq.Face, length: float, width: float, depth: float | None,
+             position: tuple[float, float], angle: float) -> cq.Shape:
     """An obround slot cut into a face (through all when ``depth`` is None)."""
     if length <= 0 or width <= 0:
         raise BuildError("slot_cut: length and width must be positive")

@@ -62,14 +62,8 @@ def sketch_rectangle(plane: cq.Plane, width: float, height: float, center: tuple
 
 @operation("OP_SKETCH_ROUNDED_RECT", returns="sketch", labels=("rounded_rect_profile",), role="construction",
            args=[_PLANE, Arg("width", LENGTH), Arg("height", LENGTH), Arg("corner_radius", LENGTH), _CENTER, _ANGLE])
-def sketch_rounded_rectangle(
-    plane: cq.Plane,
-    width: float,
-    height: float,
-    corner_radius: float,
-    center: tuple[float, float],
-    angle: float,
-) -> Profile:
+def sketch_rounded_rectangle(plane: cq.Plane, width: float, height: float, corner_radius: float,
+                             center: tuple[float, float], angle: float) -> Profile:
     """A rectangle with rounded corners."""
     _positive("sketch_rounded_rectangle", width=width, height=height, corner_radius=corner_radius)
     if corner_radius * 2 >= min(width, height):
