@@ -1,6 +1,7 @@
 """``Part``: a construction history recorded from operation calls, and its kernel replay.
 
-Each operation method (``part.box(...)``, ``part.hole(...)``, see ``cadforge ops``) checks its
+Each operation method (``part.box(...)``, ``part.hole(...)``, see ``cadforge ops``; explicit, typed
+methods generated from the registry into :mod:`cadforge.cad.part_operations`) checks its
 arguments, records one :class:`Feature` and returns a :class:`~cadforge.cad.handles.Handle`. Nothing
 touches the kernel until :meth:`Part.build`, which replays the history with the current
 parameter values; so a parameter edit is simply ``params.set(...)`` followed by ``build()``.
