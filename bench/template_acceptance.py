@@ -182,8 +182,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{cross} signature(s) shared between families")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"rows": [{k: v for k, v in rows[t.name].items() if k != "signatures"} for t in families], "cross_family_duplicates": cross,
-                       "failing": failing}, fh, indent=2)
+            json.dump({"rows": [{k: v for k, v in rows[t.name].items() if k != "signatures"} for t in families],
+                       "cross_family_duplicates": cross, "failing": failing}, fh, indent=2)
     if failing:
         print(f"\nFAIL: {len(failing)} famil{'y' if len(failing) == 1 else 'ies'} below the bar "
               f"(accepted >= {MIN_ACCEPTED_PCT}%, moved >= {MIN_MOVED_PCT}%, no dead parameters, "
