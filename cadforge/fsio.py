@@ -33,6 +33,9 @@ from typing import IO, Any
 
 from cadforge.crashpoint import crash_point
 
+StrPath = str | os.PathLike[str]
+"""A path as the functions here take it."""
+
 __all__ = ["atomic_write", "clean_text", "exchange_paths", "file_digest", "fsync_path", "fsync_tree", "make_dirs", "read_json",
            "recover_asides", "remove_stale_temps", "replace_folder", "sha256_file", "sha256_text", "temp_name", "write_bytes",
            "write_json", "write_text"]
@@ -48,7 +51,7 @@ def clean_text(text: str) -> str:
     return _SURROGATES.sub("\ufffd", text)
 
 
-def fsync_path(path: str | os.PathLike) -> None:
+def fsync_path(path: StrPath) -> None:
     """fsync one file or folder by path."""
     fd = os.open(path, os.O_RDONLY)
     try:
@@ -57,7 +60,7 @@ def fsync_path(path: str | os.PathLike) -> None:
         os.close(fd)
 
 
-def make_dirs(folder: str | os.PathLike, *, fsync: bool = True) -> Path:
+def make_dirs(folder: StrPath, *, fsync: bool = True) -> Path:
     """``mkdir -p folder``; with ``fsync``, the parent of every folder it created is fsynced, so
     a durable write into a new folder does not vanish with its folder's directory entry."""
     folder = Path(folder)
@@ -75,7 +78,7 @@ def make_dirs(folder: str | os.PathLike, *, fsync: bool = True) -> Path:
     return folder
 
 
-def fsync_tree(root: str | os.PathLike) -> None:
+def fsync_tree(root: StrPath) -> None:
     """fsync every file and folder under ``root``, folders after their files (deepest first).
 
     The files are flushed concurrently (a few threads that end before this returns): on a
@@ -84,7 +87,7 @@ def fsync_tree(root: str | os.PathLike) -> None:
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    walk = list(os.walk(root))
+    walk = list(os.walk(os.fspath(root)))
     files = [os.path.join(folder, name) for folder, _dirs, names in walk for name in names]
     if len(files) > 1:
         with ThreadPoolExecutor(max_workers=min(8, len(files))) as pool:
@@ -96,14 +99,14 @@ def fsync_tree(root: str | os.PathLike) -> None:
         fsync_path(folder)
 
 
-def temp_name(path: str | os.PathLike) -> Path:
+def temp_name(path: StrPath) -> Path:
     """A temporary name beside ``path``, unique to this process, thread and call."""
     path = Path(path)
     return path.with_name(f".{path.name}.tmp-{os.getpid()}-{threading.get_ident() % 100000}-{next(_COUNTER)}")
 
 
 @contextlib.contextmanager
-def atomic_write(path: str | os.PathLike, mode: str = "w", *, fsync: bool = True) -> Iterator[IO[Any]]:
+def atomic_write(path: StrPath, mode: str = "w", *, fsync: bool = True) -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success fsync it, rename it onto ``path`` and
     fsync the folder. On any exception the temporary file is removed and ``path`` is untouched.
 
@@ -132,18 +135,18 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", *, fsync: bool = True
         fsync_path(path.parent)
 
 
-def write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> None:
+def write_bytes(path: StrPath, data: bytes, *, fsync: bool = True) -> None:
     """Write ``data`` to ``path`` durably (see :func:`atomic_write`)."""
     with atomic_write(path, "wb", fsync=fsync) as fh:
         fh.write(data)
 
 
-def write_text(path: str | os.PathLike, text: str, *, fsync: bool = True) -> None:
+def write_text(path: StrPath, text: str, *, fsync: bool = True) -> None:
     """Write ``text`` as UTF-8 to ``path`` durably; lone surrogates become U+FFFD."""
     write_bytes(path, clean_text(text).encode("utf-8"), fsync=fsync)
 
 
-def write_json(path: str | os.PathLike, obj: Any, *, indent: int | None = 2, sort_keys: bool = False,
+def write_json(path: StrPath, obj: Any, *, indent: int | None = 2, sort_keys: bool = False,
                fsync: bool = True) -> None:
     """Write ``obj`` as JSON (UTF-8, trailing newline, NaN refused) to ``path`` durably."""
     text = json.dumps(obj, indent=indent, sort_keys=sort_keys, ensure_ascii=False, allow_nan=False) + "\n"
@@ -155,7 +158,7 @@ _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
 
-def _renameat2():
+def _renameat2() -> Any:
     try:
         fn = ctypes.CDLL(None, use_errno=True).renameat2
     except (OSError, AttributeError):
@@ -165,7 +168,7 @@ def _renameat2():
     return fn
 
 
-def exchange_paths(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+def exchange_paths(a: StrPath, b: StrPath) -> bool:
     """Atomically swap two paths (Linux ``renameat2(RENAME_EXCHANGE)``); False where that is not supported."""
     fn = _renameat2()
     if fn is None:
@@ -178,7 +181,7 @@ def exchange_paths(a: str | os.PathLike, b: str | os.PathLike) -> bool:
     raise OSError(err, os.strerror(err), os.fspath(b))
 
 
-def aside_name(path: str | os.PathLike) -> Path:
+def aside_name(path: StrPath) -> Path:
     """The name an old folder is moved to, beside itself, while its replacement moves in."""
     path = Path(path)
     return path.with_name(f".{path.name}.aside-{os.getpid()}-{next(_COUNTER)}")
@@ -189,7 +192,7 @@ def _fsync_parents(*paths: Path) -> None:
         fsync_path(folder)
 
 
-def replace_folder(new: str | os.PathLike, final: str | os.PathLike, *, exchange: bool = True) -> None:
+def replace_folder(new: StrPath, final: StrPath, *, exchange: bool = True) -> None:
     """Move the folder ``new`` onto ``final`` (same filesystem); the old ``final``, if any, is removed last.
 
     ``new`` should be durable already (:func:`fsync_tree`). Without an old folder this is one
@@ -218,7 +221,7 @@ def replace_folder(new: str | os.PathLike, final: str | os.PathLike, *, exchange
     shutil.rmtree(aside, ignore_errors=True)
 
 
-def recover_asides(folder: str | os.PathLike) -> list[str]:
+def recover_asides(folder: StrPath) -> list[str]:
     """Settle the folders that :func:`replace_folder` set aside in ``folder`` before a crash.
 
     An aside folder whose name is taken again was replaced: it is removed. One whose name is free
@@ -258,7 +261,7 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_temps(folder: str | os.PathLike, names: set[str] | None = None) -> list[str]:
+def remove_stale_temps(folder: StrPath, names: set[str] | None = None) -> list[str]:
     """Remove the temporary files (:func:`temp_name`) in ``folder`` whose writer process is gone.
 
     ``names``: only temporaries of these destination names. Returns the names removed.
@@ -282,7 +285,7 @@ def remove_stale_temps(folder: str | os.PathLike, names: set[str] | None = None)
 
 
 # reading and hashing ------------------------------------------------------------------------------
-def file_digest(path: str | os.PathLike) -> tuple[str, int]:
+def file_digest(path: StrPath) -> tuple[str, int]:
     """The SHA-256 (hex) and the size in bytes of a file, read in 1 MiB blocks."""
     h = hashlib.sha256()
     size = 0
@@ -293,7 +296,7 @@ def file_digest(path: str | os.PathLike) -> tuple[str, int]:
     return h.hexdigest(), size
 
 
-def sha256_file(path: str | os.PathLike) -> str:
+def sha256_file(path: StrPath) -> str:
     """The SHA-256 (hex) of a file."""
     return file_digest(path)[0]
 
@@ -303,7 +306,7 @@ def sha256_text(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def read_json(path: str | os.PathLike) -> Any:
+def read_json(path: StrPath) -> Any:
     """The JSON document in a UTF-8 file (``OSError`` / ``ValueError`` when unreadable)."""
     with open(path, encoding="utf-8") as fh:
         return json.load(fh)
