@@ -191,7 +191,7 @@ def soak_distributed(samples: int, workers: int, seed: int, tmp: Path, interval:
 def report(fig: RouteFigures) -> None:
     print(f"{fig.route}: {fig.samples} samples in {fig.seconds:.0f} s ({fig.samples / fig.seconds:.2f}/s)", flush=True)
     print(f"  {'when':>6} {'t (s)':>7} {'samples':>8} {'procs':>6} {'RSS (MB)':>9} {'fds':>5}")
-    for f, r in zip(FRACTIONS, fig.readings):
+    for r in fig.readings:
         print(f"  {100 * r.done / fig.samples:5.0f}% {r.t_s:7.0f} {r.done:8d} {r.processes:6d} {r.rss_mb:9.1f} {r.fds:5d}")
     print(f"  RSS after warm-up: spread {100 * fig.rss_spread:.1f}% -> {'flat' if fig.rss_flat else 'NOT flat'}; "
           f"fds: spread {100 * fig.fds_spread:.1f}% -> {'flat' if fig.fds_flat else 'NOT flat'}", flush=True)

@@ -167,7 +167,8 @@ class Stack:
                     "CADFORGE_API_KEYS": api_key, "CADFORGE_POLL_S": "0.2", "CADFORGE_QUEUE_DEPTH": "4",
                     "CADFORGE_LOST_GRACE_S": "4", "CADFORGE_RECONCILE_S": "5", "CADFORGE_PACKAGER_POLL_S": "0.5",
                     "CADFORGE_PACKAGER_THREADS": "2", "CADFORGE_SOFT_TIME_LIMIT_S": "90", "CADFORGE_TIME_LIMIT_S": "100",
-                    "CADFORGE_VISIBILITY_TIMEOUT_S": "120", "CADFORGE_RESTART_GRACE_S": "100", "CADFORGE_LOG_LEVEL": "INFO", "PYTHONUNBUFFERED": "1",
+                    "CADFORGE_VISIBILITY_TIMEOUT_S": "120", "CADFORGE_RESTART_GRACE_S": "100",
+                    "CADFORGE_LOG_LEVEL": "INFO", "PYTHONUNBUFFERED": "1",
                     "CADFORGE_HEARTBEAT_DIR": str(tmp / "heartbeat")}
         self.env.update({k: str(v) for k, v in overrides.items()})
         self.queue = queue
@@ -215,7 +216,7 @@ class Stack:
         proc.wait(30)
 
     def stop(self) -> None:
-        for name, proc in list(self.procs.items()):
+        for proc in list(self.procs.values()):
             if proc.poll() is None:
                 try:
                     os.killpg(proc.pid, signal.SIGTERM)

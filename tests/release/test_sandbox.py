@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -307,7 +308,7 @@ def test_runner_failures(runner):
     assert bad.status == "error" and bad.error_type == "ModuleNotFoundError"
     slow = runner.run("time:sleep", 30, Limits(wall_seconds=0.5))
     assert slow.status == "timeout"
-    with pytest.raises(Exception):
+    with pytest.raises((TypeError, pickle.PicklingError)):
         runner.run("math:sqrt", threading.Lock())  # unpicklable request raises up front
     assert runner.run("math:sqrt", 9.0).value == 3.0
 
