@@ -20,8 +20,8 @@ from sqlalchemy import Connection, Engine
 from cadforge.release.engine import STAGING_FOLDER_RE, Adoption, remove_path, unrecorded_folders
 from cadforge.release.engine import adopt_or_remove as adopt_folder
 from cadforge.release.layout import STAGING_DIR
+from services.common.store.locks import slot_lock
 
-from .db import slot_lock
 from .store import attempts as attempt_rows
 from .store.release_store import PgReleaseStore
 from .store.releases import release_dir

@@ -28,10 +28,11 @@ from sqlalchemy import Connection
 from cadforge.errors import CadforgeError
 from cadforge.release.package_rows import PackagedAttempt, PackagedSample
 from services.common import store
-from services.common.db import PACKAGE_LOCK_SLOT, engine_for, slot_lock
+from services.common.db import engine_for
 from services.common.reconcile import ReconcileReport, reconcile_release
 from services.common.settings import PackagerSettings
 from services.common.store import packaging
+from services.common.store.locks import PACKAGE_LOCK_SLOT, slot_lock
 from services.health import beat, beating
 
 log = logging.getLogger("cadforge.packager")

@@ -16,9 +16,9 @@ from typing import Any
 from sqlalchemy import Engine
 
 from services.common.broker import queue_length, waiting_attempt_ids
-from services.common.db import try_xact_slot_lock
 from services.common.settings import SchedulerSettings
 from services.common.store import attempts, scheduling
+from services.common.store.locks import try_xact_slot_lock
 
 log = logging.getLogger("cadforge.scheduler")
 

@@ -36,10 +36,11 @@ from typing import Any
 from cadforge.release.engine import signature_of
 from cadforge.release.records import Candidate
 from services.common.broker import make_celery, redis_client
-from services.common.db import Listener, engine_for
+from services.common.db import engine_for
 from services.common.reconcile import reconcile_release
 from services.common.settings import SchedulerSettings
 from services.common.store import scheduling
+from services.common.store.locks import Listener
 from services.common.store.releases import start_release
 from services.health import beat
 

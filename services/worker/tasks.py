@@ -35,10 +35,11 @@ from cadforge.release.layout import sample_relpath
 from cadforge.release.records import AttemptOutcome
 from cadforge.release.spec import ReleaseSpec
 from services.common.broker import TASK_NAME
-from services.common.db import attempt_slot_lock, engine_for
+from services.common.db import engine_for
 from services.common.reconcile import adopt_or_remove
 from services.common.settings import WorkerSettings
 from services.common.store import attempts
+from services.common.store.locks import attempt_slot_lock
 from services.common.store.release_store import PgReleaseStore
 from services.common.store.releases import release_dir
 

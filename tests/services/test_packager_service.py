@@ -13,8 +13,8 @@ from sqlalchemy import text
 from cadforge.fsio import sha256_file
 from cadforge.release.layout import SAMPLE_PREFIX, STAGING_DIR
 from services.common import store
-from services.common.db import PACKAGE_LOCK_SLOT, slot_lock
 from services.common.settings import PackagerSettings, SchedulerSettings, WorkerSettings
+from services.common.store.locks import PACKAGE_LOCK_SLOT, slot_lock
 
 from .conftest import check_release_invariants, create_release, purge_queue, release_status
 

@@ -285,7 +285,7 @@ def test_deferred_commit_overlaps_the_next_candidate_and_holds_the_slot(database
 
 
 def test_slot_locks_are_exclusive_and_released(engine, planned):
-    from services.common.db import attempt_slot_lock, slot_lock
+    from services.common.store.locks import attempt_slot_lock, slot_lock
 
     rid, attempts, _, _ = planned
     a = attempts[0]

@@ -11,8 +11,8 @@ from sqlalchemy import text
 
 from cadforge.release.layout import sample_relpath
 from services.common import store
-from services.common.db import slot_lock
 from services.common.settings import SchedulerSettings, WorkerSettings
+from services.common.store.locks import slot_lock
 
 from .conftest import create_release, purge_queue
 

@@ -16,7 +16,7 @@ from sqlalchemy import Connection, text
 from cadforge.errors import ReleaseNotFound
 from cadforge.release.planner import level_targets, planner_for
 from cadforge.release.spec import ReleaseSpec
-from services.common.db import notify_release
+from services.common.store.locks import notify_release
 
 
 def release_dir(storage: Path, root: str) -> Path:

@@ -1,7 +1,7 @@
 """The scheduler's statements over releases and attempts: what to schedule, the queue's depth and
 publishing state (``dispatched_at``), and the hand-off of a release with exhausted slots.
 
-Every statement that changes the publishing state runs under :data:`~services.common.db.DISPATCH_LOCK`
+Every statement that changes the publishing state runs under :data:`~services.common.store.locks.DISPATCH_LOCK`
 (:func:`lock_dispatch`), so two schedulers never publish one attempt twice at once.
 """
 
@@ -11,7 +11,7 @@ from typing import Any
 
 from sqlalchemy import Connection, text
 
-from services.common.db import DISPATCH_LOCK
+from services.common.store.locks import DISPATCH_LOCK
 
 
 def lock_dispatch(conn: Connection) -> None:
