@@ -52,37 +52,12 @@ from OCP.TopoDS import TopoDS, TopoDS_Shape
 from PIL import Image, ImageDraw
 
 from cadforge.geometry.tessellation import geometric_box, mesh_in_place, to_topods, triangulated_copy
+from cadforge.geometry.view_set import VIEW_NAMES, Vec3, view_directions
 
 __all__ = ["VIEW_NAMES", "view_directions", "bounding_sphere", "project_visible_edges",
            "render_views"]
 
-Vec3 = tuple[float, float, float]
-
-_DIRECTIONS: dict[str, tuple[Vec3, Vec3]] = {
-    "00_pos_x.png": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
-    "01_neg_x.png": ((-1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
-    "02_pos_y.png": ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
-    "03_neg_y.png": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
-    "04_pos_z_top.png": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
-    "05_neg_z_bottom.png": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
-    "06_iso_posx_posy_posz.png": ((1.0, 1.0, 1.0), (0.0, 0.0, 1.0)),
-    "07_iso_negx_negy_posz.png": ((-1.0, -1.0, 1.0), (0.0, 0.0, 1.0)),
-}
-#: The eight view file names, in canonical order.
-VIEW_NAMES = tuple(_DIRECTIONS)
-
 CURVE_REL_DEFLECTION = 0.001  # exact algorithm: curve chordal error / sphere radius
-
-
-def view_directions() -> dict[str, tuple[Vec3, Vec3]]:
-    """Return the eight canonical views.
-
-    Returns:
-        PNG file name (in :data:`VIEW_NAMES` order) -> ``(direction, up)``:
-        ``direction`` points from the part toward the camera (not normalised for
-        the isometric views), ``up`` appears pointing up in the image.
-    """
-    return {name: _DIRECTIONS[name] for name in VIEW_NAMES}
 
 
 def _tight_box(meshed: TopoDS_Shape) -> np.ndarray:
@@ -359,7 +334,7 @@ def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin
         hlr.deflection = 0.25 / scale  # curve chordal error of ~1/4 pixel
     half = size / 2.0 - 0.5  # image centre in PIL pixel-index coordinates
     paths: list[Path] = []
-    for name, (direction, up) in _DIRECTIONS.items():
+    for name, (direction, up) in view_directions().items():
         image = Image.new("L", (size, size), 255)
         draw = ImageDraw.Draw(image)
         for poly in hlr.visible(direction, up):

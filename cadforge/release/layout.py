@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from cadforge.geometry.views import VIEW_NAMES
+from cadforge.geometry.view_set import VIEW_NAMES
 
 SAMPLE_PREFIX = "cf"
 STAGING_DIR = ".staging"

@@ -14,7 +14,7 @@ from fastapi import APIRouter, HTTPException, Query, Response
 from fastapi.exceptions import RequestValidationError
 from sqlalchemy import Connection
 
-from cadforge.geometry.views import VIEW_NAMES
+from cadforge.geometry.view_set import VIEW_NAMES
 from services.common import store
 from services.common.store import views
 
