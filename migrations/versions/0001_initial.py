@@ -31,6 +31,17 @@ def _ts(name, nullable=True, default=False):
 
 
 def upgrade() -> None:
+    """The seven tables, in dependency order."""
+    _releases()
+    _quotas()
+    _slots()
+    _attempts()
+    _signatures()
+    _samples()
+    _failures()
+
+
+def _releases() -> None:
     op.create_table(
         "releases",
         sa.Column("id", sa.BigInteger, sa.Identity(), primary_key=True),
@@ -50,6 +61,8 @@ def upgrade() -> None:
     )
     op.create_index(op.f("ix_releases_status"), "releases", ["status"])
 
+
+def _quotas() -> None:
     op.create_table(
         "quotas",
         sa.Column("release_id", sa.BigInteger, nullable=False),
@@ -63,6 +76,8 @@ def upgrade() -> None:
         sa.PrimaryKeyConstraint("release_id", "level", name=op.f("pk_quotas")),
     )
 
+
+def _slots() -> None:
     op.create_table(
         "slots",
         sa.Column("release_id", sa.BigInteger, nullable=False),
@@ -82,6 +97,8 @@ def upgrade() -> None:
     )
     op.create_index(op.f("ix_slots_release_status_slot"), "slots", ["release_id", "status", "slot"])
 
+
+def _attempts() -> None:
     op.create_table(
         "attempts",
         sa.Column("id", sa.BigInteger, sa.Identity(), nullable=False),
@@ -112,6 +129,8 @@ def upgrade() -> None:
     op.create_index(op.f("ix_attempts_release_status"), "attempts", ["release_id", "status"])
     op.create_index(op.f("ix_attempts_release_finished_at"), "attempts", ["release_id", "finished_at"])
 
+
+def _signatures() -> None:
     op.create_table(
         "signatures",
         sa.Column("release_id", sa.BigInteger, nullable=False),
@@ -123,6 +142,8 @@ def upgrade() -> None:
         sa.UniqueConstraint("release_id", "signature", name=op.f("uq_signatures_release_signature")),
     )
 
+
+def _samples() -> None:
     op.create_table(
         "samples",
         sa.Column("release_id", sa.BigInteger, nullable=False),
@@ -157,6 +178,8 @@ def upgrade() -> None:
     )
     op.create_index(op.f("ix_samples_release_created_at"), "samples", ["release_id", "created_at"])
 
+
+def _failures() -> None:
     op.create_table(
         "failures",
         sa.Column("id", sa.BigInteger, sa.Identity(), nullable=False),
