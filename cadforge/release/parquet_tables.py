@@ -13,6 +13,7 @@ import contextlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from cadforge.errors import CadforgeError
 from cadforge.fsio import atomic_write, make_dirs
 from cadforge.release.layout import SPLITS
 
@@ -118,5 +119,5 @@ class _SplitWriters:
             self._files.__exit__(_Aborted, _Aborted(), None)
 
 
-class _Aborted(Exception):
+class _Aborted(CadforgeError):
     """Raised into the open atomic writes by :meth:`_SplitWriters.abort`, so each removes its temporary file."""
