@@ -1,0 +1,20 @@
+params = Parameters()
+params.add('hole_inset_x', 30.0, min=22.5, max=45.0, expression='plate_length * 0.375', semantic_type='hole_offset')
+params.add('hole_inset_y', 20.0, min=16.0, max=28.0, expression='plate_width * 0.4', semantic_type='hole_offset')
+params.add('hole_radius', 2.5, min=1.5, max=4.0, semantic_type='hole_radius')
+params.add('plate_length', 80.0, min=60.0, max=120.0, semantic_type='overall_length')
+params.add('plate_thickness', 8.0, min=5.0, max=14.0, semantic_type='thickness')
+params.add('plate_width', 50.0, min=40.0, max=70.0, semantic_type='overall_width')
+params.add('rib_height', 10.0, min=4.0, max=20.0, semantic_type='rib_height')
+params.add('rib_length', 60.0, min=45.0, max=90.0, expression='plate_length * 0.75', semantic_type='rib_length')
+params.add('rib_offset_y', 12.0, min=6.0, max=15.0, semantic_type='rib_offset')
+params.add('rib_width', 4.0, min=2.0, max=6.0, semantic_type='rib_width')
+params.add('shell_wall', 1.5, min=1.0, max=2.5, semantic_type='shell_thickness')
+
+part = Part('sample_0000114', category='cover_stack', parameters=params, seed=114, sample_id='sample_0000114', units='mm')
+cover = part.shelled_cover_plate(name='cover', width=params['plate_length'], height=params['plate_width'], thickness=params['plate_thickness'], hole_radius=params['hole_radius'], hole_positions=[[params['hole_inset_x'], params['hole_inset_y']], [-params['hole_inset_x'], -params['hole_inset_y']]], shell_thickness=params['shell_wall'], shell_faces_to_remove=[1], semantic_type='shelled_cover')
+ribbed = part.ribbed_support_plate(name='support', width=params['plate_length'], height=params['plate_width'], thickness=params['plate_thickness'], hole_radius=params['hole_radius'], hole_positions=[[params['hole_inset_x'], params['hole_inset_y']], [-params['hole_inset_x'], -params['hole_inset_y']]], rib_length=params['rib_length'], rib_width=params['rib_width'], rib_height=params['rib_height'], rib_offset_y=params['rib_offset_y'], semantic_type='ribbed_support')
+moved = part.translate(name='support_lift', target=ribbed, offset=[0.0, 0.0, params['plate_thickness']], semantic_type='stack_offset')
+join = part.boolean_join(name='stack', target=cover, tool=moved, semantic_type='plate_stack')
+
+__all__ = ['part']

@@ -1,0 +1,21 @@
+params = Parameters()
+params.add('lug_count', 4, min=2, max=5, semantic_type='lug_count')
+params.add('lug_height', 8.0, min=3.0, max=16.0, semantic_type='lug_height')
+params.add('lug_length', 6.0, min=3.0, max=10.0, semantic_type='lug_length')
+params.add('lug_pitch', 15.0, min=12.0, max=18.0, semantic_type='lug_spacing')
+params.add('lug_start_x', -22.5, min=-27.0, max=-18.0, expression='lug_pitch * -1.5', semantic_type='lug_start_offset')
+params.add('lug_width', 5.0, min=2.0, max=8.0, semantic_type='lug_width')
+params.add('lug_y', 12.0, min=9.0, max=18.0, expression='rail_width * 0.3', semantic_type='lug_row_offset')
+params.add('rail_length', 80.0, min=70.0, max=120.0, semantic_type='overall_length')
+params.add('rail_thickness', 4.0, min=2.0, max=8.0, semantic_type='thickness')
+params.add('rail_width', 40.0, min=30.0, max=60.0, semantic_type='overall_width')
+
+part = Part('sample_0000108', category='lug_rail', parameters=params, seed=108, sample_id='sample_0000108', units='mm')
+plate = part.plate(name='rail', width=params['rail_length'], height=params['rail_width'], thickness=params['rail_thickness'], semantic_type='base_rail')
+box = part.box(name='lug', length=params['lug_length'], width=params['lug_width'], height=params['lug_height'], semantic_type='lug')
+moved = part.translate(name='lug_place', target=box, offset=[params['lug_start_x'], params['lug_y'], params['rail_thickness']], semantic_type='lug_placement')
+pattern = part.linear_pattern(name='lug_row', target=moved, count=params['lug_count'], step=[params['lug_pitch'], 0.0, 0.0], semantic_type='lug_array')
+join = part.boolean_join(name='rail_with_lugs', target=plate, tool=pattern, semantic_type='rail_union')
+mirror = part.mirror(name='lug_mirror', target=join, axis='X', plane=None, semantic_type='mirrored_rail')
+
+__all__ = ['part']

@@ -1,0 +1,23 @@
+params = Parameters()
+params.add('hole_radius', 3.0, min=1.5, max=5.0, semantic_type='hole_radius')
+params.add('hole_x', 35.0, min=28.0, max=49.0, expression='plate_length * 0.35', semantic_type='hole_offset')
+params.add('hole_y', 20.0, min=16.0, max=28.0, expression='plate_width * 0.4', semantic_type='hole_offset')
+params.add('lug_height', 12.0, min=6.0, max=20.0, semantic_type='lug_height')
+params.add('lug_length', 15.0, min=8.0, max=25.0, semantic_type='lug_length')
+params.add('lug_offset_x', 57.5, min=44.0, max=82.5, expression='plate_length * 0.5 + lug_length * 0.5', semantic_type='lug_offset')
+params.add('lug_width', 20.0, min=10.0, max=30.0, semantic_type='lug_width')
+params.add('plate_length', 100.0, min=80.0, max=140.0, semantic_type='overall_length')
+params.add('plate_thickness', 6.0, min=3.0, max=10.0, semantic_type='thickness')
+params.add('plate_width', 50.0, min=40.0, max=70.0, semantic_type='overall_width')
+params.add('standoff_height', 8.0, min=4.0, max=16.0, semantic_type='standoff_height')
+params.add('standoff_radius', 4.0, min=2.5, max=6.0, semantic_type='standoff_radius')
+params.add('standoff_x', 25.0, min=20.0, max=35.0, expression='plate_length * 0.25', semantic_type='standoff_offset')
+params.add('standoff_y', 15.0, min=12.0, max=21.0, expression='plate_width * 0.3', semantic_type='standoff_offset')
+
+part = Part('sample_0000115', category='lug_standoff_stack', parameters=params, seed=115, sample_id='sample_0000115', units='mm')
+lugged = part.mirrored_lug_plate(name='lug_base', width=params['plate_length'], height=params['plate_width'], thickness=params['plate_thickness'], hole_radius=params['hole_radius'], hole_positions=[[params['hole_x'], params['hole_y']], [-params['hole_x'], params['hole_y']], [-params['hole_x'], -params['hole_y']], [params['hole_x'], -params['hole_y']]], lug_length=params['lug_length'], lug_width=params['lug_width'], lug_height=params['lug_height'], lug_offset_x=params['lug_offset_x'], semantic_type='lugged_base')
+standoffs = part.standoff_array_plate(name='standoff_deck', width=params['plate_length'], height=params['plate_width'], thickness=params['plate_thickness'], hole_radius=params['hole_radius'], positions=[[params['standoff_x'], params['standoff_y']], [-params['standoff_x'], params['standoff_y']], [-params['standoff_x'], -params['standoff_y']], [params['standoff_x'], -params['standoff_y']]], standoff_radius=params['standoff_radius'], standoff_height=params['standoff_height'], semantic_type='standoff_deck')
+moved = part.translate(name='deck_lift', target=standoffs, offset=[0.0, 0.0, params['plate_thickness']], semantic_type='stack_offset')
+join = part.boolean_join(name='stack', target=lugged, tool=moved, semantic_type='plate_stack')
+
+__all__ = ['part']

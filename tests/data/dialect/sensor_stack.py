@@ -1,0 +1,20 @@
+params = Parameters()
+params.add('boss_height', 6.0, min=2.0, max=12.0, semantic_type='boss_height')
+params.add('boss_radius', 8.0, min=4.0, max=14.0, semantic_type='boss_radius')
+params.add('chamfer_size', 0.8, min=0.2, max=2.0, semantic_type='chamfer_distance')
+params.add('hole_offset_x', 28.0, min=17.5, max=42.0, expression='plate_length * 0.35', semantic_type='hole_offset')
+params.add('hole_offset_y', 18.0, min=12.0, max=27.0, expression='plate_width * 0.3', semantic_type='hole_offset')
+params.add('hole_radius', 2.2, min=1.2, max=4.0, semantic_type='hole_radius')
+params.add('plate_length', 80.0, min=50.0, max=120.0, semantic_type='overall_length')
+params.add('plate_thickness', 5.0, min=2.0, max=10.0, semantic_type='thickness')
+params.add('plate_width', 60.0, min=40.0, max=90.0, semantic_type='overall_width')
+params.add('post_height', 10.0, min=4.0, max=20.0, semantic_type='boss_height')
+params.add('post_radius', 5.0, min=3.0, max=9.0, semantic_type='boss_radius')
+
+part = Part('sample_0000113', category='sensor_stack', parameters=params, seed=113, sample_id='sample_0000113', units='mm')
+sensor = part.sensor_mount_plate(name='sensor_base', width=params['plate_length'], height=params['plate_width'], thickness=params['plate_thickness'], hole_radius=params['hole_radius'], hole_positions=[[params['hole_offset_x'], params['hole_offset_y']], [-params['hole_offset_x'], params['hole_offset_y']], [-params['hole_offset_x'], -params['hole_offset_y']], [params['hole_offset_x'], -params['hole_offset_y']]], boss_radius=params['boss_radius'], boss_height=params['boss_height'], chamfer_distance=params['chamfer_size'], boss_center=[0.0, 0.0], semantic_type='sensor_base')
+bossed = part.bossed_plate(name='cover', width=params['plate_length'], height=params['plate_width'], thickness=params['plate_thickness'], boss_radius=params['post_radius'], boss_height=params['post_height'], hole_radius=params['hole_radius'], hole_positions=[[params['hole_offset_x'], params['hole_offset_y']], [-params['hole_offset_x'], params['hole_offset_y']], [-params['hole_offset_x'], -params['hole_offset_y']], [params['hole_offset_x'], -params['hole_offset_y']]], boss_center=[0.0, 0.0], semantic_type='cover_plate')
+moved = part.translate(name='cover_lift', target=bossed, offset=[0.0, 0.0, params['plate_thickness']], semantic_type='stack_offset')
+join = part.boolean_join(name='stack', target=sensor, tool=moved, semantic_type='plate_stack')
+
+__all__ = ['part']
