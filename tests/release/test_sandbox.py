@@ -276,12 +276,15 @@ def test_limits_applied_in_child():
 
 
 def test_no_zombies_or_stray_children_left():
+    # what other tests of this xdist worker left (e.g. a module-scoped runner's replaced server not yet
+    # reaped) is not this test's business: only what these calls leave behind counts
+    before, zombies_before = set(_children()), set(_children("Z"))
     for _ in range(5):
         run_isolated(_add, 1, 2, limits=FAST)
     run_isolated(ctypes.string_at, 0, limits=FAST)
     run_isolated(_spin_forever, limits=Limits(wall_seconds=0.2))
-    assert not _children("Z")
-    assert not _children()  # nothing left running in its own group either
+    assert set(_children("Z")) - zombies_before == set()
+    assert set(_children()) - before == set()  # nothing left running in its own group either
 
 
 @pytest.fixture(scope="module")
