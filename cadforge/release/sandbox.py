@@ -167,6 +167,20 @@ def _reap_finished() -> None:
             _UNREAPED.remove(pid)
 
 
+def reap_all(timeout: float = 5.0) -> list[int]:
+    """Wait up to ``timeout`` s for every child left to exit on its own; the pids still pending.
+
+    :func:`run_isolated` reaps such children lazily, at its next call, so after a process's last call one
+    may linger as a zombie until the process exits; call this where none may be left (a clean shutdown).
+    """
+    deadline = time.monotonic() + timeout
+    _reap_finished()
+    while _UNREAPED and time.monotonic() < deadline:
+        time.sleep(0.01)
+        _reap_finished()
+    return list(_UNREAPED)
+
+
 def _result_complete(buf: bytearray) -> bool:
     return len(buf) >= _HDR and int.from_bytes(buf[:_HDR], "little") == len(buf) - _HDR
 

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from cadforge.release.sandbox import OUTPUT_TAIL_BYTES, IsolatedRunner, Limits, Outcome, run_isolated
+from cadforge.release.sandbox import OUTPUT_TAIL_BYTES, IsolatedRunner, Limits, Outcome, reap_all, run_isolated
 
 cq = pytest.importorskip("cadquery")  # the parent is pre-imported, like a real worker
 
@@ -276,14 +276,17 @@ def test_limits_applied_in_child():
 
 
 def test_no_zombies_or_stray_children_left():
-    # what other tests of this xdist worker left (e.g. a module-scoped runner's replaced server not yet
-    # reaped) is not this test's business: only what these calls leave behind counts
-    before, zombies_before = set(_children()), set(_children("Z"))
+    # only what these calls leave counts (children that earlier tests of this xdist worker left are not
+    # this test's business)
+    before = set(_children())
     for _ in range(5):
         run_isolated(_add, 1, 2, limits=FAST)
     run_isolated(ctypes.string_at, 0, limits=FAST)
     run_isolated(_spin_forever, limits=Limits(wall_seconds=0.2))
-    assert set(_children("Z")) - zombies_before == set()
+    # a child that delivered its result is reaped lazily, at the next call, so under load the last ones may
+    # still be exiting here (two CI replicas saw one as a zombie): reap_all waits for them, then none is left
+    assert reap_all() == []
+    assert set(_children("Z")) - before == set()
     assert set(_children()) - before == set()  # nothing left running in its own group either
 
 
