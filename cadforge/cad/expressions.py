@@ -52,6 +52,10 @@ class Expr:
         """Canonical compact form, e.g. ``width/2-wall``."""
         return self.render(lambda n: n, spaced=False)
 
+    def to_source(self) -> str:
+        """The form a real program's ``expression=`` string takes, e.g. ``width / 2 - wall``."""
+        return self.render(lambda n: n, spaced=True)
+
     def to_python(self) -> str:
         """Canonical program form, e.g. ``params['width'] / 2 - params['wall']``."""
         return self.render(lambda n: f"params[{n!r}]", spaced=True)
@@ -190,6 +194,78 @@ class BinOp(Expr):
         return f"{left}{sep}{self.op}{sep}{right}"
 
 
+@dataclass(frozen=True, eq=True, repr=False)
+class Call(Expr):
+    """``min(a, b, ...)`` or ``max(a, b, ...)`` (the functions real derived parameters use)."""
+
+    fn: str
+    args: tuple[Expr, ...]
+    precedence = 4
+
+    def evaluate(self, lookup: Callable[[str], float]) -> float:
+        values = [a.evaluate(lookup) for a in self.args]
+        return min(values) if self.fn == "min" else max(values)
+
+    def names(self) -> list[str]:
+        out: list[str] = []
+        for a in self.args:
+            out += [n for n in a.names() if n not in out]
+        return out
+
+    def render(self, name_format: Callable[[str], str], spaced: bool) -> str:
+        sep = ", " if spaced else ","
+        return f"{self.fn}({sep.join(a.render(name_format, spaced) for a in self.args)})"
+
+
+def expr_min(*args: Expr | Number) -> Expr:
+    """``min(...)`` of expressions and numbers, as an expression."""
+    return Call("min", tuple(_lift(a) for a in args))
+
+
+def expr_max(*args: Expr | Number) -> Expr:
+    """``max(...)`` of expressions and numbers, as an expression."""
+    return Call("max", tuple(_lift(a) for a in args))
+
+
+def _lift(value: Expr | Number) -> Expr:
+    lifted = as_expr(value)
+    if lifted is None:
+        raise TypeError(f"not an expression or number: {value!r}")
+    return lifted
+
+
+def interval(expr: Expr, bounds: Callable[[str], tuple[float, float]]) -> tuple[float, float]:
+    """The range of ``expr`` when every name ranges over ``bounds(name)`` (interval arithmetic).
+
+    Conservative (names are treated as independent). A division whose divisor range holds 0
+    raises ZeroDivisionError.
+    """
+    if isinstance(expr, Const):
+        return float(expr.value), float(expr.value)
+    if isinstance(expr, Name):
+        lo, hi = bounds(expr.name)
+        return float(lo), float(hi)
+    if isinstance(expr, Neg):
+        lo, hi = interval(expr.operand, bounds)
+        return -hi, -lo
+    if isinstance(expr, Call):
+        ranges = [interval(a, bounds) for a in expr.args]
+        pick = min if expr.fn == "min" else max
+        return pick(r[0] for r in ranges), pick(r[1] for r in ranges)
+    assert isinstance(expr, BinOp)
+    (a, b), (c, d) = interval(expr.left, bounds), interval(expr.right, bounds)
+    if expr.op == "+":
+        return a + c, b + d
+    if expr.op == "-":
+        return a - d, b - c
+    if expr.op == "/":
+        if c <= 0 <= d:
+            raise ZeroDivisionError(f"the divisor of {expr.to_text()} may be 0")
+        c, d = 1 / d, 1 / c
+    products = (a * c, a * d, b * c, b * d)
+    return min(products), max(products)
+
+
 def as_expr(value: object) -> Expr | None:
     """Wrap a number as :class:`Const`; return an Expr unchanged; None for anything else."""
     if isinstance(value, Expr):
@@ -228,6 +304,9 @@ def parse_expression(text: str, known: Mapping[str, object] | None = None) -> Ex
             return Neg(convert(node.operand))
         if isinstance(node, ast.BinOp) and type(node.op) in _AST_OPS:
             return BinOp(_AST_OPS[type(node.op)], convert(node.left), convert(node.right))
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("min", "max")
+                and len(node.args) >= 2 and not node.keywords):
+            return Call(node.func.id, tuple(convert(a) for a in node.args))
         raise FormatError(f"expression {text!r}: unsupported element {ast.dump(node)[:40]}")
 
     return convert(tree)

@@ -1,9 +1,12 @@
 """Handles returned by modeling operations, and the topology selectors they offer.
 
-Each operation returns a :class:`Handle` bound to a variable in the program. Solid handles
-offer explicit, recorded selectors: ``base.top_face()``, ``base.faces('>X')``,
-``base.edges('|Z')``. A selector is resolved against the solid that its feature produced,
-so it does not drift when later features change the part.
+Each operation returns a :class:`Handle` bound to a variable in the program. Solid handles offer
+recorded selectors: the real dialect's ``x.top_face()``, ``x.top_outer_edges()`` and
+``x.pocket_edges()``, our further named ones (:data:`NAMED_SELECTORS`), and raw CadQuery selector
+strings (``x.faces('>X')``, ``x.edges('|Z')``; a string that one of the names stands for is
+recorded as that name, since the training IR's TARGET can only write names). A selector is
+resolved (:mod:`cadforge.cad.selectors`) against the solid that its feature produced, so it does
+not drift when later features change the part.
 """
 
 from __future__ import annotations
@@ -17,17 +20,21 @@ from cadforge.errors import ArgumentTypeError
 if TYPE_CHECKING:  # pragma: no cover
     from cadforge.cad.part import Part
 
-NAMED_FACES = {
-    "top_face": ">Z",
-    "bottom_face": "<Z",
-    "right_face": ">X",
-    "left_face": "<X",
-    "back_face": ">Y",
-    "front_face": "<Y",
+NAMED_SELECTORS: dict[str, tuple[str, str | None]] = {
+    "top_face": ("faces", ">Z"), "bottom_face": ("faces", "<Z"), "right_face": ("faces", ">X"),
+    "left_face": ("faces", "<X"), "back_face": ("faces", ">Y"), "front_face": ("faces", "<Y"),
+    "top_outer_edges": ("edges", None), "pocket_edges": ("edges", None),
+    "top_edges": ("edges", ">Z"), "bottom_edges": ("edges", "<Z"), "vertical_edges": ("edges", "|Z"),
+    "x_edges": ("edges", "|X"), "y_edges": ("edges", "|Y"), "circular_edges": ("edges", "%CIRCLE"),
+    "right_edges": ("edges", ">X"), "left_edges": ("edges", "<X"), "back_edges": ("edges", ">Y"),
+    "front_edges": ("edges", "<Y"),
 }
-"""Named face selectors and the direction selector each stands for."""
+"""Named selectors: entity (``faces``/``edges``) and the CadQuery selector each stands for (None: computed)."""
 
-FACE_NAMES = {sel: name for name, sel in NAMED_FACES.items()}
+_BY_STRING = {(entity, sel): name for name, (entity, sel) in NAMED_SELECTORS.items() if sel is not None}
+_BY_STRING.update({("faces", "+Z"): "top_face", ("faces", "-Z"): "bottom_face", ("faces", "+X"): "right_face",
+                   ("faces", "-X"): "left_face", ("faces", "+Y"): "back_face", ("faces", "-Y"): "front_face"})
+FACE_NAMES = {sel: name for (entity, sel), name in _BY_STRING.items() if entity == "faces"}
 
 _SELECTOR_RE = re.compile(r"^[<>|#+\-%]?[A-Za-z][A-Za-z0-9_]*(\[-?\d+\])?$")
 
@@ -56,56 +63,110 @@ class Handle:
 
     @property
     def id(self) -> str:
-        """The feature id (also the variable name in the canonical program)."""
+        """The feature id (``hole_001``)."""
         return self.part.nodes[self.index].id
-
-    def named(self, name: str) -> Handle:
-        """Give this feature a readable id (and program variable name); returns the handle."""
-        self.part.rename(self.index, name)
-        return self
 
     def _require_solid(self, what: str) -> None:
         if self.kind != "solid":
             raise ArgumentTypeError(f"{self.id}: {what}() needs a solid feature, this is a {self.kind}")
 
+    def _named(self, name: str) -> FaceSelection | EdgeSelection:
+        self._require_solid(name)
+        entity = NAMED_SELECTORS[name][0]
+        return FaceSelection(self, name) if entity == "faces" else EdgeSelection(self, name)
+
     def faces(self, selector: str) -> FaceSelection:
-        """Faces of this feature's solid chosen by a CadQuery selector, e.g. ``'>Z'``."""
+        """Faces of this feature's solid chosen by a CadQuery selector, e.g. ``'>X'`` (recorded by name when it has one)."""
         self._require_solid("faces")
-        return FaceSelection(self, check_selector(selector, f"{self.id}.faces"))
+        selector = check_selector(selector, f"{self.id}.faces")
+        return FaceSelection(self, _BY_STRING.get(("faces", selector), selector))
 
     def edges(self, selector: str) -> EdgeSelection:
-        """Edges of this feature's solid chosen by a CadQuery selector, e.g. ``'|Z'``."""
+        """Edges of this feature's solid chosen by a CadQuery selector, e.g. ``'|Z'`` (recorded by name when it has one)."""
         self._require_solid("edges")
-        return EdgeSelection(self, check_selector(selector, f"{self.id}.edges"))
+        selector = check_selector(selector, f"{self.id}.edges")
+        return EdgeSelection(self, _BY_STRING.get(("edges", selector), selector))
 
+    # the real dialect's selectors
     def top_face(self) -> FaceSelection:
-        """The face farthest along +Z."""
-        return self.faces(">Z")
+        """The planar face farthest along +Z (ties: the largest)."""
+        return FaceSelection(self, "top_face") if self.kind == "solid" else self.faces(">Z")
 
+    def top_outer_edges(self) -> EdgeSelection:
+        """The edges of the top face's outer boundary."""
+        self._require_solid("top_outer_edges")
+        return EdgeSelection(self, "top_outer_edges")
+
+    def pocket_edges(self) -> EdgeSelection:
+        """The edges this feature's cut created (the rim and floor edges of a pocket)."""
+        self._require_solid("pocket_edges")
+        return EdgeSelection(self, "pocket_edges")
+
+    # further named selectors
     def bottom_face(self) -> FaceSelection:
-        """The face farthest along -Z."""
-        return self.faces("<Z")
+        """The planar face farthest along -Z."""
+        return FaceSelection(self, "bottom_face") if self.kind == "solid" else self.faces("<Z")
 
     def right_face(self) -> FaceSelection:
-        """The face farthest along +X."""
+        """The planar face farthest along +X."""
         return self.faces(">X")
 
     def left_face(self) -> FaceSelection:
-        """The face farthest along -X."""
+        """The planar face farthest along -X."""
         return self.faces("<X")
 
     def back_face(self) -> FaceSelection:
-        """The face farthest along +Y."""
+        """The planar face farthest along +Y."""
         return self.faces(">Y")
 
     def front_face(self) -> FaceSelection:
-        """The face farthest along -Y."""
+        """The planar face farthest along -Y."""
         return self.faces("<Y")
+
+    def top_edges(self) -> EdgeSelection:
+        """Edges farthest along +Z."""
+        return self.edges(">Z")
+
+    def bottom_edges(self) -> EdgeSelection:
+        """Edges farthest along -Z."""
+        return self.edges("<Z")
+
+    def vertical_edges(self) -> EdgeSelection:
+        """Straight edges parallel to Z."""
+        return self.edges("|Z")
+
+    def x_edges(self) -> EdgeSelection:
+        """Straight edges parallel to X."""
+        return self.edges("|X")
+
+    def y_edges(self) -> EdgeSelection:
+        """Straight edges parallel to Y."""
+        return self.edges("|Y")
+
+    def circular_edges(self) -> EdgeSelection:
+        """Circular edges."""
+        return self.edges("%CIRCLE")
+
+    def right_edges(self) -> EdgeSelection:
+        """Edges farthest along +X."""
+        return self.edges(">X")
+
+    def left_edges(self) -> EdgeSelection:
+        """Edges farthest along -X."""
+        return self.edges("<X")
+
+    def back_edges(self) -> EdgeSelection:
+        """Edges farthest along +Y."""
+        return self.edges(">Y")
+
+    def front_edges(self) -> EdgeSelection:
+        """Edges farthest along -Y."""
+        return self.edges("<Y")
 
 
 @dataclass(frozen=True)
 class FaceSelection:
-    """A recorded face selector on a feature."""
+    """A recorded face selector on a feature (a name of :data:`NAMED_SELECTORS` or a CadQuery string)."""
 
     handle: Handle
     selector: str
@@ -113,7 +174,7 @@ class FaceSelection:
 
 @dataclass(frozen=True)
 class EdgeSelection:
-    """A recorded edge selector on a feature."""
+    """A recorded edge selector on a feature (a name of :data:`NAMED_SELECTORS` or a CadQuery string)."""
 
     handle: Handle
     selector: str

@@ -9,19 +9,19 @@ from __future__ import annotations
 
 import keyword
 import math
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-from cadforge.cad.expressions import Expr, Name, Number, format_number
-from cadforge.errors import ParameterError
+from cadforge.cad.expressions import Expr, Name, Number, format_number, interval, parse_expression
+from cadforge.errors import FormatError, ParameterError
 
-SEMANTIC_TYPES = (
-    "length", "width", "height", "thickness", "depth", "diameter", "radius", "offset",
-    "spacing", "angle", "clearance", "wall", "position", "ratio", "count", "generic",
-)
-"""Semantic types a parameter may declare (what the number means to a designer)."""
+SEMANTIC_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+"""A semantic type is a free lowercase snake word of the family (``overall_height``, ``hole_radius``...)."""
 
 RESERVED_NAMES = frozenset({"part", "params", "Part", "Parameters"})
+_DECIMALS = 6
+"""Derived values and computed bounds of the generator are rounded to this many decimals."""
 
 
 @dataclass(frozen=True)
@@ -30,11 +30,13 @@ class Parameter:
 
     Attributes:
         name: identifier used as ``params['name']``.
-        value: the current value (for a derived parameter, the value of ``expr``).
-        min: lower bound (inclusive) or None.
-        max: upper bound (inclusive) or None.
-        semantic_type: one of :data:`SEMANTIC_TYPES`.
-        expr: the defining expression of a derived parameter, else None.
+        value: the current value as written (for a derived parameter: its declared value, then the
+            value of its expression after an edit of its inputs).
+        min: lower bound (inclusive).
+        max: upper bound (inclusive).
+        semantic_type: what the number means (a free snake word).
+        expression: the defining expression's source text (``'plate_length * 0.15'``) or None.
+        expr: that expression parsed, or None.
     """
 
     name: str
@@ -42,6 +44,7 @@ class Parameter:
     min: Number | None
     max: Number | None
     semantic_type: str
+    expression: str | None = None
     expr: Expr | None = None
 
     @property
@@ -50,21 +53,30 @@ class Parameter:
 
 
 def _check_range(name: str, value: float, lo: Number | None, hi: Number | None) -> None:
-    if lo is not None and value < lo - 1e-12 * max(1.0, abs(lo)):
+    if lo is not None and value < lo - 1e-9 * max(1.0, abs(lo)):
         raise ParameterError(f"parameter {name!r} = {format_number(value)} is below its min {format_number(lo)}")
-    if hi is not None and value > hi + 1e-12 * max(1.0, abs(hi)):
+    if hi is not None and value > hi + 1e-9 * max(1.0, abs(hi)):
         raise ParameterError(f"parameter {name!r} = {format_number(value)} is above its max {format_number(hi)}")
 
 
-class Parameters:
-    """An ordered set of declared parameters.
+def _number(name: str, what: str, value: object) -> Number:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(f"parameter {name!r}: {what} must be a finite number, got {value!r}")
+    return value
 
-    Example:
+
+class Parameters:
+    """An ordered set of declared parameters (the real dialect's ``Parameters``).
+
+    Example (a real program's lines):
         >>> params = Parameters()
-        >>> params.add('width', 40.0, min=20.0, max=80.0, semantic_type='width')
-        >>> params.add('half_width', params['width'] / 2, semantic_type='offset')
-        >>> params.value('half_width')
-        20.0
+        >>> params.add('outer_radius', 8.66, min=5.0, max=18.0, expression='inner_radius + 4.78', semantic_type='outer_radius')
+        >>> params.add('inner_radius', 3.88, min=2.0, max=12.0, semantic_type='inner_radius')
+        >>> params.value('outer_radius')
+        8.66
+
+    A derived parameter may name parameters declared after it (real programs declare
+    alphabetically); names and cycles are checked when it is evaluated and by :meth:`check`.
     """
 
     def __init__(self) -> None:
@@ -72,52 +84,79 @@ class Parameters:
 
     # declaration ------------------------------------------------------------------------------
     def add(self, name: str, value: Expr | Number, min: Number | None = None, max: Number | None = None,
-            semantic_type: str = "generic") -> None:
-        """Declare a parameter.
+            expression: str | None = None, semantic_type: str = "generic") -> None:
+        """Declare a parameter: ``params.add(name, value, min=, max=, [expression=,] semantic_type=)``.
 
         Args:
             name: a Python identifier, unique in this part.
-            value: a number (independent parameter; ``min`` and ``max`` required) or an expression
-                of earlier parameters (derived parameter; bounds optional, checked when given).
-            min: inclusive lower bound.
-            max: inclusive upper bound.
-            semantic_type: what the number means, one of :data:`SEMANTIC_TYPES`.
+            value: the current value; or (generator form) an :class:`Expr` of declared parameters,
+                which makes a derived parameter whose expression, value and (when not given) bounds
+                are computed.
+            min: inclusive lower bound (required for an independent parameter).
+            max: inclusive upper bound (required for an independent parameter).
+            expression: the source text of a derived parameter's expression (names, numbers,
+                ``+ - * /``, ``min()``/``max()``); ``value`` is then its current value.
+            semantic_type: what the number means: a free snake word such as ``'hole_radius'``.
 
         Raises:
             ParameterError: bad name, duplicate, missing or inverted bounds, value out of range,
-                unknown semantic type, or an expression naming an undeclared parameter.
+                a malformed semantic type or expression.
         """
         if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name) or name in RESERVED_NAMES:
             raise ParameterError(f"parameter name {name!r} is not a valid identifier")
         if name in self._params:
             raise ParameterError(f"parameter {name!r} is declared twice")
-        if semantic_type not in SEMANTIC_TYPES:
-            raise ParameterError(f"parameter {name!r}: unknown semantic_type {semantic_type!r}; "
-                                 f"expected one of {', '.join(SEMANTIC_TYPES)}")
-        for bound_name, bound in (("min", min), ("max", max)):
-            if bound is not None and (isinstance(bound, bool) or not isinstance(bound, (int, float)) or not math.isfinite(bound)):
-                raise ParameterError(f"parameter {name!r}: {bound_name} must be a finite number, got {bound!r}")
-        if min is not None and max is not None and min > max:
-            raise ParameterError(f"parameter {name!r}: min {min} is greater than max {max}")
+        if not isinstance(semantic_type, str) or not SEMANTIC_RE.match(semantic_type):
+            raise ParameterError(f"parameter {name!r}: semantic_type {semantic_type!r} must be a lowercase snake word "
+                                 "such as 'hole_radius'")
+        lo = None if min is None else _number(name, "min", min)
+        hi = None if max is None else _number(name, "max", max)
+        if lo is not None and hi is not None and lo > hi:
+            raise ParameterError(f"parameter {name!r}: min {lo} is greater than max {hi}")
         if isinstance(value, Expr):
-            for ref in value.names():
-                if ref not in self._params:
-                    raise ParameterError(f"parameter {name!r}: expression refers to undeclared parameter {ref!r}")
-            param = Parameter(name, 0.0, min, max, semantic_type, expr=value)
-            self._params[name] = param
-            try:
-                evaluated = self.value(name)
-            except Exception:
-                del self._params[name]
-                raise
-            self._params[name] = replace(param, value=evaluated)
+            if expression is not None:
+                raise ParameterError(f"parameter {name!r}: give the expression either as the value or as expression=")
+            self._add_generated(name, value, lo, hi, semantic_type)
             return
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ParameterError(f"parameter {name!r}: value must be a finite number or an expression, got {value!r}")
-        if min is None or max is None:
+        number = _number(name, "value", value)
+        if expression is not None:
+            if not isinstance(expression, str):
+                raise ParameterError(f"parameter {name!r}: expression must be a string, got {expression!r}")
+            try:
+                parsed = parse_expression(expression)
+            except FormatError as exc:
+                raise ParameterError(f"parameter {name!r}: {exc}") from None
+            self._params[name] = Parameter(name, number, lo, hi, semantic_type, expression, parsed)
+            return
+        if lo is None or hi is None:
             raise ParameterError(f"parameter {name!r}: an independent parameter needs both min and max")
-        _check_range(name, value, min, max)
-        self._params[name] = Parameter(name, value, min, max, semantic_type)
+        _check_range(name, number, lo, hi)
+        self._params[name] = Parameter(name, number, lo, hi, semantic_type)
+
+    def _add_generated(self, name: str, expr: Expr, lo: Number | None, hi: Number | None, semantic_type: str) -> None:
+        for ref in expr.names():
+            if ref not in self._params:
+                raise ParameterError(f"parameter {name!r}: expression refers to undeclared parameter {ref!r}")
+        try:
+            value = expr.evaluate(self.value)
+            if lo is None or hi is None:
+                low, high = interval(expr, self.bounds)
+                lo = math.floor(low * 10**_DECIMALS) / 10**_DECIMALS if lo is None else lo
+                hi = math.ceil(high * 10**_DECIMALS) / 10**_DECIMALS if hi is None else hi
+        except ZeroDivisionError as exc:
+            raise ParameterError(f"parameter {name!r}: {exc}") from None
+        rounded = round(value, _DECIMALS)
+        _check_range(name, rounded, lo, hi)
+        self._params[name] = Parameter(name, rounded, lo, hi, semantic_type, expr.to_source(), expr)
+
+    def bounds(self, name: str) -> tuple[float, float]:
+        """``(min, max)`` of a parameter (a derived one without bounds: computed from its inputs')."""
+        param = self.get(name)
+        if param.min is not None and param.max is not None:
+            return float(param.min), float(param.max)
+        assert param.expr is not None
+        low, high = interval(param.expr, self.bounds)
+        return (float(param.min) if param.min is not None else low), (float(param.max) if param.max is not None else high)
 
     # access -----------------------------------------------------------------------------------
     def __getitem__(self, name: str) -> Name:
@@ -142,16 +181,32 @@ class Parameters:
         return self._params[name]
 
     def value(self, name: str) -> float:
-        """Current numeric value of a parameter (derived ones are evaluated and range-checked)."""
+        """Current numeric value of a parameter (the value as written; see :meth:`evaluated`)."""
+        return float(self.get(name).value)
+
+    def evaluated(self, name: str, _stack: tuple[str, ...] = ()) -> float:
+        """A derived parameter's expression evaluated on the current values (an independent one: its value).
+
+        Raises:
+            ParameterError: an expression names an undeclared parameter, depends on itself or divides by 0.
+        """
         param = self.get(name)
         if param.expr is None:
-            return param.value
+            return float(param.value)
+        if name in _stack:
+            raise ParameterError(f"parameter {name!r}: its expression depends on itself ({' -> '.join(_stack + (name,))})")
+        for ref in param.expr.names():
+            if ref not in self._params:
+                raise ParameterError(f"parameter {name!r}: expression refers to undeclared parameter {ref!r}")
         try:
-            value = param.expr.evaluate(self.value)
+            return param.expr.evaluate(lambda n: self.evaluated(n, _stack + (name,)))
         except ZeroDivisionError as exc:
             raise ParameterError(f"parameter {name!r}: {exc}") from None
-        _check_range(name, value, param.min, param.max)
-        return value
+
+    def check(self) -> None:
+        """Check every expression: declared names, no cycle, no division by zero (ParameterError)."""
+        for param in self:
+            self.evaluated(param.name)
 
     def evaluate(self, expr: Expr | Number) -> float:
         """Numeric value of an expression (or number) under the current values."""
@@ -172,7 +227,7 @@ class Parameters:
         """Change an independent parameter's value, checking its range."""
         param = self.get(name)
         if param.expr is not None:
-            raise ParameterError(f"parameter {name!r} is derived ({param.expr.to_text()}); edit its inputs instead")
+            raise ParameterError(f"parameter {name!r} is derived ({param.expression}); edit its inputs instead")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ParameterError(f"parameter {name!r}: value must be a finite number, got {value!r}")
         _check_range(name, value, param.min, param.max)
@@ -187,7 +242,9 @@ class Parameters:
     def _refresh_derived(self) -> None:
         for param in list(self._params.values()):
             if param.is_derived:
-                self._params[param.name] = replace(param, value=self.value(param.name))
+                value = round(self.evaluated(param.name), _DECIMALS)
+                _check_range(param.name, value, param.min, param.max)
+                self._params[param.name] = replace(param, value=value)
 
     def copy(self) -> Parameters:
         """An independent copy (edits to it do not touch this one)."""
