@@ -1,39 +1,79 @@
-"""Placement helpers shared by the template families: scaled expressions, polar points, corners.
+"""Placement helpers shared by the template families: named offsets, mirrored points, polar points, rows.
 
-Coordinates stay expressions of declared parameters, with tidy constants, so a program never
-carries a dimension as a bare literal.
+In the dialect a modeling call carries no arithmetic: every derived coordinate is a declared
+parameter with an expression and a readable name (``hole_offset_x = plate_length * 0.35``), and the
+call references it (``[params['hole_offset_x'], -params['hole_offset_y']]``). These helpers declare
+such parameters through the :class:`~cadforge.templates.Sampler` and hand back the references,
+negated where a point lies on the negative side (a negated reference is allowed in a call).
+A factor of 0 gives the literal 0 and a factor of +-1 the bare (possibly negated) reference, so no
+parameter is declared for them.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Union
+from typing import TYPE_CHECKING, Union
 
 from cadforge.cad.expressions import Expr
 
-Coord = Union[Expr, float]
-"""A coordinate or dimension in a template: an expression of parameters, or a tidy constant."""
+if TYPE_CHECKING:  # pragma: no cover - typing only (the Sampler module imports the families)
+    from cadforge.templates import Sampler
 
-Point2 = tuple[Coord, Coord]
-"""A point in a sketch or on a face."""
+Coord = Union[Expr, float, int]
+"""A coordinate or dimension in a template call: a parameter reference (maybe negated) or a literal."""
+
+Point2 = list[Coord]
+"""A point ``[x, y]`` on a face or in a sketch, as the program writes it."""
 
 CORNERS = [(1, 1), (-1, 1), (-1, -1), (1, -1)]
 """Quadrant signs of a rectangle's corners, counter-clockwise from +X+Y."""
 
 
-def scaled(expr: Expr, k: float) -> Coord:
-    """``expr * k`` with a tidy constant (0 gives the literal 0, +-1 the bare expression)."""
+def _tidy(k: float) -> float | int:
+    """An integral factor as an int (``pitch * 2``, not ``pitch * 2.0``)."""
+    return int(k) if float(k).is_integer() else k
+
+
+def signed(value: Coord, sign: int) -> Coord:
+    """``value`` for a positive sign, ``-value`` for a negative one (0 stays 0)."""
+    if isinstance(value, (int, float)):
+        return value * sign if value else 0
+    return value if sign > 0 else -value
+
+
+def corner_points(x: Coord, y: Coord, corners: list[tuple[int, int]] | None = None) -> list[Point2]:
+    """The points ``[+-x, +-y]`` of a rectangle's corners (all four, or the quadrants given)."""
+    return [[signed(x, sx), signed(y, sy)] for sx, sy in (corners or CORNERS)]
+
+
+def scaled(s: Sampler, name: str, expr: Expr, k: float, semantic_type: str) -> Coord:
+    """``expr * k`` as a declared parameter ``name`` (declared for ``|k|``, negated for ``k < 0``)."""
     k = round(k, 6)
     if k == 0:
         return 0
-    if k == 1:
-        return expr
-    if k == -1:
-        return -expr
-    return expr * k if k > 0 else -(expr * -k)
+    if abs(k) == 1:
+        return signed(expr, 1 if k > 0 else -1)
+    ref = s.derived(name, expr * _tidy(abs(k)), semantic_type)
+    return signed(ref, 1 if k > 0 else -1)
 
 
-def polar(radius: Expr, angle_deg: float) -> Point2:
-    """A point ``radius`` away from the origin at a fixed angle (coordinates as expressions)."""
+def polar(s: Sampler, prefix: str, radius: Expr, angle_deg: float, semantic_type: str) -> Point2:
+    """The point ``radius`` away from the origin at a fixed angle: ``[prefix_x, prefix_y]`` declared."""
     a = math.radians(angle_deg)
-    return (scaled(radius, math.cos(a)), scaled(radius, math.sin(a)))
+    return [scaled(s, f"{prefix}_x", radius, math.cos(a), semantic_type),
+            scaled(s, f"{prefix}_y", radius, math.sin(a), semantic_type)]
+
+
+def row_offsets(s: Sampler, prefix: str, pitch: Expr, count: int, semantic_type: str) -> list[Coord]:
+    """Offsets of ``count`` equal steps ``pitch`` centred on 0, one declared parameter per distinct magnitude.
+
+    Two: ``[-prefix, +prefix]`` with ``prefix = pitch * 0.5``; three: ``[-pitch, 0, pitch]``; four:
+    ``prefix_inner = pitch * 0.5`` and ``prefix_outer = pitch * 1.5``; and so on.
+    """
+    factors = [i - (count - 1) / 2 for i in range(count)]
+    magnitudes = sorted({abs(f) for f in factors if f})
+    names: dict[float, Coord] = {}
+    for j, m in enumerate(magnitudes):
+        suffix = "" if len(magnitudes) == 1 else ("_inner" if j == 0 else "_outer" if j == len(magnitudes) - 1 else f"_{j + 1}")
+        names[m] = pitch if m == 1 else s.derived(f"{prefix}{suffix}", pitch * _tidy(m), semantic_type)
+    return [signed(names[abs(f)], 1 if f > 0 else -1) if f else 0 for f in factors]
