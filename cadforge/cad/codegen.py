@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from cadforge.cad.registry import Arg, OpSpec
-from cadforge.cad.vocabulary import OPERATIONS
+from cadforge.cad.vocabulary import BY_METHOD, OPERATIONS
 from cadforge.fsio import write_text
 
 TARGET = Path(__file__).with_name("part_operations")
@@ -37,7 +37,7 @@ def _imports(specs: list[OpSpec]) -> str:
     if "Expr" in used:
         lines.append("from cadforge.cad.expressions import Expr")
     lines += [f"from cadforge.cad.handles import {', '.join(handles)}", "from cadforge.cad.registry import Recorder, recorded",
-              "from cadforge.cad.vocabulary import OPERATIONS", "", "", ""]
+              "", ""]
     return "\n".join(lines)
 
 
@@ -59,10 +59,12 @@ def _parameter(arg: Arg) -> str:
 
 
 def _docstring(spec: OpSpec) -> list[str]:
-    lines = [f'"""{spec.doc}', "", f"Token ``{spec.token}``; returns a {spec.returns} handle.", "", "Args:"]
+    tokens = " / ".join(f"``{t}``" for t in spec.tokens)
+    lines = [f'"""{spec.doc}', "", f"Token {tokens}; id ``{spec.base}_NNN``; role ``{spec.role}``"
+             + (" (``primary_body`` when it makes the first solid, else ``secondary_feature``)" if spec.first_solid_rule else "")
+             + f"; returns a {spec.returns} handle.", "", "Args:", "    name: the feature's name (default: its id)."]
     lines += [f"    {a.name} ({a.kind.name}): {a.doc}".rstrip() for a in spec.args]
-    lines += [f"    label: one of {', '.join(spec.labels)} (default the first).",
-              f"    role: the semantic role (default ``{spec.role}``).", '"""']
+    lines += [f"    semantic_type: what the feature is, a snake word (default ``{spec.semantic}``).", '"""']
     text = "\n".join(lines)
     if '"""' in text[3:-3] or "\\" in text:
         raise ValueError(f"{spec.token}: its docs cannot go in a docstring as they are")
@@ -70,15 +72,13 @@ def _docstring(spec: OpSpec) -> list[str]:
 
 
 def render_method(spec: OpSpec) -> str:
-    """The source of one operation method."""
-    params = ["self: Recorder", "*"] + [_parameter(a) for a in spec.args] + ["label: str | None = None",
-                                                                              "role: str | None = None"]
+    """The source of one operation method (its body is replaced by ``@recorded``, which records the passed keywords)."""
+    params = ["self: Recorder", "*", "name: str | None = None"] + [_parameter(a) for a in spec.args]
+    params.append("semantic_type: str | None = None")
     head = f"    def {spec.method}("
-    lines = ["", f'    @recorded("{spec.token}")', *_wrap(head, params, ") -> Handle:", " " * len(head))]
+    lines = ["", f'    @recorded("{spec.method}")', *_wrap(head, params, ") -> Handle:", " " * len(head))]
     lines += _docstring(spec)
-    names = [f"{a.name}={a.name}" for a in spec.args] + ["label=label", "role=role"]
-    call = f'        return self._record(OPERATIONS["{spec.token}"], dict('
-    lines += _wrap(call, names, "))", " " * len(call))
+    lines.append('        raise AssertionError("replaced by @recorded")')
     return "\n".join(lines) + "\n"
 
 
@@ -89,7 +89,7 @@ def _class_name(group: str) -> str:
 def groups() -> dict[str, list[OpSpec]]:
     """The registered operations by operation module (``primitive``, ``sketch``, ...), in vocabulary order."""
     out: dict[str, list[OpSpec]] = {}
-    for spec in OPERATIONS.values():
+    for spec in BY_METHOD.values():
         out.setdefault(spec.kernel.__module__.rpartition(".ops_")[2], []).append(spec)
     return out
 
@@ -132,7 +132,7 @@ def main(argv: list[str]) -> int:
     TARGET.mkdir(exist_ok=True)
     for name, text in render_modules().items():
         write_text(TARGET / name, text)
-    print(f"wrote {TARGET} ({len(OPERATIONS)} operations)")
+    print(f"wrote {TARGET} ({len(BY_METHOD)} operations, {len(OPERATIONS)} tokens)")
     return 0
 
 

@@ -13,11 +13,10 @@ from typing import Any
 
 import jsonschema
 
-from cadforge.cad.expressions import parse_expression
-from cadforge.cad.handles import EdgeSelection, FaceSelection
+from cadforge.cad.handles import NAMED_SELECTORS, EdgeSelection, FaceSelection
 from cadforge.cad.parameters import Parameters
 from cadforge.cad.part import Part
-from cadforge.cad.vocabulary import OPERATIONS
+from cadforge.cad.vocabulary import BY_METHOD
 from cadforge.errors import DependencyError, FormatError, OperationError
 
 
@@ -55,12 +54,18 @@ def _decode(data: Any, part: Part, ids: set[str], where: str) -> Any:
         return data
     if "param" in data:
         return part.params[data["param"]]
-    if "expr" in data:
-        return parse_expression(data["expr"], known={p.name: p for p in part.params})
+    if "neg" in data:
+        return -part.params[data["neg"]]
+    if "ref" not in data:
+        raise FormatError(f"{where}: unknown stored value {data!r}")
     ref = data["ref"]
     if ref not in ids:
         raise DependencyError(f"{where} refers to {ref!r}, which is not an earlier feature")
     handle = part.handle(ref)
+    if "select" in data:
+        if data["select"] not in NAMED_SELECTORS:
+            raise FormatError(f"{where}: unknown selector {data['select']!r}")
+        return getattr(handle, data["select"])()
     if "faces" in data:
         return FaceSelection(handle, data["faces"]) if handle.kind == "solid" else handle.faces(data["faces"])
     if "edges" in data:
@@ -73,30 +78,33 @@ def part_shell(tree: dict[str, Any]) -> Part:
     params = Parameters()
     for i, p in enumerate(tree["parameters"]):
         try:
-            if p["expr"] is not None:
-                expr = parse_expression(p["expr"], known={q.name: q for q in params})
-                params.add(p["name"], expr, min=p["min"], max=p["max"], semantic_type=p["semantic_type"])
-            else:
-                params.add(p["name"], p["value"], min=p["min"], max=p["max"], semantic_type=p["semantic_type"])
+            params.add(p["name"], p["value"], min=p["min"], max=p["max"], expression=p.get("expression"),
+                       semantic_type=p["semantic_type"])
         except FormatError as exc:
             raise FormatError(str(exc), field=f"$.parameters[{i}]") from None
+    params.check()
     info = tree["part"]
-    return Part(info["name"], params=params, category=info["category"], units=info["units"], seed=info["seed"])
+    return Part(info["sample_id"], category=info["category"], parameters=params, seed=info["seed"],
+                sample_id=info["sample_id"], units=info["units"])
 
 
 def add_feature(part: Part, node: dict[str, Any], where: str) -> None:
-    """Record one tree node on ``part`` through the checked operation call, and check its deps."""
-    spec = OPERATIONS.get(node["op"])
+    """Record one tree node on ``part`` through the checked operation call, and check its links."""
+    spec = BY_METHOD.get(node["method"])
     if spec is None:
-        raise OperationError(f"{where}: unknown operation {node['op']!r}")
+        raise OperationError(f"{where}: unknown operation method {node['method']!r}")
     ids = {n.id for n in part.nodes}
     kwargs = {name: _decode(data, part, ids, f"{where} argument {name!r}") for name, data in node["args"].items()}
-    handle = part._record(spec, dict(kwargs, label=node["label"], role=node["role"]), node_id=node["id"])
+    kwargs.update(name=node["name"], semantic_type=node["semantic_type"])
+    fixed = {"id": node["id"], "role": node["role"], "variable": node.get("variable") or ""}
+    handle = part._record(spec, kwargs, fixed={k: v for k, v in fixed.items() if v})
     recorded = part.nodes[handle.index]
+    if recorded.op != node["op"]:
+        raise OperationError(f"{where}: op {node['op']} does not match {spec.method}'s arguments ({recorded.op})")
     if recorded.deps != node["deps"]:
         raise DependencyError(f"{where}: deps {node['deps']} do not match the arguments' references {recorded.deps}")
-    if "selectors" in node and recorded.selectors != node["selectors"]:
-        raise DependencyError(f"{where}: selectors {node['selectors']} do not match the arguments' {recorded.selectors}")
+    if "target" in node and recorded.target != node["target"]:
+        raise DependencyError(f"{where}: target {node['target']} does not match the arguments' {recorded.target}")
 
 
 def tree_to_part(tree: Any) -> Part:

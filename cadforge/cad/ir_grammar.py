@@ -58,7 +58,7 @@ RULES: dict[str, str] = {  # rule id: the rule; (chosen): the strict, plausible 
     "list-spacing": "no spaces inside DEP, TARGET, lists and dicts",
     "dep": "DEP ids comma-separated, well formed, unique (chosen)",
     "dep-ref": "every DEP id is defined on an earlier F line",
-    "target": "TARGET is one or two refs <id> or <id>.top_face|top_outer_edges|pocket_edges",
+    "target": "TARGET is one or two refs <id> or <id>.top_face|top_outer_edges|pocket_edges (or another name of SELECTORS)",
     "target-ref": "every TARGET id is defined on an earlier F line",
     "target-dep": "every TARGET id is also in DEP (chosen: DEP lists what the call consumes)",
     "target-kind": "TARGET of a table op has the op's shape (face, edges, sketch, two solids...: _SHAPES, chosen)",
@@ -79,7 +79,10 @@ __doc__ = (__doc__ or "") + "\n" + "\n".join(f"* ``{rule}``: {text}." for rule, 
 
 ROLES = ("primary_body", "secondary_feature", "functional_feature", "functional_cut", "finishing_feature",
          "pattern_feature", "profile_definition")
-SELECTORS = ("top_face", "top_outer_edges", "pocket_edges")
+SELECTORS = ("top_face", "top_outer_edges", "pocket_edges",
+             # cadforge's further named selectors (its extension, like its extra ops; cadforge.cad.handles.NAMED_SELECTORS)
+             "bottom_face", "right_face", "left_face", "back_face", "front_face", "top_edges", "bottom_edges",
+             "vertical_edges", "x_edges", "y_edges", "circular_edges", "right_edges", "left_edges", "back_edges", "front_edges")
 FIRST_SOLID = "primary_body|secondary_feature"  # box / cylinder: primary_body if first solid, else secondary
 
 
@@ -463,6 +466,15 @@ _SHAPES: dict[str, tuple[tuple[str, ...], ...]] = {  # per shape the TARGET form
 }
 
 
+def _family(selector: str) -> str:
+    """A named selector as the table's shapes see it: any face name is a face, any edge name is edges (chosen)."""
+    if selector.endswith("_face"):
+        return "top_face"
+    if selector.endswith("_edges") and selector != "pocket_edges":
+        return "top_outer_edges"
+    return selector
+
+
 def _check_shape(op: str, parts: dict[str, list[str]], refs: list[tuple[str, str]], line: int, st: _State) -> None:
     spec = OPS.get(op)
     if spec is None:
@@ -473,7 +485,7 @@ def _check_shape(op: str, parts: dict[str, list[str]], refs: list[tuple[str, str
             st.add(line, "op-keywords", f"{op} carries no {keyword}")
         elif keyword not in parts and wanted and (keyword != "PARAMS" or spec.params):
             st.add(line, "op-keywords", f"{op} needs {keyword}")
-    form = tuple(f"{st.features.get(fid)}.{selector}" for fid, selector in refs)
+    form = tuple(f"{st.features.get(fid)}.{_family(selector)}" for fid, selector in refs)
     if forms and refs and form not in forms:
         accepted = " or ".join(",".join(f) for f in forms)
         st.add(line, "target-kind", f"TARGET of {op} is {','.join(form)}, expected {accepted}")

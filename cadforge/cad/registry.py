@@ -484,7 +484,11 @@ class OpSpec:
 
 
 OPERATIONS: dict[str, OpSpec] = {}
-"""Registered operations by token, every variant token included (complete once :mod:`cadforge.cad.vocabulary` is imported)."""
+"""Registered operations by token, every variant token included; a token several operations write
+(``OP_SKETCH``) maps to the first (complete once :mod:`cadforge.cad.vocabulary` is imported)."""
+
+BY_TOKEN: dict[str, list[OpSpec]] = {}
+"""Every operation that writes a token (the sketches share ``OP_SKETCH``, told apart by ``ir_fixed``)."""
 
 BY_METHOD: dict[str, OpSpec] = {}
 """Registered operations by Part method name."""
@@ -512,8 +516,8 @@ def operation(token: str, *, returns: str, base: str, variable: str, role: str, 
         method = fn.__name__
         all_variants = dict(variants or {})
         for tok in [token, *all_variants]:
-            if tok in OPERATIONS:
-                raise OperationError(f"operation token {tok} registered twice")
+            if any(other.ir_fixed == (ir_fixed or {}) for other in BY_TOKEN.get(tok, [])):
+                raise OperationError(f"operation token {tok} registered twice with the same ir_fixed")
         if method in BY_METHOD:
             raise OperationError(f"operation method {method} registered twice")
         for r in [role, *[v.role for v in all_variants.values()]]:
@@ -528,7 +532,8 @@ def operation(token: str, *, returns: str, base: str, variable: str, role: str, 
         spec = OpSpec(token, method, returns, base, variable, role, semantic, tuple(args), fn, doc.split("\n")[0],
                       first_solid_rule, dict(ir_fixed or {}), ir_extra, all_variants, token_for)
         for tok in spec.tokens:
-            OPERATIONS[tok] = spec
+            OPERATIONS.setdefault(tok, spec)
+            BY_TOKEN.setdefault(tok, []).append(spec)
         BY_METHOD[method] = spec
         return fn
 
@@ -538,7 +543,7 @@ def operation(token: str, *, returns: str, base: str, variable: str, role: str, 
 class Recorder(Protocol):
     """A part that records operation calls (what an operation method of :class:`Part` calls)."""
 
-    def _record(self, spec: OpSpec, kwargs: dict[str, Any]) -> Handle: ...
+    def _record(self, spec: OpSpec, kwargs: dict[str, Any], fixed: dict[str, str] | None = None) -> Handle: ...
 
 
 Method = TypeVar("Method", bound=Callable[..., Handle])
