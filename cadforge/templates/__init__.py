@@ -35,7 +35,8 @@ class Template:
     def generate(self, seed: int, name: str | None = None) -> Part:
         """Build the family's part for a seed (deterministic)."""
         sampler = Sampler(seed, self.name)
-        part = Part(name or self.name, params=sampler.params, category=self.category, seed=seed)
+        sample_id = name or self.name
+        part = Part(sample_id, category=self.category, parameters=sampler.params, seed=seed, sample_id=sample_id)
         self.build(sampler, part)
         return part
 
@@ -80,9 +81,9 @@ class Sampler:
         self.params.add(name, float(value), min=float(lo), max=float(hi), semantic_type=semantic_type)
         return self.params[name]
 
-    def derived(self, name: str, expr, semantic_type: str) -> Name:
-        """Declare a derived parameter (recorded with its expression)."""
-        self.params.add(name, expr, semantic_type=semantic_type)
+    def derived(self, name: str, expr, semantic_type: str, min: float | None = None, max: float | None = None) -> Name:
+        """Declare a derived parameter (recorded with its expression; bounds computed from its inputs' when omitted)."""
+        self.params.add(name, expr, min=min, max=max, semantic_type=semantic_type)
         return self.params[name]
 
     def integer(self, lo: int, hi: int) -> int:
