@@ -132,9 +132,9 @@ def replay(tree: TreeArg,
 @app.command("ops")
 def ops(as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
     """List the operation vocabulary with arguments and defaults."""
-    from cadforge.cad.vocabulary import OPERATIONS
+    from cadforge.cad.vocabulary import BY_METHOD
 
-    specs = [spec.describe() for spec in OPERATIONS.values()]
+    specs = [spec.describe() for spec in BY_METHOD.values()]
     if as_json:
         typer.echo(json.dumps(specs, indent=2))
         return
@@ -142,11 +142,12 @@ def ops(as_json: Annotated[bool, typer.Option("--json", help="machine-readable o
     from rich.table import Table
 
     table = Table(title=f"{len(specs)} operations")
-    for col in ("token", "method", "returns", "arguments (default)", "labels"):
+    for col in ("method", "token", "id base", "role", "arguments (default)"):
         table.add_column(col)
     for s in specs:
-        args = ", ".join(a["name"] + ("" if a["required"] else f"={a['default']!r}") for a in s["args"])
-        table.add_row(s["token"], s["method"], s["returns"], args, ", ".join(s["labels"]))
+        args = ", ".join(["name"] + [a["name"] + ("" if a["required"] else f"={a['default']!r}") for a in s["args"]] + ["semantic_type"])
+        role = s["role"] + (" (first solid rule)" if s["first_solid_rule"] else "")
+        table.add_row(s["method"], " / ".join(s["tokens"]), s["id_base"], role, args)
     Console(width=200).print(table)
 
 

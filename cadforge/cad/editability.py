@@ -106,6 +106,7 @@ def probe_edits(part: Part, fractions: Sequence[float] = EDIT_FRACTIONS) -> Edit
     """Run the editability probe on a part (its parameters are restored afterwards)."""
     reference = geometry_fingerprint(part.build())
     report = EditReport()
+    saved = part.params.snapshot()
     for param in part.params.independent():
         original = param.value
         for frac in fractions:
@@ -125,6 +126,6 @@ def probe_edits(part: Part, fractions: Sequence[float] = EDIT_FRACTIONS) -> Edit
             except CadforgeError as exc:
                 outcome, message = "broke", str(exc)
             finally:
-                part.params.set(param.name, original)
+                part.params.restore(saved)
             report.edits.append(EditResult(param.name, frac, original, new, outcome, message))
     return report

@@ -231,12 +231,12 @@ class Parameters:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ParameterError(f"parameter {name!r}: value must be a finite number, got {value!r}")
         _check_range(name, value, param.min, param.max)
+        before = self.snapshot()
         self._params[name] = replace(param, value=value)
         try:
             self._refresh_derived()
         except ParameterError:
-            self._params[name] = param  # leave the set unchanged when a derived bound is violated
-            self._refresh_derived()
+            self.restore(before)  # leave the set unchanged when a derived bound is violated
             raise
 
     def _refresh_derived(self) -> None:
@@ -245,6 +245,14 @@ class Parameters:
                 value = round(self.evaluated(param.name), _DECIMALS)
                 _check_range(param.name, value, param.min, param.max)
                 self._params[param.name] = replace(param, value=value)
+
+    def snapshot(self) -> dict[str, Parameter]:
+        """Every parameter record as it is now (:meth:`restore` puts them back exactly, written values included)."""
+        return dict(self._params)
+
+    def restore(self, snapshot: dict[str, Parameter]) -> None:
+        """Put back the records of a :meth:`snapshot`."""
+        self._params = dict(snapshot)
 
     def copy(self) -> Parameters:
         """An independent copy (edits to it do not touch this one)."""

@@ -5,7 +5,7 @@ The signature hashes the sequence of operations with their evaluated arguments. 
 * invariant to feature ids and program variable names (references become history positions),
 * invariant to parameter names and declaration order (arguments are hashed by value; a derived
   parameter and the same expression written inline hash alike),
-* invariant to feature labels and roles (they describe, they do not construct),
+* invariant to feature names, semantic types, labels and roles (they describe, they do not construct),
 * changed by any operation, its order, a dependency, a selector, a choice, a count, or a
   parameter value that moves after quantization.
 
@@ -20,10 +20,8 @@ import hashlib
 import json
 from typing import Any
 
-from cadforge.cad.expressions import parse_expression
-
 SIGNIFICANT_DIGITS = 4
-SIGNATURE_VERSION = "sig-1"
+SIGNATURE_VERSION = "sig-2"
 
 
 def quantize(value: float) -> float:
@@ -33,10 +31,8 @@ def quantize(value: float) -> float:
 
 
 def _values(tree: dict[str, Any]) -> dict[str, float]:
-    values: dict[str, float] = {}
-    for p in tree["parameters"]:
-        values[p["name"]] = parse_expression(p["expr"]).evaluate(values.__getitem__) if p["expr"] else float(p["value"])
-    return values
+    """Parameter values as written (a derived parameter's value is its expression's, rounded as written)."""
+    return {p["name"]: float(p["value"]) for p in tree["parameters"]}
 
 
 def _canonical(data: Any, values: dict[str, float], index: dict[str, int]) -> Any:
@@ -48,10 +44,12 @@ def _canonical(data: Any, values: dict[str, float], index: dict[str, int]) -> An
         return [_canonical(v, values, index) for v in data]
     if "param" in data:
         return quantize(values[data["param"]])
-    if "expr" in data:
-        return quantize(parse_expression(data["expr"]).evaluate(values.__getitem__))
+    if "neg" in data:
+        return quantize(-values[data["neg"]])
+    if "ref" not in data:
+        return {k: _canonical(v, values, index) for k, v in sorted(data.items())}
     out = {"ref": index[data["ref"]]}
-    for key in ("faces", "edges"):
+    for key in ("select", "faces", "edges"):
         if key in data:
             out[key] = data[key]
     return out
@@ -65,7 +63,7 @@ def canonical_construction(tree: dict[str, Any]) -> dict[str, Any]:
     for node in tree["features"]:
         steps.append({"op": node["op"],
                       "args": {k: _canonical(v, values, index) for k, v in sorted(node["args"].items())},
-                      "deps": sorted(index[d] for d in node["deps"])})
+                      "deps": sorted(index[d] for d in node["deps"])})  # the op token (variants included) constructs
     return {"version": SIGNATURE_VERSION, "units": tree["part"]["units"], "steps": steps}
 
 

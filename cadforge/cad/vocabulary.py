@@ -18,8 +18,5 @@ __all__ = ["BY_METHOD", "OPERATIONS", "OpSpec", "feature_labels"]
 
 
 def feature_labels() -> list[str]:
-    """Every feature label of the vocabulary, in registration order, without repeats."""
-    out: list[str] = []
-    for spec in OPERATIONS.values():
-        out += [label for label in spec.labels if label not in out]
-    return out
+    """Every CamelCase feature label of the vocabulary (one per operation), in registration order."""
+    return [spec.label for spec in BY_METHOD.values()]

@@ -48,11 +48,12 @@ def library_versions() -> dict[str, str]:
 
 
 def construction_counts(tree: dict[str, Any]) -> dict[str, int]:
-    """Features (non-construction nodes), tree nodes, history depth, dependency edges, parameters."""
+    """Features (nodes that are not profile definitions: sketches, paths, workplanes), tree nodes, history depth,
+    dependency edges, parameters."""
     depth: dict[str, int] = {}
     for node in tree["features"]:
         depth[node["id"]] = 1 + max((depth[d] for d in node["deps"]), default=0)
-    return {"features": sum(n["role"] != "construction" for n in tree["features"]),
+    return {"features": sum(n["role"] != "profile_definition" for n in tree["features"]),
             "tree_nodes": len(tree["features"]), "depth": max(depth.values(), default=0),
             "dependency_edges": sum(len(n["deps"]) for n in tree["features"]),
             "parameters": len(tree["parameters"])}
@@ -95,7 +96,7 @@ def _model(c: Candidate, lap: _Laps) -> tuple[Any, dict[str, Any], str, str, Any
 
     try:
         family = get_template(c.template)
-        part: Any = family.generate(c.seed)  # the modeling core is typed loosely
+        part: Any = family.generate(c.seed, name=sample_id(c.slot))  # the modeling core is typed loosely
         tree = part.to_tree()
         program, ir = part.to_program(), part.to_ir()
     except Exception as exc:
