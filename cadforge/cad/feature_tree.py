@@ -82,7 +82,6 @@ def part_shell(tree: dict[str, Any]) -> Part:
                        semantic_type=p["semantic_type"])
         except FormatError as exc:
             raise FormatError(str(exc), field=f"$.parameters[{i}]") from None
-    params.check()
     info = tree["part"]
     return Part(info["sample_id"], category=info["category"], parameters=params, seed=info["seed"],
                 sample_id=info["sample_id"], units=info["units"])

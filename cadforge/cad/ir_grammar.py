@@ -323,8 +323,7 @@ def _check_exprs(st: _State) -> None:
             st.add(line, "expr-syntax", f"EXPR {expr!r} of {name}: {exc}")
             continue
         graph[name] = names
-        for number in _EXPR_NUMBER.findall(expr):
-            _check_number(number, line, st)
+        # numbers inside an EXPR are the program's expression text (spaces removed): `max(2.0,height*0.088)` is real
         unknown = [n for n in names if n not in st.declared]
         for n in unknown:
             st.add(line, "expr-name", f"EXPR of {name} names {n!r}, not a declared PARAM")
@@ -461,7 +460,7 @@ def _check_refs(parts: dict[str, list[str]], line: int, st: _State) -> tuple[lis
 
 _SHAPES: dict[str, tuple[tuple[str, ...], ...]] = {  # per shape the TARGET forms it takes, a ref as "kind.selector"
     "none": (), "dep": (), "solid": (("solid.",),), "profile": (("profile.",),), "face": (("solid.top_face",),),
-    "edges": (("solid.top_outer_edges",), ("solid.pocket_edges",)), "pair": (("solid.", "solid."),),
+    "edges": (("solid.top_outer_edges",), ("solid.pocket_edges",), ("solid.top_face",)), "pair": (("solid.", "solid."),),
     "sketch_face": (("profile.", "solid.top_face"),), "face_any": (("solid.top_face",), ("profile.", "solid.top_face")),
 }
 

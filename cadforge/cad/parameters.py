@@ -130,7 +130,7 @@ class Parameters:
             return
         if lo is None or hi is None:
             raise ParameterError(f"parameter {name!r}: an independent parameter needs both min and max")
-        _check_range(name, number, lo, hi)
+        # a declared value outside its range is recorded as written (real programs have a few); edits are checked
         self._params[name] = Parameter(name, number, lo, hi, semantic_type)
 
     def _add_generated(self, name: str, expr: Expr, lo: Number | None, hi: Number | None, semantic_type: str) -> None:
@@ -242,6 +242,9 @@ class Parameters:
     def _refresh_derived(self) -> None:
         for param in list(self._params.values()):
             if param.is_derived:
+                assert param.expr is not None
+                if any(n not in self._params for n in param.expr.names()):
+                    continue  # a real program's expression may name an undeclared parameter: its value stays as written
                 value = round(self.evaluated(param.name), _DECIMALS)
                 _check_range(param.name, value, param.min, param.max)
                 self._params[param.name] = replace(param, value=value)

@@ -50,6 +50,8 @@ class Feature:
     args: dict[str, Any]
     deps: list[str]
     target: list[str] = field(default_factory=list)
+    kind: str = "solid"
+    """what the feature makes: solid, sketch, plane or path (a translate makes what it moves)"""
 
     @property
     def spec(self) -> OpSpec:
@@ -89,24 +91,27 @@ class _BuildContext:
     def value(self, ref: str) -> Any:
         return self.values[ref]
 
-    def select(self, data: dict[str, Any], single: bool) -> Any:
+    def select(self, data: dict[str, Any], single: bool, edges_wanted: bool = False) -> Any:
         from cadforge.cad import selectors
 
         ref = data["ref"]
         shape = self.values[ref]
         node = self.part.nodes[self.part.index_of(ref)]
-        before = next((self.values[d] for d in node.deps if self.part.nodes[self.part.index_of(d)].spec.returns == "solid"), None)
+        before = next((self.values[d] for d in node.deps if self.part.nodes[self.part.index_of(d)].kind == "solid"), None)
         if "select" in data:
             entity, selector = NAMED_SELECTORS[data["select"]][0], data["select"]
         else:
             entity = "faces" if "faces" in data else "edges"
             selector = data[entity]
         try:
-            if entity == "faces":
+            if entity == "faces" and not edges_wanted:
                 faces = selectors.resolve_faces(shape, selector, before)
                 if single:
                     return FaceOn(shape, max(faces, key=lambda f: (round(f.Area(), 9), tuple(round(c, 9) for c in f.Center().toTuple()))))
                 return FacesOn(shape, faces)
+            if entity == "faces":  # an edge argument given a face: the face's edges
+                edges = [e for f in selectors.resolve_faces(shape, selector, before) for e in f.Edges()]
+                return EdgesOn(shape, list({e.hashCode(): e for e in edges}.values()))
             return EdgesOn(shape, selectors.resolve_edges(shape, selector, before))
         except SelectorError as exc:
             raise SelectorError(f"{self.current}: {exc}") from None
@@ -202,17 +207,20 @@ class Part(PartOperations):
         if not isinstance(semantic, str) or not SEMANTIC_RE.match(semantic):
             raise OperationError(f"{where}: semantic_type {semantic!r} must be a lowercase snake word")
         role = variant.role
-        if spec.first_solid_rule and any(n.spec.returns == "solid" for n in self.nodes):
+        if spec.first_solid_rule and any(n.kind == "solid" for n in self.nodes):
             role = "secondary_feature"
         role = fixed.get("role", role)
         if role not in ROLES:
             raise OperationError(f"{where}: role {role!r} is not one of {', '.join(ROLES)}")
         target, deps = self._links(spec, args)
+        kind = spec.returns
+        if "|" in kind:  # a move returns what it moves
+            kind = next((self.nodes[self._index[d]].kind for d in deps), kind.split("|")[0])
         taken = {n.variable for n in self.nodes} | set(self.params) | {"part", "params", "Part", "Parameters"}
         variable = fixed.get("variable") or self._counter(variant.variable, taken, first_bare=True)
-        self.nodes.append(Feature(node_id, token, spec.method, name, semantic, role, variable, args, deps, target))
+        self.nodes.append(Feature(node_id, token, spec.method, name, semantic, role, variable, args, deps, target, kind))
         self._index[node_id] = len(self.nodes) - 1
-        return Handle(self, len(self.nodes) - 1, spec.returns)
+        return Handle(self, len(self.nodes) - 1, kind)
 
     @staticmethod
     def _links(spec: OpSpec, args: dict[str, Any]) -> tuple[list[str], list[str]]:
@@ -246,7 +254,7 @@ class Part(PartOperations):
     def handle(self, node_id: str) -> Handle:
         """The handle of an existing feature."""
         index = self.index_of(node_id)
-        return Handle(self, index, self.nodes[index].spec.returns)
+        return Handle(self, index, self.nodes[index].kind)
 
     def rename_variable(self, index: int, variable: str) -> None:
         """Set the program variable a feature is bound to (what a loaded program called it)."""
@@ -256,7 +264,7 @@ class Part(PartOperations):
     def result_id(self) -> str:
         """Id of the feature whose solid is the part (the last solid-producing feature)."""
         for node in reversed(self.nodes):
-            if node.spec.returns == "solid":
+            if node.kind == "solid":
                 return node.id
         raise BuildError(f"part {self.name!r} has no solid feature")
 
@@ -294,7 +302,7 @@ class Part(PartOperations):
             raise BuildError(f"{ctx.current}: {exc}") from None
         except Exception as exc:  # OCCT raises Standard_Failure subclasses and others
             raise BuildError(f"{ctx.current}: kernel error {type(exc).__name__}: {exc}") from None
-        if spec.returns == "solid" and (value is None or value.isNull() or not value.Solids()):
+        if node.kind == "solid" and (value is None or value.isNull() or not value.Solids()):
             raise BuildError(f"{ctx.current}: produced no solid")
         return value
 

@@ -43,7 +43,6 @@ def load_program(text: str, filename: str = "program.py") -> Part:
     part = namespace.get("part")
     if not isinstance(part, Part):
         raise FormatError("the program defines no module-level `part` (a Part)")
-    part.params.check()
     named: set[int] = set()
     for var, value in namespace.items():
         if isinstance(value, Handle) and value.part is part and value.index not in named and not var.startswith("_"):

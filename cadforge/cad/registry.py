@@ -69,7 +69,7 @@ class Resolver(Protocol):
 
     def value(self, ref: str) -> Any: ...
 
-    def select(self, data: dict[str, Any], single: bool) -> Any: ...
+    def select(self, data: dict[str, Any], single: bool, edges_wanted: bool = False) -> Any: ...
 
 
 @dataclass(frozen=True)
@@ -299,6 +299,10 @@ class FeatureRef(Kind):
         self.place = place
 
     def encode(self, value: Any, where: str, part: Scope) -> Any:
+        if isinstance(value, (FaceSelection, EdgeSelection)) and "solid" in self.kinds and value.handle.part is part:
+            if value.selector not in NAMED_SELECTORS:  # a real program's `target=plate.top_face()`: the solid
+                raise ArgumentTypeError(f"{where}: a selection standing for its solid must use a named selector")
+            return {"ref": value.handle.id, "select": value.selector}
         if not isinstance(value, Handle) or value.part is not part:
             raise ArgumentTypeError(f"{where}: expected a {self.name} feature of this part, got {value!r}")
         if value.kind not in self.kinds:
@@ -306,7 +310,7 @@ class FeatureRef(Kind):
         return {"ref": value.id}
 
     def resolve(self, data: Any, ctx: Resolver) -> Any:
-        return ctx.value(data["ref"])
+        return ctx.value(data["ref"])  # a selection given for a solid stands for the whole solid
 
     def refs(self, data: Any) -> list[str]:
         return [data["ref"]]
@@ -364,7 +368,11 @@ class PlaneRef(Kind):
 
 
 class Selection(Kind):
-    """A face or edge selection on a feature: the kernel gets FaceOn / EdgesOn / FacesOn."""
+    """A face or edge selection on a feature: the kernel gets FaceOn / EdgesOn / FacesOn.
+
+    An edge selection also takes a face selection (a real program's ``chamfer(target=x.top_face())``):
+    the kernel then gets the edges of that face.
+    """
 
     place = "target"
 
@@ -375,7 +383,7 @@ class Selection(Kind):
         self.python_type = "FaceSelection" if entity == "faces" else "EdgeSelection"
 
     def encode(self, value: Any, where: str, part: Scope) -> Any:
-        expected = FaceSelection if self.entity == "faces" else EdgeSelection
+        expected: tuple[type, ...] = (FaceSelection,) if self.entity == "faces" else (EdgeSelection, FaceSelection)
         if not isinstance(value, expected) or value.handle.part is not part:
             hint = "x.top_face()" if self.entity == "faces" else "x.top_outer_edges()"
             raise ArgumentTypeError(f"{where}: expected a {self.entity[:-1]} selection such as {hint}, got {value!r}")
@@ -384,7 +392,7 @@ class Selection(Kind):
         return {"ref": value.handle.id, self.entity: value.selector}
 
     def resolve(self, data: Any, ctx: Resolver) -> Any:
-        return ctx.select(data, self.single)
+        return ctx.select(data, self.single, self.entity == "edges")
 
     def refs(self, data: Any) -> list[str]:
         return [data["ref"]]
