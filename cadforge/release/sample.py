@@ -163,6 +163,7 @@ def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, A
               timings: dict[str, float]) -> dict[str, Any]:
     """The ``metadata.json`` document of a sample whose other files are written."""
     from cadforge.cad.feature_tree import dumps_tree
+    from cadforge.cad.coverage import parametric_coverage
     from cadforge.cad.signature import construction_signature
     from cadforge.cad.training_ir import tokenize_ir
 
@@ -174,6 +175,7 @@ def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, A
     counts = construction_counts(tree)
     counts.update({"faces": measures["faces"], "edges": measures["edges"], "vertices": measures["vertices"],
                    "program_lines": program.count("\n"), "ir_tokens": len(tokenize_ir(ir))})
+    coverage = parametric_coverage(program)
     op_counts: dict[str, int] = {}
     for node in tree["features"]:
         op_counts[node["op"]] = op_counts.get(node["op"], 0) + 1
@@ -194,6 +196,8 @@ def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, A
         "parameters": {p["name"]: p["value"] for p in tree["parameters"]},
         "operations": [n["op"] for n in tree["features"]], "op_counts": op_counts,
         "num_features": counts["features"], "counts": counts,
+        "parametric_coverage": {"references": coverage.references, "literals": coverage.literals,
+                                "ratio": round(coverage.ratio, 6)},
         "volume": measures["volume"], "area": measures["area"],
         "bbox": {"min": [bb.xmin, bb.ymin, bb.zmin], "max": [bb.xmax, bb.ymax, bb.zmax], "size": size,
                  "aspect_ratio": max(size) / smallest},

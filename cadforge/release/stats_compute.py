@@ -101,6 +101,9 @@ REFERENCE: dict[str, Any] = {
         "feature_labels_in_use": 60,
     },
     "operation_prevalence": {"OP_HOLE_PATTERN": 88.1},
+    "operation_tokens": {"vocabulary": 44, "instance_share_pct": {"OP_HOLE_PATTERN": 17.8}, "top10_instance_coverage_pct": 82.2,
+                         "real_vocabulary_instance_share_pct": 100.0},
+    "parametric_coverage": {"mean": 0.29},  # the facts file: about 29% of a real program's numbers reach a parameter
     "duplicate_signature_retries": 77,
 }
 
@@ -187,6 +190,8 @@ class _Tally:
     aspects: array[float] = field(default_factory=lambda: array("d"))
     per_template: Counter[Any] = field(default_factory=Counter)  # keyed by template name (None if unnamed)
     op_samples: Counter[str] = field(default_factory=Counter)
+    op_instances: Counter[str] = field(default_factory=Counter)
+    coverages: array[float] = field(default_factory=lambda: array("d"))
     label_occurrences: Counter[str] = field(default_factory=Counter)
     unreadable: list[dict[str, Any]] = field(default_factory=list)
     unreadable_count: int = 0
@@ -212,6 +217,10 @@ class _Tally:
         self.aspects.append(sample.aspect)
         self.per_template[sample.template] += 1
         self.op_samples.update(sample.ops)
+        for token, count in sample.op_counts:
+            self.op_instances[token] += count
+        if sample.coverage is not None:
+            self.coverages.append(sample.coverage)
         if sample.labels is None:
             self.missing_trees += 1
         else:
@@ -283,6 +292,24 @@ def _diversity(t: _Tally, catalog_names: list[str], vocabulary: list[str], op_to
     }
 
 
+def _operation_tokens(t: _Tally) -> dict[str, Any]:
+    """Op-token instances: the share of each, the top ten's coverage, and the share in the real vocabulary."""
+    from cadforge.cad.ir_grammar import OPS
+
+    total = sum(t.op_instances.values())
+    ranked = sorted(t.op_instances.items(), key=lambda kv: (-kv[1], kv[0]))
+    real = sum(c for tok, c in t.op_instances.items() if tok in OPS)
+    return {
+        "instances": total,
+        "instance_share_pct": {tok: pct(c, total) for tok, c in ranked},
+        "top10_instance_coverage_pct": pct(sum(c for _, c in ranked[:10]), total),
+        "real_vocabulary_instance_share_pct": pct(real, total),
+        "real_vocabulary_tokens_in_use": sorted(tok for tok in t.op_instances if tok in OPS),
+        "own_tokens_in_use": sorted(tok for tok in t.op_instances if tok not in OPS),
+        "real_vocabulary": len(OPS),
+    }
+
+
 def _catalog_names(header: dict[str, Any]) -> list[str]:
     """The template names of the release's catalog (the library's own where the manifest has none)."""
     catalog = header.get("template_catalog")
@@ -313,6 +340,8 @@ def compute_stats(root: Path, threads: int = READ_THREADS) -> dict[str, Any]:
         "complexity": _complexity(tally),
         "diversity": _diversity(tally, catalog_names, feature_labels(), op_tokens, len(OPERATIONS)),
         "operation_prevalence": dict(prevalence),
+        "operation_tokens": _operation_tokens(tally),
+        "parametric_coverage": values_summary(tally.coverages),
         "histograms": {"depth": {str(k): v for k, v in sorted(tally.hists["depth"].items())},
                        "faces": {str(k): v for k, v in sorted(tally.hists["faces"].items())}},
         "reference": REFERENCE,

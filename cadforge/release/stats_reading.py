@@ -97,6 +97,8 @@ class SampleFigures:
     counts: dict[str, int] | None = None
     aspect: float = 0.0
     ops: tuple[str, ...] = ()
+    op_counts: tuple[tuple[str, int], ...] = ()
+    coverage: float | None = None
     labels: tuple[str, ...] | None = None
     error: str | None = None
 
@@ -118,6 +120,8 @@ def read_sample(root: Path, entry: dict[str, Any]) -> SampleFigures:
             counts={k: int(counts[k]) for k in INT_MEASURES},
             aspect=float(meta["bbox"]["aspect_ratio"]),
             ops=tuple(sorted(set(meta.get("operations") or []))),
+            op_counts=tuple(sorted((str(k), int(v)) for k, v in (meta.get("op_counts") or {}).items())),
+            coverage=float(meta["parametric_coverage"]["ratio"]) if "parametric_coverage" in meta else None,
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:
         return SampleFigures(entry=entry, error=f"metadata.json: {type(exc).__name__}: {exc}")

@@ -118,13 +118,34 @@ def _print_prevalence(stats: dict[str, Any], ref: dict[str, Any], console: Conso
     console.print(table)
 
 
+def _print_tokens(stats: dict[str, Any], ref: dict[str, Any], console: Console) -> None:
+    ops = stats.get("operation_tokens")
+    if not ops:
+        return
+    rops = ref.get("operation_tokens", {})
+    table = _table("Operation tokens (% of instances)", ("OP token", "ours %", "ref %"), left="OP token")
+    rshare = rops.get("instance_share_pct", {})
+    for token, share in ops["instance_share_pct"].items():
+        table.add_row(token, _fmt(share, 1), _fmt(rshare.get(token), 1))
+    table.add_row("top-10 tokens' coverage", _fmt(ops["top10_instance_coverage_pct"], 1), _fmt(rops.get("top10_instance_coverage_pct"), 1))
+    table.add_row("in the real vocabulary", _fmt(ops["real_vocabulary_instance_share_pct"], 1),
+                  _fmt(rops.get("real_vocabulary_instance_share_pct"), 1))
+    console.print(table)
+    cov = stats.get("parametric_coverage") or {}
+    if cov.get("mean") is not None:
+        console.print(f"parametric coverage (share of numbers in modeling calls that are params[...]): mean "
+                      f"{cov['mean']:.3f}, min {cov['min']:.3f} (real data: about "
+                      f"{(ref.get('parametric_coverage') or {}).get('mean', 0.29):.2f})")
+    console.print(f"[dim]own tokens (not in the real vocabulary): {', '.join(ops['own_tokens_in_use']) or 'none'}[/dim]")
+
+
 def print_stats(stats: dict[str, Any], console: Console | None = None) -> None:
     """Rich tables: ours next to the real dataset's figures (``-`` where the paper gives none)."""
     from rich.console import Console
 
     console = console or Console()
     ref = stats.get("reference") or REFERENCE
-    for show in (_print_totals, _print_complexity, _print_diversity, _print_prevalence):
+    for show in (_print_totals, _print_complexity, _print_diversity, _print_prevalence, _print_tokens):
         show(stats, ref, console)
 
 

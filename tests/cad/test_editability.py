@@ -42,10 +42,10 @@ def test_dead_parameter_is_reported():
     from cadforge.cad.part import Part
 
     params = Parameters()
-    params.add("size", 10.0, min=5.0, max=20.0, semantic_type="length")
+    params.add("size", 10.0, min=5.0, max=20.0, semantic_type="overall_size")
     params.add("unused", 3.0, min=1.0, max=5.0, semantic_type="length")
-    part = Part("dead", params=params)
-    part.box(length=params["size"], width=params["size"], height=params["size"])
+    part = Part("dead", parameters=params)
+    part.box(name="block", length=params["size"], width=params["size"], height=params["size"])
     report = probe_edits(part)
     assert report.dead_parameters == ["unused"]
     assert report.count("no_change") == 4

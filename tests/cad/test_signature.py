@@ -13,7 +13,7 @@ from cadforge.cad.signature import construction_signature, quantize
 from cadforge.templates import all_templates, generate
 
 
-def _part(order=("l", "d"), names=("l", "d"), ids=("base", "holes"), derived=False, d=5.0, count=3):
+def _part(order=("l", "d"), names=("l", "d"), fnames=("base", "holes"), derived=False, d=5.0, count=3):
     params = Parameters()
     values = {"l": 60.0, "d": d}
     for key in order:
@@ -23,15 +23,16 @@ def _part(order=("l", "d"), names=("l", "d"), ids=("base", "holes"), derived=Fal
     if derived:
         params.add("pitch", length / 4, semantic_type="spacing")
         spacing = params["pitch"]
-    part = Part("sig", params=params)
-    base = part.plate(length=length, width=length / 2, thickness=dia).named(ids[0])
-    part.hole_pattern(target=base, face=base.top_face(), diameter=dia, count=count, spacing=spacing).named(ids[1])
+    part = Part("sig", parameters=params)
+    base = part.plate(name=fnames[0], width=length, height=length / 2, thickness=dia)
+    positions = [[spacing, 0.0], [-spacing, 0.0], [0.0, 0.0], [0.0, spacing]][:count]
+    part.hole_pattern(name=fnames[1], target=base.top_face(), radius=dia / 4, depth="through", positions=positions)
     return part
 
 
-def test_invariant_to_ids_names_order_and_derivation():
+def test_invariant_to_names_parameter_names_order_and_derivation():
     ref = _part().signature()
-    assert _part(ids=("plate", "row")).signature() == ref
+    assert _part(fnames=("plate", "row")).signature() == ref
     assert _part(names=("length", "hole_d")).signature() == ref
     assert _part(order=("d", "l")).signature() == ref
     assert _part(derived=True).signature() == ref
@@ -47,8 +48,7 @@ def test_changed_by_value_operation_count_and_dependency():
     tree2["features"][1]["op"] = "OP_HOLE_GRID"
     assert construction_signature(tree2) != construction_signature(tree)
     part = _part()
-    p = part.params
-    part.fillet(target=part.handle("base"), edges=part.handle("base").edges("|Z"), radius=p["d"] / 2)
+    part.fillet(target=part.handle("plate_001").vertical_edges(), radius=part.params["d"] / 2)
     assert part.signature() != ref
 
 
