@@ -162,8 +162,8 @@ def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, A
               reread: Any, report: dict[str, Any], recheck: dict[str, Any], rel: float,
               timings: dict[str, float]) -> dict[str, Any]:
     """The ``metadata.json`` document of a sample whose other files are written."""
-    from cadforge.cad.feature_tree import dumps_tree
     from cadforge.cad.coverage import parametric_coverage
+    from cadforge.cad.feature_tree import dumps_tree
     from cadforge.cad.signature import construction_signature
     from cadforge.cad.training_ir import tokenize_ir
 
