@@ -1,14 +1,17 @@
-from cadforge import Parameters, Part
-
 params = Parameters()
-params.add('length', 80.0, min=50.0, max=120.0, semantic_type='length')
-params.add('width', 50.0, min=30.0, max=80.0, semantic_type='width')
+params.add('corner_radius', 5.0, min=2.0, max=8.0, semantic_type='corner_radius')
+params.add('edge_break', 0.6, min=0.3, max=1.2, semantic_type='chamfer_distance')
+params.add('hole_offset_x', 30.0, min=18.0, max=48.0, expression='length * 0.375', semantic_type='hole_offset')
+params.add('hole_offset_y', 17.5, min=10.5, max=28.0, expression='width * 0.35', semantic_type='hole_offset')
+params.add('hole_radius', 2.75, min=1.5, max=4.0, semantic_type='hole_radius')
+params.add('length', 80.0, min=48.0, max=128.0, semantic_type='overall_length')
 params.add('thickness', 6.0, min=4.0, max=10.0, semantic_type='thickness')
-params.add('corner_radius', 5.0, min=2.0, max=8.0, semantic_type='radius')
-params.add('hole_diameter', 5.5, min=3.0, max=8.0, semantic_type='diameter')
-params.add('edge_margin', 10.0, min=8.0, max=14.0, semantic_type='offset')
+params.add('width', 50.0, min=30.0, max=80.0, semantic_type='overall_width')
 
-part = Part('mounting_plate', params=params, category='plate', units='mm', seed=0)
-plate = part.plate(length=params['length'], width=params['width'], thickness=params['thickness'])
-rounded = part.fillet(target=plate, edges=plate.edges('|Z'), radius=params['corner_radius'], label='corner_round')
-holes = part.hole_grid(target=rounded, face=rounded.top_face(), diameter=params['hole_diameter'], columns=2, rows=2, column_spacing=params['length'] - 2 * params['edge_margin'], row_spacing=params['width'] - 2 * params['edge_margin'])  # noqa: E501  (canonical form: one call a line)
+part = Part('mounting_plate', category='mounting_plate', parameters=params, seed=0, sample_id='mounting_plate', units='mm')
+plate = part.plate(name='base_plate', width=params['length'], height=params['width'], thickness=params['thickness'], semantic_type='base_plate')
+fillet = part.fillet(name='rounded_corners', target=plate.vertical_edges(), radius=params['corner_radius'], semantic_type='corner_round')
+holes = part.hole_pattern(name='corner_holes', target=fillet.top_face(), radius=params['hole_radius'], depth='through', positions=[[params['hole_offset_x'], params['hole_offset_y']], [-params['hole_offset_x'], params['hole_offset_y']], [-params['hole_offset_x'], -params['hole_offset_y']], [params['hole_offset_x'], -params['hole_offset_y']]], semantic_type='mounting_hole')
+chamfer = part.chamfer(name='top_edge_break', target=holes.top_outer_edges(), distance=params['edge_break'], semantic_type='outer_chamfer')
+
+__all__ = ['part']
