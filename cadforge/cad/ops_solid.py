@@ -49,7 +49,9 @@ from cadforge.errors import BuildError
 Vec3 = tuple[float, float, float]
 _TARGET = Arg("target", FeatureRef("solid"), doc="the solid to operate on")
 _TOOL = Arg("tool", FeatureRef("solid"), doc="the solid to combine with the target")
-_MOVABLE = Arg("target", FeatureRef("solid|sketch"), doc="the solid or sketch to move")
+# moves, patterns and mirrors write their target as a DEP only (no TARGET), as the real IR does
+_MOVABLE = Arg("target", FeatureRef("solid|sketch", place="dep"), doc="the solid or sketch to move")
+_COPIED = Arg("target", FeatureRef("solid", place="dep"), doc="the solid to copy")
 _PROFILE = Arg("profile", FeatureRef("sketch"))
 _AXIS = Arg("axis", Choice("Z", "X", "Y"), "Z", "global axis through the origin")
 _PLANE_NORMAL: dict[str, Literal["YZ", "XZ", "XY"]] = {"X": "YZ", "Y": "XZ", "Z": "XY"}
@@ -207,7 +209,7 @@ def rotate(target: cq.Shape | Profile, angle: float, axis: str) -> cq.Shape | Pr
 # patterns -----------------------------------------------------------------------------------
 @operation("OP_LINEAR_PATTERN", returns="solid", base="linear_pattern", variable="pattern", role="pattern_feature",
            semantic="linear_array",
-           args=[_TARGET, Arg("count", Count(2), doc="number of copies, the target included"),
+           args=[_COPIED, Arg("count", Count(2), doc="number of copies, the target included"),
                  Arg("step", POINT3, doc="[dx, dy, dz] between neighbouring copies")])
 def linear_pattern(target: cq.Shape, count: int, step: Vec3) -> cq.Shape:
     """The union of ``count`` copies of a solid, copy i moved by i * step."""
@@ -220,7 +222,7 @@ def linear_pattern(target: cq.Shape, count: int, step: Vec3) -> cq.Shape:
 
 @operation("OP_CIRCULAR_PATTERN", returns="solid", base="circular_pattern", variable="pattern",
            role="pattern_feature", semantic="circular_array",
-           args=[_TARGET, Arg("count", Count(2), doc="number of copies, the target included"),
+           args=[_COPIED, Arg("count", Count(2), doc="number of copies, the target included"),
                  Arg("angle", SCALAR, 360, "total angle, degrees"), _AXIS])
 def circular_pattern(target: cq.Shape, count: int, angle: float, axis: str) -> cq.Shape:
     """The union of ``count`` copies of a solid turned about a global axis (evenly over 360, else spanning ``angle``)."""
@@ -233,7 +235,7 @@ def circular_pattern(target: cq.Shape, count: int, angle: float, axis: str) -> c
 
 @operation("OP_MIRROR", returns="solid", base="mirror", variable="mirrored", role="pattern_feature",
            semantic="mirrored_body",
-           args=[_TARGET, Arg("axis", Choice("X", "Y", "Z"), "X", "mirror across the plane through the origin normal to it"),
+           args=[_COPIED, Arg("axis", Choice("X", "Y", "Z"), "X", "mirror across the plane through the origin normal to it"),
                  Arg("plane", OptionalChoice("YZ", "XZ", "XY"), None, "the mirror plane itself (wins over axis)")])
 def mirror(target: cq.Shape, axis: str, plane: Literal["YZ", "XZ", "XY"] | None) -> cq.Shape:
     """Join a solid with its mirror image."""
