@@ -54,6 +54,11 @@ def test_mirror_plane_defaults_to_none_and_transforms_take_solids_or_sketches():
     assert BY_METHOD["mirror"].arg("plane").default is None
     for method in ("translate", "rotate"):
         assert BY_METHOD[method].arg("target").kind.kinds == ("solid", "sketch")
+    # the real IR gives moves, patterns and mirrors a DEP but no TARGET; booleans and extrusions a TARGET
+    for method in ("translate", "rotate", "linear_pattern", "circular_pattern", "mirror"):
+        assert BY_METHOD[method].arg("target").kind.place == "dep"
+    for method, arg in [("boolean_join", "tool"), ("boolean_cut", "target"), ("extrude", "profile"), ("revolve", "profile")]:
+        assert BY_METHOD[method].arg(arg).kind.place == "target"
 
 
 def _valid(shape, solids=1):
