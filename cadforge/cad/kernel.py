@@ -1,4 +1,11 @@
-"""Kernel helpers shared by the operation modules: planes, profiles, tools and booleans."""
+"""Kernel helpers shared by the operation modules: planes, profiles, tools and booleans.
+
+Face-placed features work in :func:`face_workplane`, CadQuery's workplane on the face with
+``centerOption="ProjectedOrigin"`` (what ``solid.faces(">Z").workplane()`` gives): its origin is
+the global origin projected onto the face plane, so a position ``[x, y]`` on a top face is the
+global point (x, y) on that face. Its x axis is global +X on faces normal to Z, else Z x normal;
+its y axis is normal x x (on a bottom face y runs along -Y; on side faces y is +Z).
+"""
 
 from __future__ import annotations
 
@@ -84,6 +91,68 @@ def plane_from_face(face: cq.Face, offset: float = 0.0) -> cq.Plane:
     else:
         x_dir = cq.Vector(0, 0, 1).cross(normal).normalized()
     return cq.Plane(origin=origin, xDir=x_dir, normal=normal)
+
+
+def require_planar(face: cq.Face, where: str) -> cq.Face:
+    """``face`` if it is planar (face features need a plane to sit on)."""
+    if face.geomType() != "PLANE":
+        raise BuildError(f"{where}: the selected face is a {face.geomType().lower()}, not a plane; "
+                         "select a planar face (e.g. top_face())")
+    return face
+
+
+def face_workplane(face: cq.Face, offset: float = 0.0, where: str = "face") -> cq.Plane:
+    """CadQuery's ``ProjectedOrigin`` workplane on a planar face, moved ``offset`` along its outward normal.
+
+    See the module docstring: origin = the global origin projected onto the face plane; x = +X
+    on faces normal to Z, else Z x normal.
+    """
+    require_planar(face, where)
+    centre = face.Center()
+    normal = face.normalAt(centre).normalized()
+    x_dir = cq.Vector(0, 0, 1).cross(normal)
+    if x_dir.Length < 1e-6:
+        x_dir = cq.Vector(1, 0, 0)
+    origin = normal * (centre.dot(normal) + offset)
+    return cq.Plane(origin=origin, xDir=x_dir.normalized(), normal=normal)
+
+
+def on_plane(profile: Profile, plane: cq.Plane) -> Profile:
+    """``profile`` laid on ``plane``: as it is when it already lies in that plane, else carried over.
+
+    Carrying keeps the profile's local coordinates: the point (u, v) of its own sketch plane
+    becomes the point (u, v) of ``plane`` (a sketch drawn on XY lands on a top face at the same
+    global X/Y).
+    """
+    own = profile.plane
+    distance = abs((profile.face.Center() - plane.origin).dot(plane.zDir))
+    if own.zDir.cross(plane.zDir).Length < 1e-6 and distance < 1e-6 * max(1.0, size_of(profile.face)):
+        return Profile(plane, profile.face)
+    carried = profile.face.moved(plane.location * own.location.inverse)
+    return Profile(plane, carried)
+
+
+def shifted(profile: Profile, dx: float, dy: float) -> Profile:
+    """``profile`` moved by (dx, dy) in its plane's coordinates."""
+    if dx == 0 and dy == 0:
+        return profile
+    move = profile.plane.xDir * dx + profile.plane.yDir * dy
+    return Profile(profile.plane, profile.face.translate(move))
+
+
+def prism(face: cq.Face, direction: cq.Vector, start: float, length: float) -> cq.Solid:
+    """The face (with its holes) moved ``start`` along the unit ``direction`` and swept ``length`` along it."""
+    if length <= 0:
+        raise BuildError(f"extrusion length must be positive, got {length:g}")
+    unit = direction.normalized()
+    if start:
+        face = face.translate(unit * start)
+    return cq.Solid.extrudeLinear(face.outerWire(), list(face.innerWires()), unit * length)
+
+
+def through_length(shape: cq.Shape) -> float:
+    """A tool length that crosses ``shape`` from any of its faces (twice its bounding diagonal)."""
+    return size_of(shape) * 2
 
 
 def offset_plane(plane: cq.Plane, offset: float) -> cq.Plane:
