@@ -20,12 +20,12 @@ Named selectors (the choices are ours; the dialect only names them):
   not the rims of holes or pockets opened in that face).
 * ``pocket_edges``: the edges the feature created around what it cut: the edges of ``shape``
   with no geometric twin in ``before`` (same curve type, centre and length within
-  :data:`TOLERANCE`). For a pocket these are its rim, its floor outline and its wall corners
-  (straight, or the tangent seams of rounded corners), i.e. every edge of the pocket, which is
-  what a "pocket finish" fillet rounds; edges of ``before`` that the cut trimmed count as new.
-  Filleting and chamfering the whole set proved more robust in OpenCASCADE than the rim and
-  floor loops alone (those fail on rotated pockets whose sharp wall corners are left square).
-  Needs ``before``.
+  :data:`TOLERANCE`). For a pocket these are its rim, its floor outline and its sharp wall
+  corners, i.e. every edge of the pocket, which is what a "pocket finish" fillet rounds (a
+  rounded pocket's tangent wall seams are left out, as below); edges of ``before`` that the cut
+  trimmed count as new. Filleting and chamfering the whole set proved more robust in
+  OpenCASCADE than the rim and floor loops alone (those fail on rotated pockets whose sharp wall
+  corners are left square). Needs ``before``.
 * The further names of :data:`cadforge.cad.handles.NAMED_SELECTORS` (``vertical_edges``,
   ``top_edges``, ``circular_edges`` ...) stand for their CadQuery strings (``'|Z'``, ``'>Z'``,
   ``'%CIRCLE'`` ...) and resolve as those.
