@@ -19,6 +19,8 @@ it is written at, and it names no feature the record lacks. Every problem is a :
     a feature word (hole, fillet, chamfer, slot, pocket, boss, rib, fin, thread, countersink, counterbore, groove,
     pattern, shell, mirror, cutout, keyway, knurl, teeth) for a feature the record does not have, unless negated
     (``no chamfers``, ``without holes``).
+``generator_word``
+    a word of the generator (``template``, ``level``): the text describes the part, not how it was sampled.
 ``malformed`` / ``empty_field``
     not a JSON object of the expected shape / an empty caption, description or prompt.
 
@@ -35,10 +37,11 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from cadforge.errors import MalformedAnswer
-from cadforge.text.descriptions import HOLE_OPS, PATTERN_OPS, allowed_numbers
+from cadforge.text.facts import GENERATOR_WORDS, allowed_numbers
+from cadforge.text.phrases import CHAMFER_OPS, HOLE_OPS, PATTERN_OPS
 
-CHECKER_VERSION = 1
-MISMATCH_TYPES = ("number", "count", "unit", "invented_feature", "malformed", "empty_field")
+CHECKER_VERSION = 2
+MISMATCH_TYPES = ("number", "count", "unit", "invented_feature", "generator_word", "malformed", "empty_field")
 PROMPT_COUNT = 3
 
 
@@ -109,31 +112,38 @@ def _floats(values: Iterable[Any]) -> list[float]:
 
 
 _FEATURE_RULES: tuple[tuple[str, str, tuple[str, ...], tuple[str, ...]], ...] = (
-    # canonical name, surface forms, OP tokens that make it, feature-label substrings that evidence it
-    ("countersink", r"countersunk|countersinks?|countersinking", ("OP_COUNTERSINK",), ("countersunk",)),
-    ("counterbore", r"counterbor(?:e|es|ed|ing)|spot[- ]?fac(?:e|ed|es|ing)", ("OP_COUNTERBORE",), ("counterbored",)),
-    ("thread", r"thread(?:s|ed|ing)?|tapped|taps?", ("OP_THREADED_HOLE",), ("tapped",)),
+    # canonical name, surface forms, phrase keys (OP tokens; OP_SKETCH/<profile_type>) that make it, semantic-type
+    # substrings that evidence it
+    ("countersink", r"countersunk|countersinks?|countersinking", ("OP_COUNTERSINK",), ("countersunk", "countersink")),
+    ("counterbore", r"counterbor(?:e|es|ed|ing)|spot[- ]?fac(?:e|ed|es|ing)", ("OP_COUNTERBORE",), ("counterbore",)),
+    ("thread", r"thread(?:s|ed|ing)?|tapped|taps?", ("OP_THREADED_HOLE",), ("tapped", "thread")),
     ("hole", r"holes?|drill(?:s|ed|ing)?|perforat\w*", HOLE_OPS, ("hole",)),
-    ("bore", r"bores?|bored", HOLE_OPS + ("OP_TUBE", "OP_SKETCH_ANNULUS"), ("bore",)),
+    ("bore", r"bores?|bored", HOLE_OPS + ("OP_TUBE", "OP_SKETCH/annulus", "OP_REVOLVED_BUSHING"), ("bore",)),
     ("fillet", r"fillet(?:s|ed|ing)?|rounded (?:edges?|corners?)|round(?:ed)? (?:edge|corner)s?|blend(?:s|ed)?",
-     ("OP_FILLET", "OP_SKETCH_ROUNDED_RECT"), ("fillet", "corner_round")),
-    ("chamfer", r"chamfer(?:s|ed|ing)?|bevel(?:s|ed|led|ing)?", ("OP_CHAMFER",), ("chamfer",)),
-    ("slot", r"slots?|slotted", ("OP_SLOT_CUT", "OP_SKETCH_SLOT"), ("slot",)),
-    ("pocket", r"pockets?|pocketed|recess(?:es|ed)?", ("OP_POCKET",), ("pocket", "recess")),
-    ("boss", r"boss(?:es)?|standoffs?", ("OP_BOSS",), ("boss", "standoff")),
-    ("rib", r"ribs?|ribbed|gussets?|webs?", ("OP_RIB",), ("rib", "gusset")),
+     ("OP_FILLET", "OP_SKETCH/rounded_rectangle"), ("fillet", "corner_round", "rounded")),
+    ("chamfer", r"chamfer(?:s|ed|ing)?|bevel(?:s|ed|led|ing)?", CHAMFER_OPS, ("chamfer", "bevel", "edge_break")),
+    ("slot", r"slots?|slotted", ("OP_SLOT_CUT", "OP_SKETCH/slot"), ("slot",)),
+    ("pocket", r"pockets?|pocketed|recess(?:es|ed)?", ("OP_RECTANGULAR_POCKET",), ("pocket", "recess")),
+    ("boss", r"boss(?:es)?|standoffs?", ("OP_BOSS", "OP_BOSSED_PLATE", "OP_SENSOR_MOUNT_PLATE", "OP_STANDOFF_ARRAY_PLATE"),
+     ("boss", "standoff")),
+    ("rib", r"ribs?|ribbed|gussets?|webs?", ("OP_RIB", "OP_RIBBED_SUPPORT_PLATE"), ("rib", "gusset")),
     ("fin", r"fins?|finned", (), ("fin",)),
     ("groove", r"groov(?:e|es|ed|ing)|undercuts?", ("OP_GROOVE",), ("groove",)),
     ("pattern", r"patterns?|patterned|arrays?|arrayed|bolt circles?|(?:evenly|equally) spaced",
      PATTERN_OPS, ("pattern", "array", "bolt_circle", "bolt_grid", "hole_row", "hole_grid")),
-    ("shell", r"shell(?:s|ed)?|hollowed", ("OP_SHELL",), ("shelled", "hollowed")),
-    ("mirror", r"mirror(?:s|ed|ing)?", ("OP_MIRROR",), ("mirror",)),
-    ("cutout", r"cut-?outs?", ("OP_CUT", "OP_PROFILE_CUT", "OP_FACE_EXTRUDE_CUT"), ("cut",)),
+    ("shell", r"shell(?:s|ed)?|hollowed", ("OP_SHELL", "OP_SHELLED_COVER_PLATE"), ("shelled", "hollowed", "shell")),
+    ("mirror", r"mirror(?:s|ed|ing)?", ("OP_MIRROR", "OP_MIRRORED_LUG_PLATE"), ("mirror",)),
+    ("cutout", r"cut-?outs?", ("OP_BOOLEAN_CUT", "OP_PROFILE_CUT", "OP_FACE_EXTRUDE_CUT"), ("cut",)),
     ("keyway", r"keyways?|keyseats?", (), ("keyway",)),
     ("knurl", r"knurl(?:s|ed|ing)?", (), ("knurl",)),
     ("teeth", r"teeth|tooth|toothed|gears?", (), ("tooth", "gear")),
 )
 _FEATURE_RES = [(name, re.compile(rf"\b(?:{forms})\b", re.IGNORECASE)) for name, forms, _, _ in _FEATURE_RULES]
+
+
+def _snake(label: str) -> str:
+    """``HolePattern`` -> ``hole_pattern`` (feature labels are CamelCase, evidence substrings snake)."""
+    return re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", label).lower()
 
 
 class RecordIndex:
@@ -154,9 +164,9 @@ class RecordIndex:
                                                           "pattern_count", "fillet_count", "chamfer_count")])
         kinds["count"] += _floats([list(ops.values()), len(ops)])
         for p in facts.get("parameters", []):
-            kind = "angle" if p.get("semantic_type") == "angle" else "length"  # the text writes them in mm
-            kinds[kind] += _floats([p.get("value")])
-            if p.get("semantic_type") == "count":
+            unit = p.get("unit", "deg" if p.get("semantic_type") == "angle" else "mm")
+            kinds["angle" if unit == "deg" else "length"] += _floats([p.get("value")])  # the text writes them in mm
+            if unit == "count":
                 kinds["count"] += _floats([p.get("value")])
         for f in feats:
             kinds["count"] += _floats([f.get("holes", 0)])
@@ -176,13 +186,15 @@ class RecordIndex:
 
     @staticmethod
     def _present(facts: dict[str, Any]) -> set[str]:
-        """Features the record has: by its OP tokens, its feature labels, or the names it gives its part and
-        features (``ribbed_heatsink_mount``, a box called ``fin``); never by the generic template description."""
+        """Features the record has: by its phrase keys (OP tokens, sketch profile types), its features' semantic
+        types, or the names it gives its part and features (``ribbed_heatsink_mount``, a box called ``fin``); never
+        by the generic family description."""
         feats = facts.get("features", [])
-        ops = {f.get("op") for f in feats}
-        labels = [str(f.get("label", "")) for f in feats]
-        names = " ".join(str(x).replace("_", " ") for x in [facts.get("template", ""), facts.get("name", "")]
-                         + [f.get(k, "") for f in feats for k in ("id", "name", "label", "phrase")])
+        ops = {f.get("op") for f in feats} | {f.get("key") for f in feats}
+        labels = [str(f.get("semantic_type", "")) for f in feats] + [_snake(str(f.get("label", ""))) for f in feats]
+        names = " ".join(str(x).replace("_", " ") for x in
+                         [facts.get("family", facts.get("template", "")), facts.get("sample_id", facts.get("name", ""))]
+                         + [f.get(k, "") for f in feats for k in ("name", "semantic_type", "phrase")])
         present = {name for (name, _forms, op_tokens, evidence), (_n, pattern) in zip(_FEATURE_RULES, _FEATURE_RES)
                    if ops & set(op_tokens) or any(e in lab for e in evidence for lab in labels)
                    or pattern.search(names)}
@@ -190,7 +202,7 @@ class RecordIndex:
         if any(d.get("arg") == "corner_radius" for d in dims):
             present.add("fillet")  # rounded corners of a pocket or a rounded rectangle
         if any(d.get("arg") == "inner_radius" for d in dims):
-            present.add("bore")  # a tube's or a swept tube's bore
+            present.add("bore")  # a tube's, a bushing's or a pipe's bore
         return present
 
     @staticmethod
@@ -205,15 +217,15 @@ class RecordIndex:
             hole_set.add(float(named))
         if holes:
             hole_set |= {float(f["holes"]) for f in holes}
-            for key in {f["op"] for f in holes} | {f.get("label") for f in holes}:
-                hole_set.add(float(sum(f["holes"] for f in holes if key in (f["op"], f.get("label")))))
+            for key in {f["op"] for f in holes} | {f.get("semantic_type") for f in holes}:
+                hole_set.add(float(sum(f["holes"] for f in holes if key in (f["op"], f.get("semantic_type")))))
             hole_set |= {float(d["value"]) for f in holes for d in f.get("dims", [])
                          if d.get("unit") == "count" and d.get("value") is not None}
         patterns = {float(facts.get("pattern_count", 0))} | {float(ops[o]) for o in PATTERN_OPS if o in ops}
         copies = {float(d["value"]) for f in feats if f.get("op") in ("OP_LINEAR_PATTERN", "OP_CIRCULAR_PATTERN")
                   for d in f.get("dims", []) if d.get("arg") == "count" and d.get("value") is not None} or {0.0}
         n_feat = float(facts.get("feature_count", len(feats)))
-        visible = float(sum(f.get("role") != "construction" for f in feats))
+        visible = float(sum(f.get("returns", "solid") == "solid" for f in feats))
         params = facts.get("parameters", [])
         return {
             "hole": hole_set, "hole_feature": {float(facts.get("hole_feature_count", 0))},
@@ -461,6 +473,9 @@ def check_text(text: str, facts: dict[str, Any] | RecordIndex, field: str = "tex
     for m in _FOREIGN_WORDS_RE.finditer(norm):
         if not any(n.start <= m.start() < n.end for n in nums):
             out.append(Mismatch("unit", field, m.group(0), f"unit word '{m.group(0)}' (only mm, mm², mm³, degrees)"))
+    for m in GENERATOR_WORDS.finditer(norm):
+        out.append(Mismatch("generator_word", field, m.group(0),
+                            f"'{m.group(0)}' names the generator, not the part"))
     for name, pattern in _FEATURE_RES:
         if name in index.present:
             continue

@@ -43,7 +43,7 @@ from cadforge.text.faithfulness import (
     parse_answer,
 )
 
-PROMPT_TEMPLATE_VERSION = "cadforge-enrich-1"
+PROMPT_TEMPLATE_VERSION = "cadforge-enrich-2"
 """Version of the prompt template below; recorded in every row and ``metadata.json``. Bump it on any change."""
 
 SYSTEM_PROMPT = (
@@ -53,14 +53,15 @@ SYSTEM_PROMPT = (
     "appear in the record exactly as given, and you must not compute new numbers (no sums, no unit conversions, "
     "no diameters from radii). Write lengths in mm, areas in mm², volumes in mm³ and angles in degrees, and no "
     "other units. Mention only features the record has: if it has no holes, fillets, chamfers, slots, pockets, "
-    "bosses, ribs, threads, grooves or patterns, do not mention them. Answer with one JSON object only.")
+    "bosses, ribs, threads, grooves or patterns, do not mention them. Describe the part only, not how it was generated "
+    "(never the words 'template' or 'level'). Answer with one JSON object only.")
 USER_PROMPT = """Write three texts for this part and return them as a JSON object with exactly these keys:
 - "caption": one compact sentence for retrieval (at most 30 words) naming the part, its overall size and its main \
 features.
 - "description": a detailed technical description (3 to 6 sentences): the base shape, each feature in construction \
 order with its dimensions, and the hole, face and feature counts.
 - "prompts": a list of exactly 3 different requests that a user might type to ask a CAD assistant for this part \
-(vary the wording and the level of detail; each states the overall size).
+(vary the wording and the amount of detail; each states the overall size).
 
 Record:
 ```json
@@ -242,11 +243,11 @@ def strip_ir_ranges(ir: str) -> str:
 
 
 def record_payload(rec: SampleRecord) -> dict[str, Any]:
-    """The record the LLM sees: deterministic text, key facts and the IR (no template description)."""
+    """The record the LLM sees: deterministic text, key facts and the IR (no family description, no complexity)."""
     f, d = rec.facts, rec.descriptions
     return {
         "sample_id": rec.sample_id,
-        "part": {"category": f["category"], "template": f["template"], "level": f["level"], "units": f["units"]},
+        "part": {"category": f["category"], "family": f.get("family", f.get("template")), "units": f["units"]},
         "caption": d["caption"], "summary": d["summary"], "construction_steps": d["construction_steps"],
         "facts": {"size_mm": f["size"], "volume_mm3": f["volume"], "surface_area_mm2": f["surface_area"],
                   "faces": f["faces"], "edges": f["edges"], "vertices": f["vertices"],
