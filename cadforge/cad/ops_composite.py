@@ -59,9 +59,17 @@ _PLATE_ARGS = [Arg("width", LENGTH, doc="plate size along X"), Arg("height", LEN
 
 def _composite(method: str, args: list[Arg], ir_extra: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
                ) -> Callable[[KernelFn], KernelFn]:
-    """The declaration every composite shares (token OP_<METHOD>, base/variable/semantic the method, primary_body)."""
-    return operation(f"OP_{method.upper()}", returns="solid", base=method, variable=method, role="primary_body",
-                     semantic=method, args=args, ir_extra=ir_extra)
+    """The declaration every composite shares (token OP_<METHOD>, base/semantic the method, primary_body).
+
+    The program variable is the method name, except where the real programs bind another
+    (:data:`VARIABLES`).
+    """
+    return operation(f"OP_{method.upper()}", returns="solid", base=method, variable=VARIABLES.get(method, method),
+                     role="primary_body", semantic=method, args=args, ir_extra=ir_extra)
+
+
+VARIABLES = {"clipped_offset_stock": "stock", "ribbed_support_plate": "ribbed_plate"}
+"""Program variables of the composites as the real programs bind them."""
 
 
 def _positive(where: str, **values: float) -> None:

@@ -134,12 +134,16 @@ def workplane_on_face(target: FaceOn, offset: float) -> cq.Plane:
 
 
 def _face_sketch_extra(args: dict[str, Any]) -> dict[str, Any]:
-    """What the IR writes of ``sketch_on_face`` when the call left it out (the writer adds ``workplane``)."""
+    """What the IR writes of ``sketch_on_face`` when the call left it out, and the ``workplane`` it names."""
     extra: dict[str, Any] = {}
     if "center" not in args:
         extra["center"] = [0, 0]
     if "centered" not in args:
         extra["centered"] = True
+    target = args.get("target")
+    if isinstance(target, dict) and "ref" in target:
+        selector = target.get("select", "top_face")
+        extra["workplane"] = {"feature": target["ref"], "selector": selector, "source": f"{target['ref']}.{selector}"}
     return extra
 
 

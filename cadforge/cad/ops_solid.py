@@ -207,7 +207,7 @@ def rotate(target: cq.Shape | Profile, angle: float, axis: str) -> cq.Shape | Pr
 
 
 # patterns -----------------------------------------------------------------------------------
-@operation("OP_LINEAR_PATTERN", returns="solid", base="linear_pattern", variable="pattern", role="pattern_feature",
+@operation("OP_LINEAR_PATTERN", returns="solid", base="linear_pattern", variable="linear_pattern", role="pattern_feature",
            semantic="linear_array",
            args=[_COPIED, Arg("count", Count(2), doc="number of copies, the target included"),
                  Arg("step", POINT3, doc="[dx, dy, dz] between neighbouring copies")])
@@ -220,7 +220,7 @@ def linear_pattern(target: cq.Shape, count: int, step: Vec3) -> cq.Shape:
     return fuse(body, *[body.translate(v * i) for i in range(1, count)])
 
 
-@operation("OP_CIRCULAR_PATTERN", returns="solid", base="circular_pattern", variable="pattern",
+@operation("OP_CIRCULAR_PATTERN", returns="solid", base="circular_pattern", variable="circular_pattern",
            role="pattern_feature", semantic="circular_array",
            args=[_COPIED, Arg("count", Count(2), doc="number of copies, the target included"),
                  Arg("angle", SCALAR, 360, "total angle, degrees"), _AXIS])
@@ -233,7 +233,7 @@ def circular_pattern(target: cq.Shape, count: int, angle: float, axis: str) -> c
     return fuse(body, *[body.rotate(cq.Vector(), AXES[axis], step * i) for i in range(1, count)])
 
 
-@operation("OP_MIRROR", returns="solid", base="mirror", variable="mirrored", role="pattern_feature",
+@operation("OP_MIRROR", returns="solid", base="mirror", variable="mirror", role="pattern_feature",
            semantic="mirrored_body",
            args=[_COPIED, Arg("axis", Choice("X", "Y", "Z"), "X", "mirror across the plane through the origin normal to it"),
                  Arg("plane", OptionalChoice("YZ", "XZ", "XY"), None, "the mirror plane itself (wins over axis)")])

@@ -183,13 +183,24 @@ def _ref(text: str, line: int) -> dict[str, Any]:
 
 def _args(spec: OpSpec, raw: dict[str, Any], deps: list[str], target: list[str], line: int) -> dict[str, Any]:
     args = {a.name: _coerce(raw[a.name], a.kind) for a in spec.args if a.kind.place == "params" and a.name in raw}
-    unknown = set(raw) - {a.name for a in spec.args} - set(spec.ir_fixed) - set(spec.ir_extra(args) if spec.ir_extra else {})
+    _refs(spec, args, deps, target, line)
+    extra = spec.ir_extra(args) if spec.ir_extra else {}
+    unknown = set(raw) - {a.name for a in spec.args} - set(spec.ir_fixed) - set(extra)
     if unknown:
         raise FormatError(f"{spec.token}: unknown PARAMS {', '.join(sorted(unknown))}", line=line)
-    if spec.ir_extra is not None:  # what the IR writes on its own is not a passed argument
-        for key, value in spec.ir_extra(args).items():
-            if key in args and args[key] == _coerce(value, spec.arg(key).kind):
+    if spec.ir_extra is not None:  # what the IR writes on its own when a call leaves it out is not a passed argument
+        for key in [k for k in args if any(a.name == k and a.kind.place == "params" for a in spec.args)]:
+            try:
+                computed = spec.ir_extra({k: v for k, v in args.items() if k != key})
+            except (KeyError, TypeError):  # the extra is computed from this very argument (a count from positions)
+                continue
+            if key in computed and args[key] == _coerce(computed[key], spec.arg(key).kind):
                 del args[key]
+    return {a.name: args[a.name] for a in spec.args if a.name in args}
+
+
+def _refs(spec: OpSpec, args: dict[str, Any], deps: list[str], target: list[str], line: int) -> None:
+    """Put the TARGET refs (sketches first, as the writer orders them) and the DEP-only refs into ``args``."""
     target_args = [a for a in spec.args if a.kind.place == "target"]
     ordered = sorted(target_args, key=lambda a: 0 if getattr(a.kind, "kinds", ()) == ("sketch",) else 1)
     refs = list(target)
@@ -204,7 +215,6 @@ def _args(spec: OpSpec, raw: dict[str, Any], deps: list[str], target: list[str],
             args[arg.name], rest = [{"ref": d} for d in rest], []
         elif rest:
             args[arg.name] = {"ref": rest.pop(0)}
-    return {a.name: args[a.name] for a in spec.args if a.name in args}
 
 
 def ir_to_tree(text: str) -> dict[str, Any]:

@@ -23,8 +23,8 @@ NAMES = sorted(p.stem for p in CORPUS.glob("*.py"))
 
 
 def _without_names(tree: dict) -> dict:
-    """A tree without what the IR does not carry (feature names)."""
-    return {**tree, "features": [{k: v for k, v in f.items() if k != "name"} for f in tree["features"]]}
+    """A tree without what the IR does not carry (feature names and program variables)."""
+    return {**tree, "features": [{k: v for k, v in f.items() if k not in ("name", "variable")} for f in tree["features"]]}
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -7,13 +7,14 @@ regenerate; ``tests/cad/test_codegen.py`` fails while this file is stale.
 
 from __future__ import annotations
 
+from cadforge.cad.part_operations.composite import CompositeOperations
 from cadforge.cad.part_operations.feature import FeatureOperations
 from cadforge.cad.part_operations.primitive import PrimitiveOperations
 from cadforge.cad.part_operations.sketch import SketchOperations
 from cadforge.cad.part_operations.solid import SolidOperations
 
-__all__ = ["PartOperations", "PrimitiveOperations", "SketchOperations", "SolidOperations", "FeatureOperations"]
+__all__ = ["PartOperations", "PrimitiveOperations", "CompositeOperations", "SketchOperations", "SolidOperations", "FeatureOperations"]
 
 
-class PartOperations(PrimitiveOperations, SketchOperations, SolidOperations, FeatureOperations):
+class PartOperations(PrimitiveOperations, CompositeOperations, SketchOperations, SolidOperations, FeatureOperations):
     """Every operation method of :class:`cadforge.cad.part.Part`."""

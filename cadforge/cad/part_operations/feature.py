@@ -12,376 +12,332 @@ from collections.abc import Sequence
 from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import EdgeSelection, FaceSelection, Handle
 from cadforge.cad.registry import Recorder, recorded
-from cadforge.cad.vocabulary import OPERATIONS
-
 
 class FeatureOperations:
     """The ``ops_feature`` methods of :class:`cadforge.cad.part.Part`."""
 
-    @recorded("OP_HOLE")
-    def hole(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float,
-             depth: Expr | float | None = None, position: Sequence[Expr | float] = (0, 0), label: str | None = None,
-             role: str | None = None) -> Handle:
-        """A drilled hole normal to a face.
+    @recorded("hole_pattern")
+    def hole_pattern(self: Recorder, *, name: str | None = None, target: FaceSelection, radius: Expr | float,
+                     depth: Expr | float | str | None = 'through', positions: Sequence[Sequence[Expr | float]],
+                     semantic_type: str | None = None) -> Handle:
+        """Equal round holes at the given positions of a face.
 
-        Token ``OP_HOLE``; returns a solid handle.
+        Token ``OP_HOLE_PATTERN``; id ``hole_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
-            diameter (length):
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of through_hole, blind_hole, mounting_hole, bore (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
+            radius (length):
+            depth (depth): 'through' or a depth from the face
+            positions (points2): hole centres in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``mounting_hole``).
         """
-        return self._record(OPERATIONS["OP_HOLE"], dict(target=target, face=face, diameter=diameter, depth=depth,
-                                                        position=position, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_COUNTERBORE")
-    def counterbore(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float,
-                    cbore_diameter: Expr | float, cbore_depth: Expr | float, depth: Expr | float | None = None,
-                    position: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                    role: str | None = None) -> Handle:
+    @recorded("hole")
+    def hole(self: Recorder, *, name: str | None = None, target: FaceSelection, diameter: Expr | float,
+             depth: Expr | float | str | None = 'through', position: Sequence[Expr | float] = [0, 0],
+             semantic_type: str | None = None) -> Handle:
+        """One drilled hole normal to a face.
+
+        Token ``OP_HOLE``; id ``hole_NNN``; role ``functional_cut``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
+            diameter (length):
+            depth (depth): 'through' or a depth from the face
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``through_hole``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("counterbore")
+    def counterbore(self: Recorder, *, name: str | None = None, target: FaceSelection, diameter: Expr | float,
+                    cbore_diameter: Expr | float, cbore_depth: Expr | float,
+                    depth: Expr | float | str | None = 'through', position: Sequence[Expr | float] = [0, 0],
+                    semantic_type: str | None = None) -> Handle:
         """A hole with a flat-bottomed counterbore.
 
-        Token ``OP_COUNTERBORE``; returns a solid handle.
+        Token ``OP_COUNTERBORE``; id ``counterbore_NNN``; role ``functional_cut``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
             diameter (length):
             cbore_diameter (length):
             cbore_depth (length):
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of counterbored_hole (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            depth (depth): 'through' or a depth from the face
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``counterbored_hole``).
         """
-        return self._record(OPERATIONS["OP_COUNTERBORE"], dict(target=target, face=face, diameter=diameter,
-                                                               cbore_diameter=cbore_diameter, cbore_depth=cbore_depth,
-                                                               depth=depth, position=position, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_COUNTERSINK")
-    def countersink(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float,
-                    csk_diameter: Expr | float, csk_angle: Expr | float = 90, depth: Expr | float | None = None,
-                    position: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                    role: str | None = None) -> Handle:
+    @recorded("countersink")
+    def countersink(self: Recorder, *, name: str | None = None, target: FaceSelection, diameter: Expr | float,
+                    csk_diameter: Expr | float, csk_angle: Expr | float = 90,
+                    depth: Expr | float | str | None = 'through', position: Sequence[Expr | float] = [0, 0],
+                    semantic_type: str | None = None) -> Handle:
         """A hole with a conical countersink.
 
-        Token ``OP_COUNTERSINK``; returns a solid handle.
+        Token ``OP_COUNTERSINK``; id ``countersink_NNN``; role ``functional_cut``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
             diameter (length):
             csk_diameter (length):
             csk_angle (scalar): included angle, degrees
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of countersunk_hole (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            depth (depth): 'through' or a depth from the face
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``countersunk_hole``).
         """
-        return self._record(OPERATIONS["OP_COUNTERSINK"], dict(target=target, face=face, diameter=diameter,
-                                                               csk_diameter=csk_diameter, csk_angle=csk_angle,
-                                                               depth=depth, position=position, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_THREADED_HOLE")
-    def threaded_hole(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float,
-                      pitch: Expr | float, depth: Expr | float | None = None, position: Sequence[Expr | float] = (0, 0),
-                      label: str | None = None, role: str | None = None) -> Handle:
-        """A tapped hole (cosmetic thread: the minor diameter is drilled).
+    @recorded("hole_grid")
+    def hole_grid(self: Recorder, *, name: str | None = None, target: FaceSelection, diameter: Expr | float,
+                  columns: int | Expr, rows: int | Expr, column_spacing: Expr | float, row_spacing: Expr | float,
+                  depth: Expr | float | str | None = 'through', position: Sequence[Expr | float] = [0, 0],
+                  semantic_type: str | None = None) -> Handle:
+        """A rectangular grid of equal holes centred on ``position`` (columns along the workplane x).
 
-        Token ``OP_THREADED_HOLE``; returns a solid handle.
+        Token ``OP_HOLE_GRID``; id ``hole_grid_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
-            diameter (length): nominal thread diameter
-            pitch (length):
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of tapped_hole (default the first).
-            role: the semantic role (default ``secondary_feature``).
-        """
-        return self._record(OPERATIONS["OP_THREADED_HOLE"], dict(target=target, face=face, diameter=diameter,
-                                                                 pitch=pitch, depth=depth, position=position,
-                                                                 label=label, role=role))
-
-    @recorded("OP_HOLE_PATTERN")
-    def hole_pattern(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float, count: int,
-                     spacing: Expr | float, angle: Expr | float = 0, depth: Expr | float | None = None,
-                     position: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                     role: str | None = None) -> Handle:
-        """A row of equal holes centred on ``position``.
-
-        Token ``OP_HOLE_PATTERN``; returns a solid handle.
-
-        Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
-            diameter (length):
-            count (count):
-            spacing (length):
-            angle (scalar): direction of the row in the face plane, degrees
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of hole_row, vent_holes (default the first).
-            role: the semantic role (default ``pattern_feature``).
-        """
-        return self._record(OPERATIONS["OP_HOLE_PATTERN"], dict(target=target, face=face, diameter=diameter,
-                                                                count=count, spacing=spacing, angle=angle, depth=depth,
-                                                                position=position, label=label, role=role))
-
-    @recorded("OP_HOLE_GRID")
-    def hole_grid(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float, columns: int,
-                  rows: int, column_spacing: Expr | float, row_spacing: Expr | float, depth: Expr | float | None = None,
-                  position: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                  role: str | None = None) -> Handle:
-        """A rectangular grid of equal holes centred on ``position``.
-
-        Token ``OP_HOLE_GRID``; returns a solid handle.
-
-        Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
             diameter (length):
             columns (count):
             rows (count):
             column_spacing (length):
             row_spacing (length):
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of hole_grid, bolt_grid (default the first).
-            role: the semantic role (default ``pattern_feature``).
+            depth (depth): 'through' or a depth from the face
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``hole_grid``).
         """
-        return self._record(OPERATIONS["OP_HOLE_GRID"], dict(target=target, face=face, diameter=diameter,
-                                                             columns=columns, rows=rows, column_spacing=column_spacing,
-                                                             row_spacing=row_spacing, depth=depth, position=position,
-                                                             label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_BOLT_CIRCLE")
-    def bolt_circle(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float, count: int,
-                    radius: Expr | float, start_angle: Expr | float = 0, depth: Expr | float | None = None,
-                    position: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                    role: str | None = None) -> Handle:
+    @recorded("bolt_circle")
+    def bolt_circle(self: Recorder, *, name: str | None = None, target: FaceSelection, diameter: Expr | float,
+                    count: int | Expr, radius: Expr | float, start_angle: Expr | float = 0,
+                    depth: Expr | float | str | None = 'through', position: Sequence[Expr | float] = [0, 0],
+                    semantic_type: str | None = None) -> Handle:
         """Equal holes evenly spaced on a circle around ``position``.
 
-        Token ``OP_BOLT_CIRCLE``; returns a solid handle.
+        Token ``OP_BOLT_CIRCLE``; id ``bolt_circle_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
             diameter (length):
             count (count):
             radius (length):
-            start_angle (scalar): degrees
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            label: one of bolt_circle, flange_bolt_holes (default the first).
-            role: the semantic role (default ``pattern_feature``).
+            start_angle (scalar): degrees from the workplane x axis
+            depth (depth): 'through' or a depth from the face
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``bolt_circle``).
         """
-        return self._record(OPERATIONS["OP_BOLT_CIRCLE"], dict(target=target, face=face, diameter=diameter, count=count,
-                                                               radius=radius, start_angle=start_angle, depth=depth,
-                                                               position=position, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_POCKET")
-    def pocket(self: Recorder, *, target: Handle, face: FaceSelection, length: Expr | float, width: Expr | float,
-               depth: Expr | float, corner_radius: Expr | float = 0, position: Sequence[Expr | float] = (0, 0),
-               angle: Expr | float = 0, label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("threaded_hole_on_face")
+    def threaded_hole_on_face(self: Recorder, *, name: str | None = None, target: FaceSelection,
+                              major_diameter: Expr | float, pitch: Expr | float, depth: Expr | float,
+                              offset: Sequence[Expr | float] = [0, 0], offset_mode: str = 'face',
+                              direction: str = 'inward', semantic_type: str | None = None) -> Handle:
+        """A tapped hole (cosmetic thread: the minor diameter is drilled to ``depth``).
+
+        Token ``OP_THREADED_HOLE``; id ``threaded_hole_NNN``; role ``functional_feature``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
+            major_diameter (length): nominal thread diameter
+            pitch (length):
+            depth (length):
+            offset (point2): shift in the face's workplane (global X/Y on a top face)
+            offset_mode (face): offsets are face-workplane coordinates
+            direction (inward):
+            semantic_type: what the feature is, a snake word (default ``threaded_hole``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("rectangular_pocket")
+    def rectangular_pocket(self: Recorder, *, name: str | None = None, target: FaceSelection, length: Expr | float,
+                           width: Expr | float, depth: Expr | float, corner_radius: Expr | float = 0,
+                           position: Sequence[Expr | float] = [0, 0], angle: Expr | float = 0,
+                           semantic_type: str | None = None) -> Handle:
         """A blind rectangular pocket (optionally with rounded corners) sunk into a face.
 
-        Token ``OP_POCKET``; returns a solid handle.
+        Token ``OP_RECTANGULAR_POCKET``; id ``pocket_NNN``; role ``functional_cut``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
-            length (length):
-            width (length):
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
+            length (length): along the workplane x
+            width (length): along y
             depth (length):
             corner_radius (length):
-            position (point2): centre in the face's workplane coordinates
-            angle (scalar):
-            label: one of rect_pocket, recess (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            angle (scalar): rotation in the face, degrees
+            semantic_type: what the feature is, a snake word (default ``pocket``).
         """
-        return self._record(OPERATIONS["OP_POCKET"], dict(target=target, face=face, length=length, width=width,
-                                                          depth=depth, corner_radius=corner_radius, position=position,
-                                                          angle=angle, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_BOSS")
-    def boss(self: Recorder, *, target: Handle, face: FaceSelection, diameter: Expr | float, height: Expr | float,
-             position: Sequence[Expr | float] = (0, 0), label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("slot_cut")
+    def slot_cut(self: Recorder, *, name: str | None = None, target: FaceSelection, length: Expr | float,
+                 width: Expr | float, depth: Expr | float | str | None = 'through',
+                 position: Sequence[Expr | float] = [0, 0], angle: Expr | float = 0,
+                 semantic_type: str | None = None) -> Handle:
+        """An obround slot cut into a face (through all by default).
+
+        Token ``OP_SLOT_CUT``; id ``slot_NNN``; role ``functional_cut``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
+            length (length): distance between the end centres
+            width (length):
+            depth (depth): 'through' or a depth from the face
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            angle (scalar):
+            semantic_type: what the feature is, a snake word (default ``slot``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("boss")
+    def boss(self: Recorder, *, name: str | None = None, target: FaceSelection, diameter: Expr | float,
+             height: Expr | float, position: Sequence[Expr | float] = [0, 0],
+             semantic_type: str | None = None) -> Handle:
         """A cylindrical boss standing on a face.
 
-        Token ``OP_BOSS``; returns a solid handle.
+        Token ``OP_BOSS``; id ``boss_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
             diameter (length):
             height (length):
-            position (point2): centre in the face's workplane coordinates
-            label: one of cylindrical_boss, standoff_boss, locating_pin (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            position (point2): centre in the face's workplane (global X/Y on a top face)
+            semantic_type: what the feature is, a snake word (default ``round_boss``).
         """
-        return self._record(OPERATIONS["OP_BOSS"], dict(target=target, face=face, diameter=diameter, height=height,
-                                                        position=position, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SLOT_CUT")
-    def slot_cut(self: Recorder, *, target: Handle, face: FaceSelection, length: Expr | float, width: Expr | float,
-                 depth: Expr | float | None = None, position: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0,
-                 label: str | None = None, role: str | None = None) -> Handle:
-        """An obround slot cut into a face (through all when ``depth`` is None).
+    @recorded("extrude_on_face")
+    def extrude_on_face(self: Recorder, *, name: str | None = None, target: FaceSelection, sketch: Handle,
+                        height: Expr | float | None = None, depth: Expr | float | None = None, operation: str,
+                        semantic_type: str | None = None) -> Handle:
+        """Extrude a sketch on a face: outward and joined (``'join'``) or inward and cut (``'cut'``).
 
-        Token ``OP_SLOT_CUT``; returns a solid handle.
+        Token ``OP_FACE_EXTRUDE_ADD`` / ``OP_FACE_EXTRUDE_CUT``; id ``face_add_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            face (face): the face the feature sits on
-            length (length): distance between end centres
-            width (length):
-            depth (length|None): None: through all
-            position (point2): centre in the face's workplane coordinates
-            angle (scalar):
-            label: one of slot_cutout, adjustment_slot (default the first).
-            role: the semantic role (default ``secondary_feature``).
-        """
-        return self._record(OPERATIONS["OP_SLOT_CUT"], dict(target=target, face=face, length=length, width=width,
-                                                            depth=depth, position=position, angle=angle, label=label,
-                                                            role=role))
-
-    @recorded("OP_FACE_EXTRUDE_ADD")
-    def face_extrude_add(self: Recorder, *, target: Handle, sketch: Handle, distance: Expr | float,
-                         label: str | None = None, role: str | None = None) -> Handle:
-        """Extrude a sketch outward along its normal and join it to the target.
-
-        Token ``OP_FACE_EXTRUDE_ADD``; returns a solid handle.
-
-        Args:
-            target (solid): the solid to modify
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
             sketch (sketch):
-            distance (length):
-            label: one of face_pad, raised_pad, mounting_ear (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            height (length|None): operation='join': outward extent
+            depth (length|None): operation='cut': inward depth (left out: through all)
+            operation (join|cut):
+            semantic_type: what the feature is, a snake word (default ``raised_boss``).
         """
-        return self._record(OPERATIONS["OP_FACE_EXTRUDE_ADD"], dict(target=target, sketch=sketch, distance=distance,
-                                                                    label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_FACE_EXTRUDE_CUT")
-    def face_extrude_cut(self: Recorder, *, target: Handle, sketch: Handle, depth: Expr | float | None = None,
-                         label: str | None = None, role: str | None = None) -> Handle:
-        """Extrude a sketch into the target (against its normal) and cut it.
+    @recorded("profile_cut_on_face")
+    def profile_cut_on_face(self: Recorder, *, name: str | None = None, target: FaceSelection, profile: Handle,
+                            depth: Expr | float, offset: Sequence[Expr | float] = [0, 0], offset_mode: str = 'face',
+                            direction: str = 'inward', semantic_type: str | None = None) -> Handle:
+        """Cut a sketch ``depth`` into a face, shifted by ``offset`` in the face's workplane.
 
-        Token ``OP_FACE_EXTRUDE_CUT``; returns a solid handle.
+        Token ``OP_PROFILE_CUT``; id ``profile_cut_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            sketch (sketch):
-            depth (length|None):
-            label: one of face_cutout, service_opening, window_cutout (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            name: the feature's name (default: its id).
+            target (face): the planar face the feature sits on (e.g. base.top_face())
+            profile (sketch):
+            depth (length):
+            offset (point2): shift in the face's workplane (global X/Y on a top face)
+            offset_mode (face): offsets are face-workplane coordinates
+            direction (inward|outward): cut into the solid or in front of the face
+            semantic_type: what the feature is, a snake word (default ``profile_cut``).
         """
-        return self._record(OPERATIONS["OP_FACE_EXTRUDE_CUT"], dict(target=target, sketch=sketch, depth=depth,
-                                                                    label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_PROFILE_CUT")
-    def profile_cut(self: Recorder, *, target: Handle, sketch: Handle, label: str | None = None,
-                    role: str | None = None) -> Handle:
-        """Cut a sketch through the whole target in both directions of its normal.
-
-        Token ``OP_PROFILE_CUT``; returns a solid handle.
-
-        Args:
-            target (solid): the solid to modify
-            sketch (sketch):
-            label: one of profile_cutout, lightening_cut (default the first).
-            role: the semantic role (default ``secondary_feature``).
-        """
-        return self._record(OPERATIONS["OP_PROFILE_CUT"], dict(target=target, sketch=sketch, label=label, role=role))
-
-    @recorded("OP_RIB")
-    def rib(self: Recorder, *, target: Handle, sketch: Handle, thickness: Expr | float, label: str | None = None,
-            role: str | None = None) -> Handle:
+    @recorded("rib")
+    def rib(self: Recorder, *, name: str | None = None, target: Handle, sketch: Handle, thickness: Expr | float,
+            semantic_type: str | None = None) -> Handle:
         """A web of ``thickness`` centred on a sketch plane, joined to the target.
 
-        Token ``OP_RIB``; returns a solid handle.
+        Token ``OP_RIB``; id ``rib_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
             target (solid): the solid to modify
             sketch (sketch):
             thickness (length):
-            label: one of stiffening_rib, gusset_web, cooling_fin (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            semantic_type: what the feature is, a snake word (default ``stiffening_rib``).
         """
-        return self._record(OPERATIONS["OP_RIB"], dict(target=target, sketch=sketch, thickness=thickness, label=label,
-                                                       role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_GROOVE")
-    def groove(self: Recorder, *, target: Handle, sketch: Handle, axis: str = 'Z', angle: Expr | float = 360,
-               label: str | None = None, role: str | None = None) -> Handle:
-        """Revolve a sketch about a global axis and cut it from the target.
+    @recorded("groove")
+    def groove(self: Recorder, *, name: str | None = None, target: Handle, sketch: Handle, axis: str = 'Z',
+               angle: Expr | float = 360, semantic_type: str | None = None) -> Handle:
+        """Revolve a sketch about a global axis through the origin and cut it from the target.
 
-        Token ``OP_GROOVE``; returns a solid handle.
+        Token ``OP_GROOVE``; id ``groove_NNN``; role ``functional_cut``; returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
             target (solid): the solid to modify
             sketch (sketch):
             axis (Z|X|Y):
             angle (scalar):
-            label: one of turned_groove, seal_groove (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            semantic_type: what the feature is, a snake word (default ``turned_groove``).
         """
-        return self._record(OPERATIONS["OP_GROOVE"], dict(target=target, sketch=sketch, axis=axis, angle=angle,
-                                                          label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_FILLET")
-    def fillet(self: Recorder, *, target: Handle, edges: EdgeSelection, radius: Expr | float, label: str | None = None,
-               role: str | None = None) -> Handle:
-        """Round the selected edges of the target.
+    @recorded("fillet")
+    def fillet(self: Recorder, *, name: str | None = None, target: EdgeSelection | FaceSelection, radius: Expr | float,
+               semantic_type: str | None = None) -> Handle:
+        """Round the selected edges.
 
-        Token ``OP_FILLET``; returns a solid handle.
+        Token ``OP_FILLET``; id ``fillet_NNN``; role ``finishing_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            edges (edges):
+            name: the feature's name (default: its id).
+            target (edges): the edges to round (or a face: its edges)
             radius (length):
-            label: one of edge_fillet, corner_round, blend_fillet (default the first).
-            role: the semantic role (default ``finishing_feature``).
+            semantic_type: what the feature is, a snake word (default ``edge_fillet``).
         """
-        return self._record(OPERATIONS["OP_FILLET"], dict(target=target, edges=edges, radius=radius, label=label,
-                                                          role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_CHAMFER")
-    def chamfer(self: Recorder, *, target: Handle, edges: EdgeSelection, distance: Expr | float,
-                label: str | None = None, role: str | None = None) -> Handle:
-        """Bevel the selected edges of the target (equal distances).
+    @recorded("chamfer")
+    def chamfer(self: Recorder, *, name: str | None = None, target: EdgeSelection | FaceSelection,
+                distance: Expr | float, semantic_type: str | None = None) -> Handle:
+        """Bevel the selected edges (equal distances).
 
-        Token ``OP_CHAMFER``; returns a solid handle.
+        Token ``OP_CHAMFER``; id ``chamfer_NNN``; role ``finishing_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            edges (edges):
+            name: the feature's name (default: its id).
+            target (edges): the edges to bevel (or a face: its edges)
             distance (length):
-            label: one of edge_chamfer, lead_in_chamfer (default the first).
-            role: the semantic role (default ``finishing_feature``).
+            semantic_type: what the feature is, a snake word (default ``outer_chamfer``).
         """
-        return self._record(OPERATIONS["OP_CHAMFER"], dict(target=target, edges=edges, distance=distance, label=label,
-                                                           role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SHELL")
-    def shell(self: Recorder, *, target: Handle, faces: FaceSelection, thickness: Expr | float,
-              label: str | None = None, role: str | None = None) -> Handle:
-        """Hollow the target inward to a wall ``thickness``, opening the selected faces.
+    @recorded("shell")
+    def shell(self: Recorder, *, name: str | None = None, target: Handle, thickness: Expr | float,
+              faces_to_remove: Sequence[int] = [], faces: FaceSelection | None = None,
+              semantic_type: str | None = None) -> Handle:
+        """Hollow the target inward to a wall ``thickness``, opening the chosen faces (none: a closed hollow).
 
-        Token ``OP_SHELL``; returns a solid handle.
+        Token ``OP_SHELL``; id ``shell_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
             target (solid): the solid to modify
-            faces (faces): faces to open
-            thickness (length):
-            label: one of shelled_body, hollowed_enclosure (default the first).
-            role: the semantic role (default ``primary_feature``).
+            thickness (length): wall thickness (inward)
+            faces_to_remove (ints): indices into the solid's Faces() list
+            faces (faces|None): the faces to open, as a face selection (instead of indices)
+            semantic_type: what the feature is, a snake word (default ``shelled_body``).
         """
-        return self._record(OPERATIONS["OP_SHELL"], dict(target=target, faces=faces, thickness=thickness, label=label,
-                                                         role=role))
+        raise AssertionError("replaced by @recorded")

@@ -12,176 +12,195 @@ from collections.abc import Sequence
 from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import Handle
 from cadforge.cad.registry import Recorder, recorded
-from cadforge.cad.vocabulary import OPERATIONS
-
 
 class PrimitiveOperations:
     """The ``ops_primitive`` methods of :class:`cadforge.cad.part.Part`."""
 
-    @recorded("OP_BOX")
-    def box(self: Recorder, *, length: Expr | float, width: Expr | float, height: Expr | float,
-            origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None, role: str | None = None) -> Handle:
-        """A rectangular block.
+    @recorded("plate")
+    def plate(self: Recorder, *, name: str | None = None, width: Expr | float, height: Expr | float,
+              thickness: Expr | float, origin: Sequence[Expr | float] = (0, 0, 0),
+              semantic_type: str | None = None) -> Handle:
+        """A flat rectangular plate, centred in X/Y, its bottom on z = 0.
 
-        Token ``OP_BOX``; returns a solid handle.
+        Token ``OP_PLATE``; id ``plate_NNN``; role ``primary_body``; returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
+            width (length): size along X
+            height (length): size along Y
+            thickness (length): size along Z
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``base_plate``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("box")
+    def box(self: Recorder, *, name: str | None = None, length: Expr | float, width: Expr | float, height: Expr | float,
+            origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+        """A rectangular block centred on the origin (in Z too: see the module docstring).
+
+        Token ``OP_BOX``; id ``box_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
             length (length): size along X
             width (length): size along Y
             height (length): size along Z
-            origin (point3): centre of the base
-            label: one of stock_block, base_block, mounting_block (default the first).
-            role: the semantic role (default ``base_feature``).
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``main_body``).
         """
-        return self._record(OPERATIONS["OP_BOX"], dict(length=length, width=width, height=height, origin=origin,
-                                                       label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_PLATE")
-    def plate(self: Recorder, *, length: Expr | float, width: Expr | float, thickness: Expr | float,
-              origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None, role: str | None = None) -> Handle:
-        """A flat rectangular plate (a box whose smallest size is its thickness).
+    @recorded("cylinder")
+    def cylinder(self: Recorder, *, name: str | None = None, radius: Expr | float, height: Expr | float,
+                 axis: str = 'Z', origin: Sequence[Expr | float] = (0, 0, 0),
+                 semantic_type: str | None = None) -> Handle:
+        """A solid cylinder standing on its bottom disc.
 
-        Token ``OP_PLATE``; returns a solid handle.
+        Token ``OP_CYLINDER``; id ``cylinder_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
 
         Args:
-            length (length):
-            width (length):
-            thickness (length):
-            origin (point3): centre of the base
-            label: one of base_plate, mounting_plate, cover_plate (default the first).
-            role: the semantic role (default ``base_feature``).
-        """
-        return self._record(OPERATIONS["OP_PLATE"], dict(length=length, width=width, thickness=thickness, origin=origin,
-                                                         label=label, role=role))
-
-    @recorded("OP_CYLINDER")
-    def cylinder(self: Recorder, *, radius: Expr | float, height: Expr | float, axis: str = 'Z',
-                 origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None,
-                 role: str | None = None) -> Handle:
-        """A solid cylinder.
-
-        Token ``OP_CYLINDER``; returns a solid handle.
-
-        Args:
+            name: the feature's name (default: its id).
             radius (length):
             height (length):
             axis (Z|X|Y): direction the body rises along
-            origin (point3): centre of the base
-            label: one of cylindrical_stock, shaft_body, round_boss_body (default the first).
-            role: the semantic role (default ``base_feature``).
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``cylindrical_body``).
         """
-        return self._record(OPERATIONS["OP_CYLINDER"], dict(radius=radius, height=height, axis=axis, origin=origin,
-                                                            label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_CONE")
-    def cone(self: Recorder, *, bottom_radius: Expr | float, top_radius: Expr | float, height: Expr | float,
-             axis: str = 'Z', origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None,
-             role: str | None = None) -> Handle:
-        """A cone or truncated cone (``top_radius`` may be 0).
+    @recorded("sphere")
+    def sphere(self: Recorder, *, name: str | None = None, radius: Expr | float,
+               origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+        """A full sphere centred on the origin.
 
-        Token ``OP_CONE``; returns a solid handle.
+        Token ``OP_SPHERE``; id ``sphere_NNN``; role ``primary_body``; returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
+            radius (length):
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``spherical_body``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("torus")
+    def torus(self: Recorder, *, name: str | None = None, major_radius: Expr | float, minor_radius: Expr | float,
+              origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+        """A ring torus about the Z axis, centred on the origin.
+
+        Token ``OP_TORUS``; id ``torus_NNN``; role ``primary_body``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            major_radius (length):
+            minor_radius (length):
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``toroidal_ring``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("wedge")
+    def wedge(self: Recorder, *, name: str | None = None, size: Sequence[Expr | float], ltx: Expr | float,
+              origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+        """A wedge: a block whose top face is ``ltx`` long in X, flush with the base's -X end.
+
+        Token ``OP_WEDGE``; id ``wedge_NNN``; role ``primary_body``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            size (point3): [dx, dy, dz]: base along X and Y, height along Z
+            ltx (length): length of the top face along X (0: a ridge)
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``wedge_block``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("capsule")
+    def capsule(self: Recorder, *, name: str | None = None, radius: Expr | float, height: Expr | float,
+                origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+        """A cylinder with hemispherical caps, ``height`` long overall along Z, centred on the origin.
+
+        Token ``OP_CAPSULE``; id ``capsule_NNN``; role ``primary_body``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            radius (length):
+            height (length): overall length along Z, caps included
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``capsule_body``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("ellipsoid")
+    def ellipsoid(self: Recorder, *, name: str | None = None, radii: Sequence[Expr | float],
+                  origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+        """An ellipsoid centred on the origin (a unit sphere scaled by the radii).
+
+        Token ``OP_ELLIPSOID``; id ``ellipsoid_NNN``; role ``primary_body``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            radii (point3): [rx, ry, rz]: semi-axes along X, Y, Z
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``ellipsoid_body``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("cone")
+    def cone(self: Recorder, *, name: str | None = None, bottom_radius: Expr | float, top_radius: Expr | float,
+             height: Expr | float, axis: str = 'Z', origin: Sequence[Expr | float] = (0, 0, 0),
+             semantic_type: str | None = None) -> Handle:
+        """A cone or truncated cone standing on its bottom disc (``top_radius`` may be 0).
+
+        Token ``OP_CONE``; id ``cone_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
             bottom_radius (length):
             top_radius (length):
             height (length):
             axis (Z|X|Y): direction the body rises along
-            origin (point3): centre of the base
-            label: one of conical_body, tapered_tip (default the first).
-            role: the semantic role (default ``base_feature``).
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``conical_body``).
         """
-        return self._record(OPERATIONS["OP_CONE"], dict(bottom_radius=bottom_radius, top_radius=top_radius,
-                                                        height=height, axis=axis, origin=origin, label=label,
-                                                        role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SPHERE")
-    def sphere(self: Recorder, *, radius: Expr | float, origin: Sequence[Expr | float] = (0, 0, 0),
-               label: str | None = None, role: str | None = None) -> Handle:
-        """A full sphere.
+    @recorded("tube")
+    def tube(self: Recorder, *, name: str | None = None, outer_radius: Expr | float, inner_radius: Expr | float,
+             height: Expr | float, axis: str = 'Z', origin: Sequence[Expr | float] = (0, 0, 0),
+             semantic_type: str | None = None) -> Handle:
+        """A hollow cylinder standing on its bottom ring.
 
-        Token ``OP_SPHERE``; returns a solid handle.
+        Token ``OP_TUBE``; id ``tube_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
 
         Args:
-            radius (length):
-            origin (point3): centre
-            label: one of spherical_body, ball_knob (default the first).
-            role: the semantic role (default ``base_feature``).
-        """
-        return self._record(OPERATIONS["OP_SPHERE"], dict(radius=radius, origin=origin, label=label, role=role))
-
-    @recorded("OP_TORUS")
-    def torus(self: Recorder, *, major_radius: Expr | float, minor_radius: Expr | float,
-              origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None, role: str | None = None) -> Handle:
-        """A torus around the Z axis.
-
-        Token ``OP_TORUS``; returns a solid handle.
-
-        Args:
-            major_radius (length):
-            minor_radius (length):
-            origin (point3): centre
-            label: one of toroidal_ring, o_ring_body (default the first).
-            role: the semantic role (default ``base_feature``).
-        """
-        return self._record(OPERATIONS["OP_TORUS"], dict(major_radius=major_radius, minor_radius=minor_radius,
-                                                         origin=origin, label=label, role=role))
-
-    @recorded("OP_WEDGE")
-    def wedge(self: Recorder, *, length: Expr | float, width: Expr | float, height: Expr | float,
-              top_length: Expr | float, origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None,
-              role: str | None = None) -> Handle:
-        """A wedge: a block whose top face is shortened to ``top_length`` from the -X end.
-
-        Token ``OP_WEDGE``; returns a solid handle.
-
-        Args:
-            length (length): base size along X
-            width (length): size along Y
-            height (length):
-            top_length (length): length of the top face (0: a ridge)
-            origin (point3): centre of the base
-            label: one of wedge_block, ramp_block (default the first).
-            role: the semantic role (default ``base_feature``).
-        """
-        return self._record(OPERATIONS["OP_WEDGE"], dict(length=length, width=width, height=height,
-                                                         top_length=top_length, origin=origin, label=label, role=role))
-
-    @recorded("OP_TUBE")
-    def tube(self: Recorder, *, outer_radius: Expr | float, inner_radius: Expr | float, height: Expr | float,
-             axis: str = 'Z', origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None,
-             role: str | None = None) -> Handle:
-        """A hollow cylinder.
-
-        Token ``OP_TUBE``; returns a solid handle.
-
-        Args:
+            name: the feature's name (default: its id).
             outer_radius (length):
             inner_radius (length):
             height (length):
             axis (Z|X|Y): direction the body rises along
-            origin (point3): centre of the base
-            label: one of tube_body, sleeve_body, spacer_body (default the first).
-            role: the semantic role (default ``base_feature``).
+            origin (point3): where the body's reference point goes (see the module docstring)
+            semantic_type: what the feature is, a snake word (default ``tube_body``).
         """
-        return self._record(OPERATIONS["OP_TUBE"], dict(outer_radius=outer_radius, inner_radius=inner_radius,
-                                                        height=height, axis=axis, origin=origin, label=label,
-                                                        role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_PRISM")
-    def prism(self: Recorder, *, sides: int, diameter: Expr | float, height: Expr | float, axis: str = 'Z',
-              origin: Sequence[Expr | float] = (0, 0, 0), label: str | None = None, role: str | None = None) -> Handle:
-        """A regular polygonal prism (one vertex on +X).
+    @recorded("prism")
+    def prism(self: Recorder, *, name: str | None = None, sides: int | Expr, diameter: Expr | float | None = None,
+              height: Expr | float, axis: str = 'Z', origin: Sequence[Expr | float] = (0, 0, 0),
+              radius: Expr | float | None = None, semantic_type: str | None = None) -> Handle:
+        """A regular polygonal prism standing on its bottom polygon (one vertex on +X).
 
-        Token ``OP_PRISM``; returns a solid handle.
+        Token ``OP_PRISM``; id ``prism_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
             sides (count):
-            diameter (length): circumscribed diameter
+            diameter (length|None): circumscribed diameter
             height (length):
             axis (Z|X|Y): direction the body rises along
-            origin (point3): centre of the base
-            label: one of polygonal_prism, hex_body (default the first).
-            role: the semantic role (default ``base_feature``).
+            origin (point3): where the body's reference point goes (see the module docstring)
+            radius (length|None): circumscribed radius, instead of diameter
+            semantic_type: what the feature is, a snake word (default ``polygonal_prism``).
         """
-        return self._record(OPERATIONS["OP_PRISM"], dict(sides=sides, diameter=diameter, height=height, axis=axis,
-                                                         origin=origin, label=label, role=role))
+        raise AssertionError("replaced by @recorded")

@@ -12,260 +12,269 @@ from collections.abc import Sequence
 from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import FaceSelection, Handle
 from cadforge.cad.registry import Recorder, recorded
-from cadforge.cad.vocabulary import OPERATIONS
-
 
 class SketchOperations:
     """The ``ops_sketch`` methods of :class:`cadforge.cad.part.Part`."""
 
-    @recorded("OP_WORKPLANE")
-    def workplane(self: Recorder, *, plane: str = 'XY', offset: Expr | float = 0, label: str | None = None,
-                  role: str | None = None) -> Handle:
+    @recorded("workplane")
+    def workplane(self: Recorder, *, name: str | None = None, plane: str = 'XY', offset: Expr | float = 0,
+                  semantic_type: str | None = None) -> Handle:
         """A base plane moved along its normal.
 
-        Token ``OP_WORKPLANE``; returns a plane handle.
+        Token ``OP_WORKPLANE``; id ``workplane_NNN``; role ``profile_definition``; returns a plane handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (XY|XZ|YZ):
             offset (length): along the normal
-            label: one of offset_workplane (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``workplane``).
         """
-        return self._record(OPERATIONS["OP_WORKPLANE"], dict(plane=plane, offset=offset, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_ON_FACE")
-    def sketch_on_face(self: Recorder, *, face: FaceSelection, offset: Expr | float = 0, label: str | None = None,
-                       role: str | None = None) -> Handle:
-        """A workplane on a planar face (origin at the face's bounding-box centre, normal outward).
+    @recorded("workplane_on_face")
+    def workplane_on_face(self: Recorder, *, name: str | None = None, target: FaceSelection, offset: Expr | float = 0,
+                          semantic_type: str | None = None) -> Handle:
+        """The workplane of a planar face (CadQuery's ProjectedOrigin workplane), moved along its outward normal.
 
-        Token ``OP_SKETCH_ON_FACE``; returns a plane handle.
+        Token ``OP_WORKPLANE_ON_FACE``; id ``workplane_NNN``; role ``profile_definition``; returns a plane handle.
 
         Args:
-            face (face):
+            name: the feature's name (default: its id).
+            target (face):
             offset (length): along the outward normal
-            label: one of face_workplane (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``face_workplane``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_ON_FACE"], dict(face=face, offset=offset, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_RECT")
-    def sketch_rectangle(self: Recorder, *, plane: str | Handle = 'XY', width: Expr | float, height: Expr | float,
-                         center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0, label: str | None = None,
-                         role: str | None = None) -> Handle:
-        """A rectangle (``width`` along local x, ``height`` along local y).
+    @recorded("sketch_on_face")
+    def sketch_on_face(self: Recorder, *, name: str | None = None, target: FaceSelection, profile: str,
+                       width: Expr | float, height: Expr | float, center: Sequence[Expr | float] = (0, 0),
+                       centered: bool = True, semantic_type: str | None = None) -> Handle:
+        """A rectangle (or a circle of diameter ``width``) on a planar face of a solid.
 
-        Token ``OP_SKETCH_RECT``; returns a sketch handle.
+        Token ``OP_SKETCH_ON_FACE``; id ``face_sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
-            plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
+            name: the feature's name (default: its id).
+            target (face):
+            profile (rectangle|circle):
             width (length):
             height (length):
-            center (point2): centre in plane coordinates
-            angle (scalar): rotation in the plane, degrees
-            label: one of rectangular_profile (default the first).
-            role: the semantic role (default ``construction``).
+            center (point2): global X/Y on the face
+            centered (bool): centre the profile on center (else its lower-left corner)
+            semantic_type: what the feature is, a snake word (default ``face_sketch``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_RECT"], dict(plane=plane, width=width, height=height, center=center,
-                                                               angle=angle, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_ROUNDED_RECT")
-    def sketch_rounded_rectangle(self: Recorder, *, plane: str | Handle = 'XY', width: Expr | float,
-                                 height: Expr | float, corner_radius: Expr | float,
-                                 center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0,
-                                 label: str | None = None, role: str | None = None) -> Handle:
-        """A rectangle with rounded corners.
+    @recorded("sketch_polygon")
+    def sketch_polygon(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY',
+                       points: Sequence[Sequence[Expr | float]], closed: bool = True,
+                       semantic_type: str | None = None) -> Handle:
+        """A polygon through the given points (see the module docstring for the cleaning).
 
-        Token ``OP_SKETCH_ROUNDED_RECT``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
+            name: the feature's name (default: its id).
+            plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
+            points (points2): the outline's vertices [[x, y], ...]
+            closed (bool): join the last point to the first
+            semantic_type: what the feature is, a snake word (default ``polygon_profile``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("sketch_rectangle")
+    def sketch_rectangle(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY', width: Expr | float,
+                         height: Expr | float, center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0,
+                         semantic_type: str | None = None) -> Handle:
+        """A rectangle centred on ``center``.
+
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
+            width (length): along local x
+            height (length): along local y
+            center (point2): centre in plane coordinates
+            angle (scalar): rotation in the plane, degrees
+            semantic_type: what the feature is, a snake word (default ``rectangle_profile``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("sketch_circle")
+    def sketch_circle(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY', radius: Expr | float,
+                      segments: int | Expr = 64, center: Sequence[Expr | float] = (0, 0),
+                      semantic_type: str | None = None) -> Handle:
+        """An exact circle (``segments`` is recorded only).
+
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
+            radius (length):
+            segments (count): polygon resolution, recorded (the circle is exact)
+            center (point2): centre in plane coordinates
+            semantic_type: what the feature is, a snake word (default ``circle_profile``).
+        """
+        raise AssertionError("replaced by @recorded")
+
+    @recorded("sketch_rounded_rectangle")
+    def sketch_rounded_rectangle(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY',
+                                 width: Expr | float, height: Expr | float, corner_radius: Expr | float,
+                                 center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0,
+                                 semantic_type: str | None = None) -> Handle:
+        """A rectangle with rounded corners.
+
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+
+        Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             width (length):
             height (length):
             corner_radius (length):
             center (point2): centre in plane coordinates
             angle (scalar): rotation in the plane, degrees
-            label: one of rounded_rect_profile (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``rounded_rectangle_profile``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_ROUNDED_RECT"], dict(plane=plane, width=width, height=height,
-                                                                       corner_radius=corner_radius, center=center,
-                                                                       angle=angle, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_CIRCLE")
-    def sketch_circle(self: Recorder, *, plane: str | Handle = 'XY', radius: Expr | float,
-                      center: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                      role: str | None = None) -> Handle:
-        """A circle.
-
-        Token ``OP_SKETCH_CIRCLE``; returns a sketch handle.
-
-        Args:
-            plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
-            radius (length):
-            center (point2): centre in plane coordinates
-            label: one of circular_profile (default the first).
-            role: the semantic role (default ``construction``).
-        """
-        return self._record(OPERATIONS["OP_SKETCH_CIRCLE"], dict(plane=plane, radius=radius, center=center, label=label,
-                                                                 role=role))
-
-    @recorded("OP_SKETCH_ANNULUS")
-    def sketch_annulus(self: Recorder, *, plane: str | Handle = 'XY', outer_radius: Expr | float,
-                       inner_radius: Expr | float, center: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                       role: str | None = None) -> Handle:
+    @recorded("sketch_annulus")
+    def sketch_annulus(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY',
+                       outer_radius: Expr | float, inner_radius: Expr | float, center: Sequence[Expr | float] = (0, 0),
+                       semantic_type: str | None = None) -> Handle:
         """A ring between two concentric circles.
 
-        Token ``OP_SKETCH_ANNULUS``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             outer_radius (length):
             inner_radius (length):
             center (point2): centre in plane coordinates
-            label: one of annular_profile (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``annulus_profile``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_ANNULUS"], dict(plane=plane, outer_radius=outer_radius,
-                                                                  inner_radius=inner_radius, center=center, label=label,
-                                                                  role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_POLYGON")
-    def sketch_polygon(self: Recorder, *, plane: str | Handle = 'XY', sides: int, diameter: Expr | float,
-                       center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0, label: str | None = None,
-                       role: str | None = None) -> Handle:
-        """A regular polygon.
+    @recorded("sketch_regular_polygon")
+    def sketch_regular_polygon(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY',
+                               sides: int | Expr, diameter: Expr | float, center: Sequence[Expr | float] = (0, 0),
+                               angle: Expr | float = 0, semantic_type: str | None = None) -> Handle:
+        """A regular polygon (one vertex on local +x before ``angle``).
 
-        Token ``OP_SKETCH_POLYGON``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             sides (count):
             diameter (length): circumscribed diameter
             center (point2): centre in plane coordinates
             angle (scalar): rotation in the plane, degrees
-            label: one of polygon_profile (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``regular_polygon_profile``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_POLYGON"], dict(plane=plane, sides=sides, diameter=diameter,
-                                                                  center=center, angle=angle, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_SLOT")
-    def sketch_slot(self: Recorder, *, plane: str | Handle = 'XY', length: Expr | float, width: Expr | float,
-                    center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0, label: str | None = None,
-                    role: str | None = None) -> Handle:
-        """An obround slot.
+    @recorded("sketch_slot")
+    def sketch_slot(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY', length: Expr | float,
+                    width: Expr | float, center: Sequence[Expr | float] = (0, 0), angle: Expr | float = 0,
+                    semantic_type: str | None = None) -> Handle:
+        """An obround slot along local x.
 
-        Token ``OP_SKETCH_SLOT``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             length (length): distance between the end centres
             width (length):
             center (point2): centre in plane coordinates
             angle (scalar): rotation in the plane, degrees
-            label: one of slot_profile (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``slot_profile``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_SLOT"], dict(plane=plane, length=length, width=width, center=center,
-                                                               angle=angle, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_POLYLINE")
-    def sketch_polyline(self: Recorder, *, plane: str | Handle = 'XY', points: Sequence[Sequence[Expr | float]],
-                        label: str | None = None, role: str | None = None) -> Handle:
-        """A closed polygon through the given points.
-
-        Token ``OP_SKETCH_POLYLINE``; returns a sketch handle.
-
-        Args:
-            plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
-            points (points2): vertices, closed automatically
-            label: one of polyline_profile, irregular_profile (default the first).
-            role: the semantic role (default ``construction``).
-        """
-        return self._record(OPERATIONS["OP_SKETCH_POLYLINE"], dict(plane=plane, points=points, label=label, role=role))
-
-    @recorded("OP_SKETCH_ARC_PROFILE")
-    def sketch_arc_profile(self: Recorder, *, plane: str | Handle = 'XY', width: Expr | float, height: Expr | float,
-                           arc_height: Expr | float, center: Sequence[Expr | float] = (0, 0), label: str | None = None,
-                           role: str | None = None) -> Handle:
+    @recorded("sketch_arc_profile")
+    def sketch_arc_profile(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY', width: Expr | float,
+                           height: Expr | float, arc_height: Expr | float, center: Sequence[Expr | float] = (0, 0),
+                           semantic_type: str | None = None) -> Handle:
         """A tombstone profile: a rectangle whose top side is a circular arc (base centred on ``center``).
 
-        Token ``OP_SKETCH_ARC_PROFILE``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             width (length):
             height (length): height of the straight sides
             arc_height (length): rise of the top arc above the sides
             center (point2): centre in plane coordinates
-            label: one of arched_profile (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``arc_profile``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_ARC_PROFILE"], dict(plane=plane, width=width, height=height,
-                                                                      arc_height=arc_height, center=center, label=label,
-                                                                      role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SKETCH_SPLINE")
-    def sketch_spline(self: Recorder, *, plane: str | Handle = 'XY', points: Sequence[Sequence[Expr | float]],
-                      label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("sketch_spline")
+    def sketch_spline(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY',
+                      points: Sequence[Sequence[Expr | float]], semantic_type: str | None = None) -> Handle:
         """A closed periodic spline through the given points.
 
-        Token ``OP_SKETCH_SPLINE``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             points (points2): points of a closed smooth curve
-            label: one of spline_profile, organic_profile (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``spline_profile``).
         """
-        return self._record(OPERATIONS["OP_SKETCH_SPLINE"], dict(plane=plane, points=points, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_PATH_POLYLINE")
-    def path_polyline(self: Recorder, *, plane: str | Handle = 'XY', points: Sequence[Sequence[Expr | float]],
-                      label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("path_polyline")
+    def path_polyline(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY',
+                      points: Sequence[Sequence[Expr | float]], semantic_type: str | None = None) -> Handle:
         """An open polyline path in a plane.
 
-        Token ``OP_PATH_POLYLINE``; returns a path handle.
+        Token ``OP_PATH_POLYLINE``; id ``path_NNN``; role ``profile_definition``; returns a path handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             points (points2): open polyline vertices
-            label: one of sweep_path (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``sweep_path``).
         """
-        return self._record(OPERATIONS["OP_PATH_POLYLINE"], dict(plane=plane, points=points, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_PATH_BEND")
-    def path_bend(self: Recorder, *, plane: str | Handle = 'XY', length_a: Expr | float, length_b: Expr | float,
-                  bend_radius: Expr | float, label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("path_bend")
+    def path_bend(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY', length_a: Expr | float,
+                  length_b: Expr | float, bend_radius: Expr | float, semantic_type: str | None = None) -> Handle:
         """An L-shaped path with a circular bend, starting at the plane origin along local +y.
 
-        Token ``OP_PATH_BEND``; returns a path handle.
+        Token ``OP_PATH_BEND``; id ``path_NNN``; role ``profile_definition``; returns a path handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             length_a (length): first leg, along local +y
             length_b (length): second leg, along local +x
             bend_radius (length):
-            label: one of bent_pipe_path (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``bent_path``).
         """
-        return self._record(OPERATIONS["OP_PATH_BEND"], dict(plane=plane, length_a=length_a, length_b=length_b,
-                                                             bend_radius=bend_radius, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_PATH_ARC")
-    def path_arc(self: Recorder, *, plane: str | Handle = 'XY', radius: Expr | float, angle: Expr | float = 90,
-                 label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("path_arc")
+    def path_arc(self: Recorder, *, name: str | None = None, plane: str | Handle = 'XY', radius: Expr | float,
+                 angle: Expr | float = 90, semantic_type: str | None = None) -> Handle:
         """A circular arc starting at the plane origin along local +y, turning toward +x.
 
-        Token ``OP_PATH_ARC``; returns a path handle.
+        Token ``OP_PATH_ARC``; id ``path_NNN``; role ``profile_definition``; returns a path handle.
 
         Args:
+            name: the feature's name (default: its id).
             plane (plane): sketch plane: 'XY', 'XZ', 'YZ' or a workplane feature
             radius (length):
             angle (scalar): sweep angle, degrees
-            label: one of arc_path (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``arc_path``).
         """
-        return self._record(OPERATIONS["OP_PATH_ARC"], dict(plane=plane, radius=radius, angle=angle, label=label,
-                                                            role=role))
+        raise AssertionError("replaced by @recorded")

@@ -12,245 +12,228 @@ from collections.abc import Sequence
 from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import Handle
 from cadforge.cad.registry import Recorder, recorded
-from cadforge.cad.vocabulary import OPERATIONS
-
 
 class SolidOperations:
     """The ``ops_solid`` methods of :class:`cadforge.cad.part.Part`."""
 
-    @recorded("OP_EXTRUDE")
-    def extrude(self: Recorder, *, sketch: Handle, distance: Expr | float, direction: str = 'normal',
-                taper: Expr | float = 0, label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("extrude")
+    def extrude(self: Recorder, *, name: str | None = None, profile: Handle, height: Expr | float,
+                direction: str = 'normal', taper: Expr | float = 0, semantic_type: str | None = None) -> Handle:
         """Extrude a sketch along its plane normal.
 
-        Token ``OP_EXTRUDE``; returns a solid handle.
+        Token ``OP_EXTRUDE``; id ``extrude_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            sketch (sketch):
-            distance (length):
-            direction (normal|reverse|both): 'both' is symmetric
+            name: the feature's name (default: its id).
+            profile (sketch):
+            height (length): extrusion length
+            direction (normal|reverse|both): 'both' is symmetric about the sketch plane
             taper (scalar): draft angle, degrees
-            label: one of extruded_solid, extruded_plate, extruded_profile_body (default the first).
-            role: the semantic role (default ``base_feature``).
+            semantic_type: what the feature is, a snake word (default ``extruded_body``).
         """
-        return self._record(OPERATIONS["OP_EXTRUDE"], dict(sketch=sketch, distance=distance, direction=direction,
-                                                           taper=taper, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_REVOLVE")
-    def revolve(self: Recorder, *, sketch: Handle, angle: Expr | float = 360, axis: str = 'Z', label: str | None = None,
-                role: str | None = None) -> Handle:
-        """Revolve a sketch about a global axis.
+    @recorded("revolve")
+    def revolve(self: Recorder, *, name: str | None = None, profile: Handle, angle: Expr | float = 360, axis: str = 'Z',
+                semantic_type: str | None = None) -> Handle:
+        """Revolve a sketch (x = radius, y = height) about the global Z axis (see the module docstring).
 
-        Token ``OP_REVOLVE``; returns a solid handle.
+        Token ``OP_REVOLVE``; id ``revolve_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            sketch (sketch):
+            name: the feature's name (default: its id).
+            profile (sketch):
             angle (scalar): degrees
-            axis (Z|X|Y): global axis through the origin
-            label: one of revolved_body, turned_profile (default the first).
-            role: the semantic role (default ``base_feature``).
+            axis (Z|X|Y): the global axis the profile's y axis is laid on
+            semantic_type: what the feature is, a snake word (default ``revolved_solid``).
         """
-        return self._record(OPERATIONS["OP_REVOLVE"], dict(sketch=sketch, angle=angle, axis=axis, label=label,
-                                                           role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_LOFT")
-    def loft(self: Recorder, *, sections: Sequence[Handle], ruled: bool = False, label: str | None = None,
-             role: str | None = None) -> Handle:
-        """A solid through two or more section sketches (outer wires).
+    @recorded("loft")
+    def loft(self: Recorder, *, name: str | None = None, profiles: Sequence[Handle], ruled: bool = False,
+             semantic_type: str | None = None) -> Handle:
+        """A solid through two or more section sketches.
 
-        Token ``OP_LOFT``; returns a solid handle.
+        Token ``OP_LOFT``; id ``loft_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            sections (list[sketch]):
-            ruled (bool):
-            label: one of lofted_transition, lofted_body (default the first).
-            role: the semantic role (default ``primary_feature``).
+            name: the feature's name (default: its id).
+            profiles (list[sketch]): the sections, in order
+            ruled (bool): straight faces between sections
+            semantic_type: what the feature is, a snake word (default ``lofted_body``).
         """
-        return self._record(OPERATIONS["OP_LOFT"], dict(sections=sections, ruled=ruled, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SWEEP")
-    def sweep(self: Recorder, *, sketch: Handle, path: Handle, transition: str = 'round', label: str | None = None,
-              role: str | None = None) -> Handle:
+    @recorded("sweep")
+    def sweep(self: Recorder, *, name: str | None = None, profile: Handle, path: Handle, transition: str = 'round',
+              semantic_type: str | None = None) -> Handle:
         """Sweep a sketch (placed at the path's start) along a path.
 
-        Token ``OP_SWEEP``; returns a solid handle.
+        Token ``OP_SWEEP``; id ``sweep_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            sketch (sketch):
+            name: the feature's name (default: its id).
+            profile (sketch):
             path (path):
-            transition (round|right|transformed):
-            label: one of swept_profile_body (default the first).
-            role: the semantic role (default ``primary_feature``).
+            transition (round|right|transformed): corner treatment at path kinks
+            semantic_type: what the feature is, a snake word (default ``swept_body``).
         """
-        return self._record(OPERATIONS["OP_SWEEP"], dict(sketch=sketch, path=path, transition=transition, label=label,
-                                                         role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SWEEP_TUBE")
-    def sweep_tube(self: Recorder, *, path: Handle, radius: Expr | float, inner_radius: Expr | float | None = None,
-                   label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("pipe")
+    def pipe(self: Recorder, *, name: str | None = None, path: Handle, radius: Expr | float,
+             inner_radius: Expr | float | None = None, semantic_type: str | None = None) -> Handle:
         """A round tube (or rod) along a path, mitred where a polyline path turns.
 
-        Token ``OP_SWEEP_TUBE``; returns a solid handle.
+        Token ``OP_PIPE``; id ``pipe_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
 
         Args:
+            name: the feature's name (default: its id).
             path (path):
             radius (length):
-            inner_radius (length|None): bore radius (None: solid rod)
-            label: one of swept_tube, pipe_run (default the first).
-            role: the semantic role (default ``primary_feature``).
+            inner_radius (length|None): bore radius (None: a solid rod)
+            semantic_type: what the feature is, a snake word (default ``pipe_run``).
         """
-        return self._record(OPERATIONS["OP_SWEEP_TUBE"], dict(path=path, radius=radius, inner_radius=inner_radius,
-                                                              label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_JOIN")
-    def join(self: Recorder, *, target: Handle, tool: Handle, label: str | None = None,
-             role: str | None = None) -> Handle:
+    @recorded("boolean_join")
+    def boolean_join(self: Recorder, *, name: str | None = None, target: Handle, tool: Handle,
+                     semantic_type: str | None = None) -> Handle:
         """Boolean union.
 
-        Token ``OP_JOIN``; returns a solid handle.
+        Token ``OP_BOOLEAN_JOIN``; id ``join_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
+            name: the feature's name (default: its id).
+            target (solid): the solid to operate on
             tool (solid): the solid to combine with the target
-            label: one of joined_body, merged_feature (default the first).
-            role: the semantic role (default ``primary_feature``).
+            semantic_type: what the feature is, a snake word (default ``joined_body``).
         """
-        return self._record(OPERATIONS["OP_JOIN"], dict(target=target, tool=tool, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_CUT")
-    def cut_solid(self: Recorder, *, target: Handle, tool: Handle, label: str | None = None,
-                  role: str | None = None) -> Handle:
+    @recorded("boolean_cut")
+    def boolean_cut(self: Recorder, *, name: str | None = None, target: Handle, tool: Handle,
+                    semantic_type: str | None = None) -> Handle:
         """Boolean difference (target minus tool).
 
-        Token ``OP_CUT``; returns a solid handle.
+        Token ``OP_BOOLEAN_CUT``; id ``cut_NNN``; role ``functional_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
+            name: the feature's name (default: its id).
+            target (solid): the solid to operate on
             tool (solid): the solid to combine with the target
-            label: one of cut_body, clearance_cut (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            semantic_type: what the feature is, a snake word (default ``cut_body``).
         """
-        return self._record(OPERATIONS["OP_CUT"], dict(target=target, tool=tool, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_INTERSECT")
-    def intersect_solid(self: Recorder, *, target: Handle, tool: Handle, label: str | None = None,
-                        role: str | None = None) -> Handle:
+    @recorded("boolean_intersect")
+    def boolean_intersect(self: Recorder, *, name: str | None = None, target: Handle, tool: Handle,
+                          semantic_type: str | None = None) -> Handle:
         """Boolean intersection.
 
-        Token ``OP_INTERSECT``; returns a solid handle.
+        Token ``OP_BOOLEAN_INTERSECT``; id ``intersect_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
+            name: the feature's name (default: its id).
+            target (solid): the solid to operate on
             tool (solid): the solid to combine with the target
-            label: one of intersected_body, trimmed_envelope (default the first).
-            role: the semantic role (default ``primary_feature``).
+            semantic_type: what the feature is, a snake word (default ``intersected_body``).
         """
-        return self._record(OPERATIONS["OP_INTERSECT"], dict(target=target, tool=tool, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_TRANSLATE")
-    def translate(self: Recorder, *, target: Handle, offset: Sequence[Expr | float], label: str | None = None,
-                  role: str | None = None) -> Handle:
-        """Move a solid.
+    @recorded("translate")
+    def translate(self: Recorder, *, name: str | None = None, target: Handle, offset: Sequence[Expr | float],
+                  semantic_type: str | None = None) -> Handle:
+        """Move a solid, or a sketch with its plane.
 
-        Token ``OP_TRANSLATE``; returns a solid handle.
+        Token ``OP_TRANSLATE``; id ``translate_NNN``; role ``secondary_feature``; returns a solid|sketch handle.
 
         Args:
-            target (solid): the solid to modify
-            offset (point3):
-            label: one of positioned_body (default the first).
-            role: the semantic role (default ``construction``).
+            name: the feature's name (default: its id).
+            target (solid|sketch): the solid or sketch to move
+            offset (point3): [dx, dy, dz]
+            semantic_type: what the feature is, a snake word (default ``placement``).
         """
-        return self._record(OPERATIONS["OP_TRANSLATE"], dict(target=target, offset=offset, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_ROTATE")
-    def rotate(self: Recorder, *, target: Handle, axis: str = 'Z', angle: Expr | float, label: str | None = None,
-               role: str | None = None) -> Handle:
-        """Rotate a solid about a global axis through the origin.
+    @recorded("rotate")
+    def rotate(self: Recorder, *, name: str | None = None, target: Handle, angle: Expr | float, axis: str = 'Z',
+               semantic_type: str | None = None) -> Handle:
+        """Turn a solid or a sketch about a global axis through the origin.
 
-        Token ``OP_ROTATE``; returns a solid handle.
+        Token ``OP_ROTATE``; id ``rotate_NNN``; role ``secondary_feature``; returns a solid|sketch handle.
 
         Args:
-            target (solid): the solid to modify
+            name: the feature's name (default: its id).
+            target (solid|sketch): the solid or sketch to move
+            angle (scalar): degrees, counter-clockwise about the axis
             axis (Z|X|Y): global axis through the origin
-            angle (scalar): degrees
-            label: one of rotated_body (default the first).
-            role: the semantic role (default ``construction``).
+            semantic_type: what the feature is, a snake word (default ``rotation``).
         """
-        return self._record(OPERATIONS["OP_ROTATE"], dict(target=target, axis=axis, angle=angle, label=label,
-                                                          role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_LINEAR_PATTERN")
-    def linear_pattern(self: Recorder, *, target: Handle, tool: Handle, count: int, spacing: Expr | float,
-                       direction: str = 'X', mode: str = 'add', label: str | None = None,
-                       role: str | None = None) -> Handle:
-        """``count`` copies of a tool solid, ``spacing`` apart along an axis, joined to or cut from the target.
+    @recorded("linear_pattern")
+    def linear_pattern(self: Recorder, *, name: str | None = None, target: Handle, count: int | Expr,
+                       step: Sequence[Expr | float], semantic_type: str | None = None) -> Handle:
+        """The union of ``count`` copies of a solid, copy i moved by i * step.
 
-        Token ``OP_LINEAR_PATTERN``; returns a solid handle.
+        Token ``OP_LINEAR_PATTERN``; id ``linear_pattern_NNN``; role ``pattern_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            tool (solid): the solid to combine with the target
-            count (count):
-            spacing (length):
-            direction (X|Y|Z):
-            mode (add|cut): join the copies to the target or cut them from it
-            label: one of linear_feature_pattern, fin_array (default the first).
-            role: the semantic role (default ``pattern_feature``).
+            name: the feature's name (default: its id).
+            target (solid): the solid to copy
+            count (count): number of copies, the target included
+            step (point3): [dx, dy, dz] between neighbouring copies
+            semantic_type: what the feature is, a snake word (default ``linear_array``).
         """
-        return self._record(OPERATIONS["OP_LINEAR_PATTERN"], dict(target=target, tool=tool, count=count,
-                                                                  spacing=spacing, direction=direction, mode=mode,
-                                                                  label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_CIRCULAR_PATTERN")
-    def circular_pattern(self: Recorder, *, target: Handle, tool: Handle, count: int, angle: Expr | float = 360,
-                         axis: str = 'Z', mode: str = 'add', label: str | None = None,
-                         role: str | None = None) -> Handle:
-        """``count`` copies of a tool rotated about a global axis (evenly over 360, else spanning ``angle``).
+    @recorded("circular_pattern")
+    def circular_pattern(self: Recorder, *, name: str | None = None, target: Handle, count: int | Expr,
+                         angle: Expr | float = 360, axis: str = 'Z', semantic_type: str | None = None) -> Handle:
+        """The union of ``count`` copies of a solid turned about a global axis (evenly over 360, else spanning ``angle``).
 
-        Token ``OP_CIRCULAR_PATTERN``; returns a solid handle.
+        Token ``OP_CIRCULAR_PATTERN``; id ``circular_pattern_NNN``; role ``pattern_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            tool (solid): the solid to combine with the target
-            count (count):
+            name: the feature's name (default: its id).
+            target (solid): the solid to copy
+            count (count): number of copies, the target included
             angle (scalar): total angle, degrees
             axis (Z|X|Y): global axis through the origin
-            mode (add|cut): join the copies to the target or cut them from it
-            label: one of circular_feature_pattern, spoke_array (default the first).
-            role: the semantic role (default ``pattern_feature``).
+            semantic_type: what the feature is, a snake word (default ``circular_array``).
         """
-        return self._record(OPERATIONS["OP_CIRCULAR_PATTERN"], dict(target=target, tool=tool, count=count, angle=angle,
-                                                                    axis=axis, mode=mode, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_MIRROR")
-    def mirror(self: Recorder, *, target: Handle, plane: str = 'YZ', label: str | None = None,
-               role: str | None = None) -> Handle:
+    @recorded("mirror")
+    def mirror(self: Recorder, *, name: str | None = None, target: Handle, axis: str = 'X', plane: str | None = None,
+               semantic_type: str | None = None) -> Handle:
         """Join a solid with its mirror image.
 
-        Token ``OP_MIRROR``; returns a solid handle.
+        Token ``OP_MIRROR``; id ``mirror_NNN``; role ``pattern_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
-            plane (YZ|XZ|XY): mirror plane through the origin
-            label: one of mirrored_half, symmetric_body (default the first).
-            role: the semantic role (default ``pattern_feature``).
+            name: the feature's name (default: its id).
+            target (solid): the solid to copy
+            axis (X|Y|Z): mirror across the plane through the origin normal to it
+            plane (YZ|XZ|XY): the mirror plane itself (wins over axis)
+            semantic_type: what the feature is, a snake word (default ``mirrored_body``).
         """
-        return self._record(OPERATIONS["OP_MIRROR"], dict(target=target, plane=plane, label=label, role=role))
+        raise AssertionError("replaced by @recorded")
 
-    @recorded("OP_SPLIT")
-    def split(self: Recorder, *, target: Handle, plane: str = 'XY', offset: Expr | float = 0, keep: str = 'positive',
-              label: str | None = None, role: str | None = None) -> Handle:
+    @recorded("split")
+    def split(self: Recorder, *, name: str | None = None, target: Handle, plane: str = 'XY', offset: Expr | float = 0,
+              keep: str = 'positive', semantic_type: str | None = None) -> Handle:
         """Keep the part of a solid on one side of a plane parallel to a base plane.
 
-        Token ``OP_SPLIT``; returns a solid handle.
+        Token ``OP_SPLIT``; id ``split_NNN``; role ``secondary_feature``; returns a solid handle.
 
         Args:
-            target (solid): the solid to modify
+            name: the feature's name (default: its id).
+            target (solid): the solid to operate on
             plane (YZ|XZ|XY):
             offset (length):
             keep (positive|negative):
-            label: one of split_half, trimmed_body (default the first).
-            role: the semantic role (default ``secondary_feature``).
+            semantic_type: what the feature is, a snake word (default ``split_body``).
         """
-        return self._record(OPERATIONS["OP_SPLIT"], dict(target=target, plane=plane, offset=offset, keep=keep,
-                                                         label=label, role=role))
+        raise AssertionError("replaced by @recorded")

@@ -3,6 +3,7 @@ params.add('block_height', 20.0, min=10.0, max=40.0, semantic_type='overall_heig
 params.add('block_length', 80.0, min=40.0, max=160.0, semantic_type='overall_length')
 params.add('block_width', 50.0, min=25.0, max=100.0, semantic_type='overall_width')
 params.add('boss_height', 12.0, min=4.0, max=30.0, semantic_type='boss_height')
+params.add('boss_lift', 10.0, min=5.0, max=20.0, expression='block_height * 0.5', semantic_type='boss_offset')
 params.add('boss_offset_x', 28.0, min=14.0, max=56.0, expression='block_length * 0.35', semantic_type='boss_offset')
 params.add('boss_radius', 6.0, min=2.0, max=10.0, semantic_type='boss_radius')
 params.add('pocket_depth', 8.0, min=2.0, max=15.0, semantic_type='pocket_depth')
@@ -15,7 +16,7 @@ box = part.box(name='body', length=params['block_length'], width=params['block_w
 pocket = part.rectangular_pocket(name='top_pocket', target=box.top_face(), length=params['pocket_length'], width=params['pocket_width'], depth=params['pocket_depth'], semantic_type='storage_pocket')
 fillet = part.fillet(name='pocket_round', target=pocket.pocket_edges(), radius=params['pocket_fillet'], semantic_type='pocket_fillet')
 cylinder = part.cylinder(name='boss', radius=params['boss_radius'], height=params['boss_height'], semantic_type='boss')
-moved = part.translate(name='boss_place', target=cylinder, offset=[params['boss_offset_x'], 0.0, params['block_height']], semantic_type='boss_placement')
+moved = part.translate(name='boss_place', target=cylinder, offset=[params['boss_offset_x'], 0.0, params['boss_lift']], semantic_type='boss_placement')
 join = part.boolean_join(name='body_with_boss', target=fillet, tool=moved, semantic_type='assembly_union')
 
 __all__ = ['part']
