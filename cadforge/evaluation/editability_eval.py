@@ -10,9 +10,10 @@ clamped to its [min, max], and the part rebuilt. An edit is
 * ``clamped_noop``: clamping gave back the original value (not counted).
 
 A parameter is *dead* when none of its counted edits moved the geometry. Parametric coverage
-is the share of numeric values in modeling calls reached through ``params[...]`` (see
-:func:`~cadforge.evaluation.program_metrics.parametric_coverage`). A release's programs are
-files from somewhere, so they run in the sandbox like predictions do.
+is the share of numbers in modeling calls written as ``params[...]``
+(:func:`cadforge.cad.coverage.parametric_coverage`; programs only). After each edit every
+parameter record is put back exactly (:meth:`~cadforge.cad.parameters.Parameters.snapshot`). A
+release's programs are files from somewhere, so they run in the sandbox like predictions do.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from typing import Any
 
 from cadforge.errors import InputError
 from cadforge.evaluation.gates import _load
-from cadforge.evaluation.program_metrics import parametric_coverage, parse_program
+from cadforge.evaluation.program_metrics import parametric_coverage
 from cadforge.evaluation.references import FORMATS, Reference, load_references, read_predictions
 from cadforge.evaluation.sandbox_os import SandboxConfig, SandboxServer, require_sandbox
 
@@ -60,6 +61,7 @@ def probe_request(req: dict[str, Any]) -> dict[str, Any]:
                       message=str(part.last_validation.get("message", ""))[:500])
         return result
     edits = []
+    saved = part.params.snapshot()
     for param in part.params.independent():
         original, lo, hi = param.value, param.min, param.max
         assert lo is not None and hi is not None  # an independent parameter has both bounds
@@ -84,7 +86,7 @@ def probe_request(req: dict[str, Any]) -> dict[str, Any]:
             except Exception as exc:  # noqa: BLE001 - OCCT failures of many types
                 outcome, gate, message = "broke", "build", f"{type(exc).__name__}: {exc}"
             finally:
-                part.params.set(param.name, original)
+                part.params.restore(saved)
             edits.append({**edit, "outcome": outcome, "gate": gate, "message": str(message)[:300]})
     result["passed"] += ["build", "solid_valid"]
     result["edits"] = edits
@@ -93,9 +95,8 @@ def probe_request(req: dict[str, Any]) -> dict[str, Any]:
 
 
 def _row(ref: Reference, text: str, fmt: str, reply: dict[str, Any]) -> dict[str, Any]:
-    info = parse_program(text if fmt == "program" else "")
     row = {"sample_id": ref.sample_id, "level": ref.level, "template": ref.template,
-           **{k: v for k, v in parametric_coverage(info).items()}}
+           **(parametric_coverage(text) if fmt == "program" else {"parametric": 0, "literal": 0, "coverage": None})}
     value = reply.get("value") if reply.get("status") == "ok" else None
     if not isinstance(value, dict) or not isinstance(value.get("edits"), list):
         failure = value or {}

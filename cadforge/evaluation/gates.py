@@ -47,11 +47,11 @@ GATES = ("syntax", "part_defined", "load", "build", "solid_valid", "step_valid",
 
 FAILURE_CLASSES = {
     "syntax": "the text does not parse (Python syntax, JSON or IR grammar)",
-    "no_part": "no module-level `part`, or `part` is not a cadforge Part",
-    "unknown_operation": "unknown operation, attribute or name (AttributeError, NameError)",
+    "unknown_operation": "unknown operation, attribute or name (AttributeError, NameError, 'has no attribute')",
     "bad_keyword": "an unexpected keyword argument",
+    "unresolved_selector": "a topology selector or reference resolved to nothing",
+    "no_part": "no module-level `part`, or `part` is not a cadforge Part",
     "bad_argument": "an argument, parameter or reference the runtime rejects",
-    "unresolved_selector": "a topology selector resolved to nothing",
     "build_error": "the kernel failed to build a feature",
     "invalid_solid": "built, but not exactly one valid closed solid of positive volume",
     "step_error": "STEP export or re-read failed or changed the solid",
@@ -63,7 +63,13 @@ FAILURE_CLASSES = {
     "exec_error": "any other exception raised by the program",
     "missing": "no prediction for this sample",
 }
-"""Failure classes (first match wins, see :func:`classify_error`) and what each means."""
+"""Failure classes (first match wins, see :func:`classify_error`) and what each means. The first four are
+the real benchmark harness's classes, matched in its order; the others split its ``other``."""
+
+HARNESS_CLASSES = {"syntax": "syntax_error", "unknown_operation": "unknown_attribute",
+                   "bad_keyword": "unexpected_keyword", "unresolved_selector": "unresolved_reference"}
+"""Our failure class -> the real harness's (syntax error, unknown attribute, unexpected keyword, unresolved
+topology reference); every other class is its ``other`` (:func:`harness_class`)."""
 
 MAX_PREDICTION_CHARS = 1_000_000
 MAX_TREE_BYTES = 32 << 20
@@ -73,26 +79,31 @@ _OOM_RE = re.compile(r"Standard_OutOfMemory|bad_alloc|out of memory|OutOfMemory|
 _OS_ERRORS = {"OSError", "PermissionError", "FileNotFoundError", "FileExistsError", "IsADirectoryError",
               "NotADirectoryError", "ConnectionError", "ConnectionRefusedError", "BlockingIOError",
               "ChildProcessError", "ProcessLookupError", "InterruptedError", "TimeoutError", "socket.gaierror"}
+_SYNTAX_ERRORS = {"SyntaxError", "IndentationError", "TabError", "JSONDecodeError"}
 
 
 def classify_error(types: list[str], message: str, gate: str) -> str:
-    """The failure class of an exception (its class names, most derived first) at a gate."""
-    names = set(types)
-    if "MemoryError" in names or _OOM_RE.search(message or ""):
-        return "memory"
-    if names & {"SyntaxError", "IndentationError", "TabError", "JSONDecodeError"}:
+    """The failure class of an exception (its class names, most derived first) at a gate.
+
+    First match wins, in the real harness's order: syntax error, unknown attribute (``has no
+    attribute``), unexpected keyword, unresolved topology reference (a selector that resolved to
+    nothing); then our finer split of its ``other``. A kernel failure the build wraps
+    (:class:`~cadforge.errors.BuildError`, ``kernel error AttributeError: ...``) stays a build error.
+    """
+    names, message = set(types), message or ""
+    if names & _SYNTAX_ERRORS or ("FormatError" in names and gate == "syntax"):
         return "syntax"
-    if "SelectorError" in names:
-        return "unresolved_selector"
-    if "FormatError" in names:
-        if "no module-level `part`" in message:
-            return "no_part"
-        return "syntax" if gate == "syntax" else "bad_argument"
+    if "BuildError" not in names and (names & {"AttributeError", "NameError", "UnboundLocalError"}
+                                      or "has no attribute" in message or "unknown operation" in message):
+        return "unknown_operation"
     if "unexpected keyword" in message:
         return "bad_keyword"
-    if names & {"AttributeError", "NameError", "UnboundLocalError"} or "has no attribute" in message \
-            or "unknown operation" in message:
-        return "unknown_operation"
+    if "SelectorError" in names:
+        return "unresolved_selector"
+    if "MemoryError" in names or _OOM_RE.search(message):
+        return "memory"
+    if "FormatError" in names:
+        return "no_part" if "no module-level `part`" in message else "bad_argument"
     if "BuildError" in names:
         return "build_error"
     if names & {"ParameterError", "OperationError", "ArgumentTypeError", "DependencyError", "CadforgeError"}:
@@ -102,6 +113,13 @@ def classify_error(types: list[str], message: str, gate: str) -> str:
     if gate == "build":
         return "build_error"
     return "exec_error"
+
+
+def harness_class(failure_class: str | None) -> str | None:
+    """The real harness's class of one of ours (None for a prediction that passed every gate)."""
+    if failure_class is None:
+        return None
+    return HARNESS_CLASSES.get(failure_class, "other")
 
 
 def _clip(text: str, limit: int = MESSAGE_CHARS) -> str:

@@ -14,7 +14,13 @@
   share with equal values. Values compare structurally: numbers numerically (``10 == 10.0``),
   ``params['x']`` by name, a variable bound to an earlier call by that call's LCS partner.
 * ``param_accuracy``: of the declared parameters (``params.add(name, value, ...)``, union of
-  both sides), the share declared on both sides with the same value and range.
+  both sides), the share declared on both sides with the same value, range and expression.
+* ``parametric_coverage``: the share of numbers in modeling calls written as ``params[...]``
+  (:func:`cadforge.cad.coverage.parametric_coverage`).
+
+Programs are in the real dialect (no import line); a tree's operations are its nodes' ``method``,
+an IR's its tokens (``OP_SKETCH`` told apart by ``profile_type``), so every format is compared in
+the dialect's method names.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from __future__ import annotations
 import ast
 import difflib
 import json
+import re
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any
@@ -33,6 +40,8 @@ __all__ = ["ProgramInfo", "Similarity", "bounded_similarity", "code_similarity",
 
 MAX_CALLS = 20_000
 _DEPTH = 60
+PARAM_KEYS = ("min", "max", "expression")
+"""What ``param_accuracy`` compares of a declaration besides its value (not its free semantic type)."""
 
 
 class ProgramInfo:
@@ -57,7 +66,8 @@ class ProgramInfo:
                     and isinstance(call.func.value, ast.Name) and call.func.value.id == "params" and call.args \
                     and isinstance(call.args[0], ast.Constant) and isinstance(call.args[0].value, str):
                 rest = tuple(_canon(a, {}, None) for a in call.args[1:])
-                kws = tuple(sorted((k.arg or "**", _canon(k.value, {}, None)) for k in call.keywords))
+                kws = tuple(sorted((k.arg or "**", _canon(k.value, {}, None)) for k in call.keywords
+                                   if k.arg in PARAM_KEYS))
                 self.params[call.args[0].value] = (rest, kws)
 
     @property
@@ -73,20 +83,45 @@ def parse_program(text: str) -> ProgramInfo:
         return ProgramInfo(None)
 
 
-def token_ops(text: str, fmt: str) -> list[str]:
-    """Operation method names of a feature tree (JSON) or training IR, without loading it."""
-    from cadforge.cad.vocabulary import OPERATIONS
+_PROFILE_TYPE = re.compile(r"(?:^| )profile_type=([A-Za-z0-9_]+)")
 
-    tokens: list[str] = []
+
+def _ir_method(line: str) -> str | None:
+    """The Part method of one IR feature line (``OP_SKETCH`` is told apart by its ``profile_type``)."""
+    from cadforge.cad.vocabulary import BY_TOKEN, OPERATIONS
+
+    fields = line.split(" ")
+    token = fields[2] if len(fields) > 2 else None
+    if token is None:
+        return None
+    specs = BY_TOKEN.get(token, [])
+    if len(specs) > 1:
+        found = _PROFILE_TYPE.search(line)
+        kind = found.group(1) if found else None
+        return next((s.method for s in specs if s.ir_fixed.get("profile_type") == kind), token)
+    return OPERATIONS[token].method if token in OPERATIONS else token
+
+
+def token_ops(text: str, fmt: str) -> list[str]:
+    """Operation method names of a feature tree (JSON, its nodes' ``method``) or training IR, without loading it."""
+    from cadforge.cad.vocabulary import BY_TOKEN
+
+    methods: list[str] = []
     if fmt == "tree":
         try:
             doc = json.loads(text)
-            tokens = [str(f.get("op")) for f in doc.get("features", []) if isinstance(f, dict)]
+            for node in doc.get("features", [])[:MAX_CALLS]:
+                if isinstance(node, dict):
+                    method, token = node.get("method"), node.get("op")
+                    specs = BY_TOKEN.get(str(token), [])
+                    methods.append(str(method) if isinstance(method, str) else specs[0].method if len(specs) == 1
+                                   else str(token))
         except (ValueError, AttributeError, TypeError, RecursionError):
             return []
     elif fmt == "ir":
-        tokens = [line.split(" ")[2] for line in text.split("\n") if line.startswith("F ") and len(line.split(" ")) > 2]
-    return [OPERATIONS[t].method if t in OPERATIONS else t for t in tokens[:MAX_CALLS]]
+        lines = [line for line in text.split("\n") if line.startswith("F ")][:MAX_CALLS]
+        methods = [m for m in map(_ir_method, lines) if m is not None]
+    return methods
 
 
 SIMILARITY_MAX_CHARS = 100_000
@@ -270,36 +305,18 @@ def compare(pred: ProgramInfo, ref: ProgramInfo, pred_ops: list[str] | None = No
             "param_accuracy": (param_agree / len(names)) if names else None}
 
 
-def _value_slots(node: ast.AST, depth: int = 0) -> tuple[int, int]:
-    """(parametric, literal) numeric value slots of an argument expression."""
-    if depth > _DEPTH:
-        return 0, 0
-    if any(isinstance(n, ast.Subscript) and isinstance(n.value, ast.Name) and n.value.id == "params"
-           for n in ast.walk(node)):
-        return 1, 0
-    if isinstance(node, (ast.List, ast.Tuple)):
-        slots = [_value_slots(e, depth + 1) for e in node.elts]
-        return sum(s[0] for s in slots), sum(s[1] for s in slots)
-    if isinstance(node, ast.Constant):
-        return (0, 1) if isinstance(node.value, (int, float)) and not isinstance(node.value, bool) else (0, 0)
-    if isinstance(node, (ast.UnaryOp, ast.BinOp)):
-        has_number = any(isinstance(n, ast.Constant) and isinstance(n.value, (int, float))
-                         and not isinstance(n.value, bool) for n in ast.walk(node))
-        return (0, 1) if has_number else (0, 0)
-    return 0, 0
+def parametric_coverage(text: str) -> dict[str, Any]:
+    """Share of the numbers in a program's modeling calls that are reached through ``params[...]``.
 
-
-def parametric_coverage(info: ProgramInfo) -> dict[str, Any]:
-    """Share of the numeric values in modeling calls that are reached through ``params[...]``.
-
-    Each argument value (each element of a list or point) is one slot: parametric when its
-    expression reads a parameter, literal when it is a number or arithmetic on numbers only.
-    Selector and string arguments are not numeric slots.
+    Counted by :func:`cadforge.cad.coverage.parametric_coverage` (the real dataset's users' measure:
+    each ``params['x']`` reference for, each numeric literal against; the ``params.add`` lines and
+    the ``Part(...)`` header are not modeling calls). A program that does not parse has no coverage.
     """
-    parametric = literal = 0
-    for call in info.calls:
-        for node in list(call.args) + [k.value for k in call.keywords]:
-            p, lit = _value_slots(node)
-            parametric, literal = parametric + p, literal + lit
-    total = parametric + literal
-    return {"parametric": parametric, "literal": literal, "coverage": (parametric / total) if total else None}
+    from cadforge.cad.coverage import parametric_coverage as count
+    from cadforge.errors import FormatError
+
+    try:
+        cov = count(text)
+    except (FormatError, ValueError, RecursionError, MemoryError):
+        return {"parametric": 0, "literal": 0, "coverage": None}
+    return {"parametric": cov.references, "literal": cov.literals, "coverage": cov.ratio}

@@ -13,17 +13,18 @@ from pathlib import Path
 from typing import Any
 
 from cadforge import fsio
-from cadforge.evaluation.gates import FAILURE_CLASSES, GATES
+from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, HARNESS_CLASSES
 from cadforge.evaluation.geometry_metrics import CHAMFER_FORMULA, FSCORE_FORMULA, FSCORE_TAU, summarize
 from cadforge.evaluation.program_metrics import SIMILARITY_MAX_CHARS, SIMILARITY_WORK
 
-REPORT_SCHEMA = "cadforge-eval-report/1"
+REPORT_SCHEMA = "cadforge-eval-report/2"
 EXAMPLES = 5
-ROW_FIELDS = ("sample_id", "level", "gates", "failed_gate", "failure_class", "message", "code_similarity",
+ROW_FIELDS = ("sample_id", "level", "gates", "failed_gate", "failure_class", "harness_class", "message", "code_similarity",
               "code_similarity_note",
               "op_precision", "op_recall", "op_f1", "op_lcs", "pred_ops", "ref_ops", "arg_matched", "arg_agree",
               "arg_accuracy", "arg_keywords", "arg_keywords_agree", "arg_value_accuracy", "params_total",
-              "params_agree", "param_accuracy", "chamfer", "chamfer_pred_to_ref", "chamfer_ref_to_pred", "fscore",
+              "params_agree", "param_accuracy", "parametric_coverage", "param_refs", "param_literals", "chamfer",
+              "chamfer_pred_to_ref", "chamfer_ref_to_pred", "fscore",
               "fscore_precision", "fscore_recall", "solid")
 
 DEFINITIONS = {
@@ -39,14 +40,21 @@ DEFINITIONS = {
                        f"the full lengths; row note 'clipped') and a matching past {SIMILARITY_WORK:,} candidate "
                        "positions is skipped "
                        "(value null, counted as 0; row note 'skipped')",
-    "operations": "part.<op>(...) call names from the Python syntax tree, in source order; precision/recall/F1 of "
-                  "their multiset overlap, mean over all samples (both empty: 1)",
+    "operations": "the dialect's method names: part.<method>(...) calls from the Python syntax tree, in source order "
+                  "(tree predictions: their nodes' method; IR: their tokens, OP_SKETCH told apart by profile_type); "
+                  "precision/recall/F1 of their multiset overlap, mean over all samples (both empty: 1)",
     "op_lcs": "longest common subsequence of the call-name sequences / reference length, mean over all samples",
     "arg_accuracy": "over all samples: LCS-matched calls whose positional and keyword arguments all agree / matched "
                     "calls (pooled); numbers compare numerically, params['x'] by name, variables through the matching",
     "arg_value_accuracy": "keyword arguments of matched calls with equal values / keywords on either side (pooled)",
-    "param_accuracy": "parameters declared with the same value and range on both sides / parameters on either side "
-                      "(pooled)",
+    "param_accuracy": "parameters declared with the same value, range and expression on both sides / parameters on "
+                      "either side (pooled)",
+    "parametric_coverage": "per prediction, params[...] references / (references + numeric literals) in its "
+                           "part.<method>(...) calls (cadforge.cad.coverage); mean over the predictions that parse "
+                           "(tree/IR: the program rendered from them)",
+    "failure_classes": "first match wins: syntax, unknown attribute, unexpected keyword, unresolved selector (the "
+                       "real harness's classes, in its order), then a finer split of its 'other'; "
+                       "harness_failures counts the rows in the harness's five classes",
     "point_count": "points per cloud; the prediction is sampled with the reference sample's seed",
 }
 
@@ -86,7 +94,9 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "op_lcs": _mean(r.get("op_lcs") or 0.0 for r in rows),
             "arg_accuracy": _pooled(rows, "arg_agree", "arg_matched"),
             "arg_value_accuracy": _pooled(rows, "arg_keywords_agree", "arg_keywords"),
-            "param_accuracy": _pooled(rows, "params_agree", "params_total")}
+            "param_accuracy": _pooled(rows, "params_agree", "params_total"),
+            "parametric_coverage": _mean(r.get("parametric_coverage") for r in rows),
+            "parametric_coverage_n": sum(1 for r in rows if r.get("parametric_coverage") is not None)}
 
 
 def headline(s: dict[str, Any]) -> list[dict[str, Any]]:
@@ -106,7 +116,8 @@ def headline(s: dict[str, Any]) -> list[dict[str, Any]]:
              (f"F-score @ {FSCORE_TAU:g} (mean over CD n)", s["fscore"], "pct"),
              ("Argument accuracy (matched calls)", s["arg_accuracy"], "pct"),
              ("Argument value accuracy (keywords)", s["arg_value_accuracy"], "pct"),
-             ("Parameter accuracy", s["param_accuracy"], "pct")]
+             ("Parameter accuracy", s["param_accuracy"], "pct"),
+             ("Parametric coverage (mean over parsed predictions)", s["parametric_coverage"], "pct")]
     return [{"metric": m, "value": v, "display": _fmt(v, kind), "in_paper": i < 18}
             for i, (m, v, kind) in enumerate(items)]
 
@@ -156,12 +167,25 @@ def taxonomy(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def harness_failures(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """Failed rows per class of the real harness (syntax error, unknown attribute, unexpected keyword,
+    unresolved reference, other), for side-by-side comparison."""
+    names = [*HARNESS_CLASSES.values(), "other"]
+    counts = {name: 0 for name in names}
+    for r in rows:
+        cls = r.get("failure_class")
+        if cls:
+            counts[HARNESS_CLASSES.get(cls, "other")] += 1
+    return counts
+
+
 def build_report(rows: list[dict[str, Any]], context: dict[str, Any]) -> dict[str, Any]:
     """The full report from one row per sample of the split."""
     rows = sorted(rows, key=lambda r: r["sample_id"])
     s = summary(rows)
     return {"schema": REPORT_SCHEMA, **context, "summary": s, "headline": headline(s), "by_level": by_level(rows),
-            "failures": taxonomy(rows), "failure_classes": FAILURE_CLASSES, "definitions": DEFINITIONS,
+            "failures": taxonomy(rows), "harness_failures": harness_failures(rows), "failure_classes": FAILURE_CLASSES,
+            "definitions": DEFINITIONS,
             "rows": [{k: r.get(k) for k in ROW_FIELDS if k in r} for r in rows]}
 
 
@@ -186,4 +210,7 @@ def render_markdown(report: dict[str, Any]) -> str:
     for gate, entry in report["failures"].items():
         for cls, info in entry["classes"].items():
             lines.append(f"| {gate} | {cls} | {info['count']} | {', '.join(info['examples'])} |")
+    if "harness_failures" in report:
+        lines += ["", "| Harness failure class | Count |", "|---|---:|"]
+        lines += [f"| {cls} | {n} |" for cls, n in report["harness_failures"].items()]
     return "\n".join(lines) + "\n"

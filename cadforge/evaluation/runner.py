@@ -25,9 +25,16 @@ from typing import Any
 import numpy as np
 
 from cadforge.errors import InputError
-from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, static_gates
+from cadforge.evaluation.gates import FAILURE_CLASSES, GATES, MESSAGE_CHARS, harness_class, static_gates
 from cadforge.evaluation.geometry_metrics import cloud_metrics
-from cadforge.evaluation.program_metrics import ProgramInfo, bounded_similarity, compare, parse_program, token_ops
+from cadforge.evaluation.program_metrics import (
+    ProgramInfo,
+    bounded_similarity,
+    compare,
+    parametric_coverage,
+    parse_program,
+    token_ops,
+)
 from cadforge.evaluation.references import (
     FORMATS,
     InputSummary,
@@ -41,7 +48,7 @@ from cadforge.evaluation.references import (
 from cadforge.evaluation.sandbox_os import DEFAULT_CONFIG, SandboxConfig, SandboxServer, require_sandbox
 from cadforge.fsio import clean_text
 
-EVALUATOR_VERSION = "cadforge-eval/1"
+EVALUATOR_VERSION = "cadforge-eval/2"
 MAX_ATTEMPTS = 2
 _STATUS_CLASS: dict[object, str] = {"timeout": "timeout", "crash": "crash", "oom": "memory", "error": "crash"}
 
@@ -250,12 +257,14 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
         if fmt != "program" and "program" in extra:
             pred_info = parse_program(extra["program"])
     ref_info = ref_info or parse_program(ref.text("program"))
+    program = (text if "syntax" in passed else None) if fmt == "program" else extra.get("program")
     row = {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
            "gates": {g: g in passed for g in GATES},
            "failed_gate": failure["gate"] if failure else None,
            "failure_class": failure["class"] if failure else None,
+           "harness_class": harness_class(failure["class"] if failure else None),
            "message": clean_text(failure["message"]) if failure else "",
-           **_text_metrics(text, fmt, ref, pred_info, ref_info)}
+           **_text_metrics(text, fmt, ref, pred_info, ref_info, program)}
     if "points" in extra:
         row.update(cloud_metrics(extra["points"], ref.points(), ref.bbox_min, ref.bbox_max))
     else:
@@ -268,17 +277,25 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
     return row
 
 
-def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, ref_info: ProgramInfo) -> dict[str, Any]:
-    """Code similarity and the program metrics: bounded work, and a nesting too deep for the
-    evaluator's parsers scores as an empty prediction instead of ending the run."""
+def _coverage(program: str | None) -> dict[str, Any]:
+    """Parametric coverage of the prediction's program (its text, or the one rendered from its tree or IR)."""
+    cov = parametric_coverage(program) if program is not None else {"parametric": 0, "literal": 0, "coverage": None}
+    return {"parametric_coverage": cov["coverage"], "param_refs": cov["parametric"], "param_literals": cov["literal"]}
+
+
+def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, ref_info: ProgramInfo,
+                  program: str | None = None) -> dict[str, Any]:
+    """Code similarity, the program metrics and the parametric coverage of ``program``: bounded work, and a
+    nesting too deep for the evaluator's parsers scores as an empty prediction instead of ending the run."""
     sim = bounded_similarity(text, ref.text(fmt))
     out: dict[str, Any] = {"code_similarity": sim.value}
     if sim.note:
         out["code_similarity_note"] = sim.note
     try:
         out.update(compare(pred_info, ref_info, pred_ops=None if fmt == "program" else token_ops(text, fmt)))
+        out.update(_coverage(program))
     except RecursionError:
-        out.update(compare(ProgramInfo(None), ref_info, pred_ops=[]))
+        out.update(compare(ProgramInfo(None), ref_info, pred_ops=[]), **_coverage(None))
     return out
 
 
@@ -287,8 +304,9 @@ def nesting_row(ref: Reference, fmt: str, key: str) -> dict[str, Any]:
     metrics = compare(ProgramInfo(None), parse_program(ref.text("program")), pred_ops=[])
     return {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
             "gates": {g: False for g in GATES}, "failed_gate": "syntax", "failure_class": "syntax",
-            "message": "the prediction nests too deeply to parse", "code_similarity": None,
-            "code_similarity_note": "skipped", **metrics, "chamfer": None, "fscore": None}
+            "harness_class": harness_class("syntax"), "message": "the prediction nests too deeply to parse",
+            "code_similarity": None, "code_similarity_note": "skipped", **metrics, **_coverage(None), "chamfer": None,
+            "fscore": None}
 
 
 def missing_row(ref: Reference, fmt: str) -> dict[str, Any]:
@@ -296,17 +314,19 @@ def missing_row(ref: Reference, fmt: str) -> dict[str, Any]:
     metrics = compare(ProgramInfo(None), parse_program(ref.text("program")), pred_ops=[])
     return {"key": None, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
             "gates": {g: False for g in GATES}, "failed_gate": "syntax", "failure_class": "missing",
-            "message": "no prediction for this sample", "code_similarity": 0.0, **metrics, "chamfer": None,
-            "fscore": None}
+            "harness_class": harness_class("missing"), "message": "no prediction for this sample", "code_similarity": 0.0,
+            **metrics, **_coverage(None), "chamfer": None, "fscore": None}
 
 
 def _crash_row(ref: Reference, text: str, fmt: str, key: str, attempts: int) -> dict[str, Any]:
     passed, _, module = static_gates(text, fmt)
     info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
-    metrics = _text_metrics(text, fmt, ref, info, parse_program(ref.text("program")))
+    program = text if fmt == "program" and "syntax" in passed else None
+    metrics = _text_metrics(text, fmt, ref, info, parse_program(ref.text("program")), program)
     return {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
             "gates": {g: g in passed for g in GATES}, "failed_gate": "load" if fmt == "program" else "syntax",
-            "failure_class": "crash", "message": f"the evaluator died {attempts} times while this prediction ran",
+            "failure_class": "crash", "harness_class": harness_class("crash"),
+            "message": f"the evaluator died {attempts} times while this prediction ran",
             **metrics, "chamfer": None, "fscore": None}
 
 

@@ -112,12 +112,15 @@ def _probe_seccomp() -> str | None:
     return None if code == 0 else f"probe exit code {code}"
 
 
-_WARM_PROGRAM = """from cadforge import Part, Parameters
-params = Parameters()
-params.add('w', 10.0, min=1.0, max=50.0, semantic_type='length')
-part = Part('warm_up', params=params)
-body = part.box(length=params['w'], width=params['w'], height=params['w'])
+_WARM_PROGRAM = """params = Parameters()
+params.add('w', 10.0, min=1.0, max=50.0, semantic_type='overall_length')
+
+part = Part('warm_up', category='warm_up', parameters=params, seed=0, sample_id='warm_up', units='mm')
+body = part.box(name='body', length=params['w'], width=params['w'], height=params['w'], semantic_type='main_body')
+
+__all__ = ['part']
 """
+"""A program in the real dialect (no import line: :func:`~cadforge.cad.program.load_program` provides the names)."""
 
 
 def _threads() -> int:

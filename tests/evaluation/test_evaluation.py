@@ -17,6 +17,7 @@ import pytest
 pytest.importorskip("cadquery")
 
 from cadforge.evaluation import (  # noqa: E402
+    FAILURE_CLASSES,
     GATES,
     SandboxConfig,
     SandboxServer,
@@ -35,21 +36,27 @@ from cadforge.evaluation import (  # noqa: E402
     static_gates,
     summarize,
 )
+from cadforge.evaluation.gates import harness_class  # noqa: E402
+from cadforge.evaluation.program_metrics import token_ops  # noqa: E402
 from cadforge.evaluation.references import prediction_key  # noqa: E402
 from cadforge.evaluation.runner import EVALUATOR_VERSION, evaluate_row, side_path  # noqa: E402
 
 ISOLATION = "bwrap" if probe_sandbox(SandboxConfig())["ok"] else "none"  # metrics do not depend on it
 CONFIG = SandboxConfig(isolation=ISOLATION, timeout_s=60.0)
 TEMPLATES = ["rect_stock", "drilled_plate", "circular_flange", "adapter_plate"]
-TWO_BOXES = """from cadforge import Part, Parameters
-params = Parameters()
-params.add('w', 10.0, min=1.0, max=50.0, semantic_type='length')
-params.add('s', 5.0, min=1.0, max=50.0, semantic_type='length')
+DIALECT = Path(__file__).resolve().parents[1] / "data" / "dialect"
+TWO_BOXES = """params = Parameters()
 params.add('gap', 100.0, min=1.0, max=500.0, semantic_type='offset')
-part = Part('two_boxes', params=params)
-a = part.box(length=params['w'], width=params['w'], height=params['w'])
-b = part.box(length=params['s'], width=params['s'], height=params['s'], origin=[params['gap'], 0, 0])
-c = part.join(target=a, tool=b)
+params.add('s', 5.0, min=1.0, max=50.0, semantic_type='overall_length')
+params.add('w', 10.0, min=1.0, max=50.0, semantic_type='overall_length')
+
+part = Part('two_boxes', category='probe', parameters=params, seed=0, sample_id='two_boxes', units='mm')
+a = part.box(name='big', length=params['w'], width=params['w'], height=params['w'], semantic_type='main_body')
+b = part.box(name='small', length=params['s'], width=params['s'], height=params['s'], origin=[params['gap'], 0, 0], \
+semantic_type='main_body')
+c = part.boolean_join(name='both', target=a, tool=b, semantic_type='joined_body')
+
+__all__ = ['part']
 """
 
 
@@ -93,15 +100,29 @@ def test_static_gates():
 def test_operations_come_from_the_syntax_tree_not_a_regex():
     text = ("s = 'part.box(length=1)'  # part.fillet(...) in a comment\n"
             "alias = part.chamfer\n"                      # not called
-            "other.part.cut(target=x)\n"                  # not the name `part`
-            "b = part.box(length=params['a'])\n"
-            "h = part.hole(target=b, face=part.box(length=params['a']).top_face(), diameter=params['d'])\n")
-    assert parse_program(text).ops == ["box", "hole", "box"]  # source order, nested call included
+            "other.part.boolean_cut(target=x)\n"          # not the name `part`
+            "b = part.box(name='b', length=params['a'])\n"
+            "h = part.hole_pattern(name='h', target=part.box(name='c', length=params['a']).top_face(), radius=1)\n")
+    assert parse_program(text).ops == ["box", "hole_pattern", "box"]  # source order, nested call included
     assert parse_program("part = (").ops == []
 
 
+def test_tree_and_ir_operations_are_the_dialect_methods():
+    """A tree's nodes name their method; an IR's tokens map back to it (OP_SKETCH by its profile_type)."""
+    from cadforge.cad.program import load_program
+
+    for path in sorted(DIALECT.glob("*.py")):
+        text = path.read_text()
+        ops = parse_program(text).ops
+        assert token_ops(path.with_suffix(".ir").read_text(), "ir") == ops, path.stem
+        assert token_ops(json.dumps(load_program(text).to_tree()), "tree") == ops, path.stem
+    ir = "F sketch_001 OP_SKETCH SEM s ROLE profile_definition PARAMS height=@h profile_type=rectangle width=@w\n"
+    assert token_ops(ir, "ir") == ["sketch_rectangle"]
+    assert token_ops("F x OP_FACE_EXTRUDE_CUT SEM s ROLE functional_cut\n", "ir") == ["extrude_on_face"]
+
+
 def test_operation_metrics_by_hand():
-    pred, ref = ["box", "hole", "hole", "fillet"], ["box", "hole", "fillet", "chamfer"]
+    pred, ref = ["box", "hole_pattern", "hole_pattern", "fillet"], ["box", "hole_pattern", "fillet", "chamfer"]
     p, r, f1 = multiset_prf(pred, ref)
     assert (p, r) == (3 / 4, 3 / 4) and f1 == pytest.approx(0.75)
     assert len(lcs_pairs(pred, ref)) == 3
@@ -109,19 +130,35 @@ def test_operation_metrics_by_hand():
     assert len(lcs_pairs(["a", "b", "c"], ["c", "b", "a"])) == 1
 
 
+REF_PROGRAM = """params = Parameters()
+params.add('a', 10, min=1, max=20, semantic_type='overall_length')
+params.add('r', 5, min=0.5, max=10, expression='a / 2', semantic_type='hole_radius')
+
+part = Part('p', category='probe', parameters=params, seed=0, sample_id='p', units='mm')
+base = part.box(name='base', length=params['a'], width=params['a'], height=params['a'], semantic_type='main_body')
+h = part.hole_pattern(name='h', target=base.top_face(), radius=params['r'], depth='through', \
+positions=[[0, 0], [params['a'], 0]], semantic_type='mounting_hole')
+
+__all__ = ['part']
+"""
+
+
 def test_argument_and_parameter_accuracy_by_hand():
-    ref = ("params.add('a', 10, min=1, max=20, semantic_type='length')\n"
-           "base = part.box(length=params['a'], width=params['a'], height=params['a'])\n"
-           "h = part.hole(target=base, face=base.top_face(), diameter=params['a'] / 2, count=3)\n")
-    renamed = ref.replace("base", "body").replace("h =", "bore =").replace("min=1,", "min=1.0,")
+    ref = REF_PROGRAM
+    renamed = (ref.replace("base =", "body =").replace("base.", "body.").replace("h =", "bore =").replace("min=1,", "min=1.0,")
+               .replace("'overall_length'", "'length'"))  # a parameter's free semantic type is not compared
     m = compare(parse_program(renamed), parse_program(ref))
     assert (m["op_f1"], m["arg_matched"], m["arg_agree"], m["param_accuracy"]) == (1.0, 2, 2, 1.0)
-    changed = ref.replace("count=3", "count=4").replace("'a', 10,", "'a', 12,")
+    changed = ref.replace("[[0, 0],", "[[1, 0],").replace("'a', 10,", "'a', 12,")
     m = compare(parse_program(changed), parse_program(ref))
-    assert (m["op_f1"], m["arg_accuracy"], m["param_accuracy"]) == (1.0, 1 / 2, 0.0)
-    assert m["arg_keywords"] == 7 and m["arg_keywords_agree"] == 6  # 3 + 4 keywords, one differs
-    cov = parametric_coverage(parse_program(ref))
-    assert (cov["parametric"], cov["literal"]) == (4, 1) and cov["coverage"] == 4 / 5
+    assert (m["op_f1"], m["arg_accuracy"], m["param_accuracy"]) == (1.0, 1 / 2, 1 / 2)
+    assert m["arg_keywords"] == 11 and m["arg_keywords_agree"] == 10  # 5 + 6 keywords, one differs
+    m = compare(parse_program(ref.replace("'a / 2'", "'a * 0.5'")), parse_program(ref))
+    assert m["param_accuracy"] == 1 / 2  # the expression is part of a declaration
+    # coverage: 5 params[...] references, 3 literals (0, 0 and 0) in the modeling calls; header and params.add not
+    cov = parametric_coverage(ref)
+    assert (cov["parametric"], cov["literal"]) == (5, 3) and cov["coverage"] == 5 / 8
+    assert parametric_coverage("part = (")["coverage"] is None
 
 
 def test_chamfer_and_fscore_by_hand():
@@ -145,6 +182,16 @@ def test_failure_classes():
     assert classify_error(["FormatError"], "the program defines no module-level `part`", "load") == "no_part"
     assert classify_error(["BuildError"], "kernel error", "build") == "build_error"
     assert classify_error(["ZeroDivisionError"], "division by zero", "load") == "exec_error"
+    # first match wins, in the real harness's order: syntax, unknown attribute, unexpected keyword, unresolved reference
+    assert classify_error(["SyntaxError"], "has no attribute", "syntax") == "syntax"
+    assert classify_error(["TypeError"], "'x' has no attribute 'y'; unexpected keyword", "load") == "unknown_operation"
+    assert classify_error(["SelectorError"], "unexpected keyword argument", "build") == "bad_keyword"
+    assert classify_error(["BuildError"], "kernel error AttributeError: 'NoneType' object has no attribute 'w'",
+                          "build") == "build_error"  # a kernel failure the build wraps stays one
+    assert [harness_class(c) for c in ("syntax", "unknown_operation", "bad_keyword", "unresolved_selector",
+                                        "build_error", "missing", None)] == [
+        "syntax_error", "unknown_attribute", "unexpected_keyword", "unresolved_reference", "other", "other", None]
+    assert list(FAILURE_CLASSES)[:4] == ["syntax", "unknown_operation", "bad_keyword", "unresolved_selector"]
 
 
 def test_report_is_deterministic_and_tabulates_failures():
@@ -239,6 +286,35 @@ def test_tree_and_ir_predictions(fmt, refs, server):
     assert all(row["gates"].values()), row["message"]
     assert row["chamfer"] == 0.0 and row["op_f1"] == 1.0 and row["code_similarity"] == 1.0
     assert row["arg_accuracy"] == 1.0
+
+
+def test_a_dialect_program_without_an_import_line_is_scored(tmp_path):
+    """Real-dialect predictions (no import line: the runtime provides Parameters and Part) pass every gate and
+    score; an import line changes nothing but the text; an edited parameter moves the geometry."""
+    from .test_evaluation_sandbox import BASE, make_release
+
+    ids = ["cf_0000001", "cf_0000002", "cf_0000003"]
+    release = make_release(tmp_path / "release", ids)
+    assert "import" not in BASE and BASE.startswith("params = Parameters()\n")
+    wider = BASE.replace("params.add('w', 10.0,", "params.add('w', 12.0,")
+    preds = _preds(tmp_path / "pred.jsonl", {ids[0]: BASE, ids[1]: "from cadforge import Part, Parameters\n" + BASE,
+                                             ids[2]: wider})
+    result = evaluate(release, preds, tmp_path / "report.json", split="test", config=CONFIG)
+    rows = {r["sample_id"]: r for r in result.report["rows"]}
+    for sid in ids:
+        row = rows[sid]
+        assert all(row["gates"].values()) and row["failure_class"] is None and row["harness_class"] is None, row["message"]
+        assert (row["op_precision"], row["op_recall"], row["op_f1"], row["op_lcs"]) == (1.0, 1.0, 1.0, 1.0)
+        assert (row["parametric_coverage"], row["param_refs"], row["param_literals"]) == (1.0, 3, 0)
+    assert rows[ids[0]]["chamfer"] == 0.0 and rows[ids[0]]["code_similarity"] == 1.0
+    assert (rows[ids[0]]["arg_accuracy"], rows[ids[0]]["param_accuracy"]) == (1.0, 1.0)
+    assert rows[ids[1]]["chamfer"] == 0.0 and rows[ids[1]]["code_similarity"] < 1.0
+    assert rows[ids[2]]["chamfer"] > 0 and rows[ids[2]]["param_accuracy"] == 1 / 2
+    s = result.report["summary"]
+    assert s["parametric_coverage"] == 1.0 and s["parametric_coverage_n"] == 3
+    assert set(result.report["harness_failures"].values()) == {0}
+    names = [h["metric"] for h in result.report["headline"]]
+    assert "Parametric coverage (mean over parsed predictions)" in names
 
 
 def _run(ref, server, pred):

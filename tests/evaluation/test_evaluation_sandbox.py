@@ -25,13 +25,16 @@ from cadforge.evaluation import SandboxConfig, SandboxServer, evaluate, evaluate
 from cadforge.evaluation.sandbox_os import SandboxUnavailable, readonly_paths  # noqa: E402
 
 PACKAGE = Path(__file__).resolve().parents[2] / "cadforge"
-BASE = """from cadforge import Part, Parameters
-params = Parameters()
-params.add('w', 10.0, min=1.0, max=50.0, semantic_type='length')
-params.add('h', 4.0, min=1.0, max=50.0, semantic_type='height')
-part = Part('probe', params=params)
-body = part.box(length=params['w'], width=params['w'], height=params['h'])
+BASE = """params = Parameters()
+params.add('h', 4.0, min=1.0, max=50.0, semantic_type='overall_height')
+params.add('w', 10.0, min=1.0, max=50.0, semantic_type='overall_length')
+
+part = Part('probe', category='probe', parameters=params, seed=7, sample_id='probe', units='mm')
+body = part.box(name='body', length=params['w'], width=params['w'], height=params['h'], semantic_type='main_body')
+
+__all__ = ['part']
 """
+"""The reference of every sample: a program in the real dialect (no import line)."""
 SEED = 7
 TIMEOUT = 6.0  # the program's own run gets half
 
