@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Union
 
-from cadforge.cad.expressions import Expr
+from cadforge.cad.expressions import Expr, Name
 
 if TYPE_CHECKING:  # pragma: no cover - typing only (the Sampler module imports the families)
     from cadforge.templates import Sampler
@@ -47,11 +47,14 @@ def corner_points(x: Coord, y: Coord, corners: list[tuple[int, int]] | None = No
 
 
 def scaled(s: Sampler, name: str, expr: Expr, k: float, semantic_type: str) -> Coord:
-    """``expr * k`` as a declared parameter ``name`` (declared for ``|k|``, negated for ``k < 0``)."""
+    """``expr * k`` as a declared parameter ``name`` (declared for ``|k|``, negated for ``k < 0``).
+
+    A bare parameter reference scaled by +-1 is returned as is; any other expression is declared.
+    """
     k = round(k, 6)
     if k == 0:
         return 0
-    if abs(k) == 1:
+    if abs(k) == 1 and isinstance(expr, Name):
         return signed(expr, 1 if k > 0 else -1)
     ref = s.derived(name, expr * _tidy(abs(k)), semantic_type)
     return signed(ref, 1 if k > 0 else -1)
@@ -77,3 +80,34 @@ def row_offsets(s: Sampler, prefix: str, pitch: Expr, count: int, semantic_type:
         suffix = "" if len(magnitudes) == 1 else ("_inner" if j == 0 else "_outer" if j == len(magnitudes) - 1 else f"_{j + 1}")
         names[m] = pitch if m == 1 else s.derived(f"{prefix}{suffix}", pitch * _tidy(m), semantic_type)
     return [signed(names[abs(f)], 1 if f > 0 else -1) if f else 0 for f in factors]
+
+
+def ring_points(s: Sampler, prefix: str, radius: Expr, count: int, start_deg: float, semantic_type: str) -> list[Point2]:
+    """``count`` points evenly spaced on a circle of ``radius`` from ``start_deg`` (a bolt circle as positions).
+
+    One parameter ``prefix_<n>`` is declared per distinct |cos| or |sin| factor other than 0 and 1
+    (a six-hole circle at 0 degrees needs ``radius * 0.5`` and ``radius * 0.866025``), so the
+    positions are references to the radius and its declared fractions.
+    """
+    factors: dict[float, Coord] = {}
+
+    def coord(k: float) -> Coord:
+        k = round(k, 6)
+        if k == 0:
+            return 0
+        m = abs(k)
+        if m not in factors:
+            factors[m] = radius if m == 1 else s.derived(f"{prefix}_{len([f for f in factors if f != 1]) + 1}", radius * _tidy(m),
+                                                         semantic_type)
+        return signed(factors[m], 1 if k > 0 else -1)
+
+    points = []
+    for i in range(count):
+        a = math.radians(start_deg + 360 * i / count)
+        points.append([coord(math.cos(a)), coord(math.sin(a))])
+    return points
+
+
+def at(point: Point2) -> dict[str, Point2]:
+    """``{'position': point}``, or nothing for the origin (the face-feature default), to pass as ``**at(point)``."""
+    return {} if all(isinstance(c, (int, float)) and c == 0 for c in point) else {"position": point}
