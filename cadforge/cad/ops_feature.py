@@ -469,7 +469,7 @@ def _matching_face(own: list[cq.Face], face: cq.Face) -> cq.Face:
 
 
 @operation("OP_SHELL", returns="solid", base="shell", variable="shell", role="secondary_feature",
-           semantic="shelled_body",
+           semantic="shelled_body", ir_extra=lambda args: {} if "faces" in args else {"faces_to_remove": []},
            args=[_TARGET_SOLID, Arg("thickness", LENGTH, doc="wall thickness (inward)"),
                  Arg("faces_to_remove", IntList(), [], "indices into the solid's Faces() list"),
                  Arg("faces", OPTIONAL_FACES, None, "the faces to open, as a face selection (instead of indices)")])
