@@ -1,7 +1,8 @@
 """Composite bodies of the FllumaOne dialect: one call builds a whole small part.
 
-Every composite is a ``primary_body`` whose token is ``OP_<METHOD>``, id base and variable the
-method name, default semantic type the method name. The dialect names their keywords but not
+Every composite is a ``primary_body`` whose token is ``OP_<METHOD>``, id base the method name,
+variable the method name or what the real programs bind (:data:`VARIABLES`), default semantic type
+the method name. The dialect names their keywords but not
 their geometry; what follows is our reading, chosen so that the names and the values of the real
 programs (and of tests/data/dialect) make one connected solid:
 
@@ -24,6 +25,17 @@ programs (and of tests/data/dialect) make one connected solid:
   ``lug_height`` up from z = 0) centred at x = ``lug_offset_x``, y = 0, and its mirror image at
   x = -``lug_offset_x`` (a lug outside the plate, as with ``width / 2 + lug_length / 2``, touches
   its end face and is fused to it).
+* ``asymmetric_tab_profile_foot``: a foot plate ``thickness`` thick (bottom on z = 0) whose outline
+  ``profile`` names; the one outline known, ``'tab_profile_<N>'`` (the real program writes
+  ``'tab_profile_18'``), is read as a rectangular foot with ONE tab, N mm wide along Y, on its +X
+  end (hence asymmetric). The foot is sized from the holes and the pocket: it reaches a wall
+  ``w = max(2 * hole_radius, 2)`` beyond every hole edge and beyond the pocket, and is at least N
+  wide along X; the tab sticks out N / 2 from the foot's +X end, centred on y = 0, and is no wider
+  than the foot. A name without a number (``'tab_profile'``) uses N = the foot's size along X.
+  The pocket (``pocket_length`` along X, ``pocket_width`` along Y, ``pocket_height`` deep, which
+  must stay below ``thickness``) is cut from the top face, centred on the origin; then the holes
+  go through at ``hole_positions`` (global X/Y). For the real program (holes at (+/-3.12,
+  +/-16.8), a 13.1 x 10.1 pocket) this gives an 18.02 x 40.98 foot with a 9 x 18 tab.
 * ``sweep_tube``: a round rod of ``radius`` swept along a polyline that starts at the origin along
   +X, runs ``path_mid_length``, jogs by ``path_offset`` along Y and ``path_height`` along Z, and
   runs on to x = ``path_length`` (mitred corners). ``profile_segments`` is recorded (the
@@ -39,6 +51,7 @@ programs (and of tests/data/dialect) make one connected solid:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -48,8 +61,8 @@ from OCP.BRepOffsetAPI import BRepOffsetAPI_MakeOffsetShape
 from OCP.GeomAbs import GeomAbs_Arc
 
 from cadforge.cad.kernel import cut, fuse, intersect, single_solid, solid_body
-from cadforge.cad.registry import LENGTH, POINT2, POINTS2, Arg, Count, IntList, operation
-from cadforge.errors import BuildError
+from cadforge.cad.registry import LENGTH, POINT2, POINTS2, Arg, Choice, Count, IntList, Scope, operation
+from cadforge.errors import ArgumentTypeError, BuildError
 
 Point2 = tuple[float, float]
 KernelFn = TypeVar("KernelFn", bound=Callable[..., Any])
@@ -68,7 +81,8 @@ def _composite(method: str, args: list[Arg], ir_extra: Callable[[dict[str, Any]]
                      role="primary_body", semantic=method, args=args, ir_extra=ir_extra)
 
 
-VARIABLES = {"clipped_offset_stock": "stock", "ribbed_support_plate": "ribbed_plate"}
+VARIABLES = {"clipped_offset_stock": "stock", "ribbed_support_plate": "ribbed_plate",
+             "asymmetric_tab_profile_foot": "asymmetric_tab_foot"}
 """Program variables of the composites as the real programs bind them."""
 
 
@@ -219,6 +233,62 @@ def mirrored_lug_plate(width: float, height: float, thickness: float, hole_radiu
             for x in sorted({lug_offset_x, -lug_offset_x})]
     body = _one_solid(fuse(base, *lugs), where, "lug_offset_x must keep the lugs at or inside the plate's ends")
     return _drill(body, where, hole_radius, hole_positions)
+
+
+# profiled foot ------------------------------------------------------------------------------
+class OutlineName(Choice):
+    """A free snake word naming an outline (``'tab_profile_18'``): no fixed list, the kernel reads it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.name = "outline"
+
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
+        if not isinstance(value, str) or not re.fullmatch(r"[a-z][a-z0-9_]*", value):
+            raise ArgumentTypeError(f"{where}: expected an outline name, a snake word like 'tab_profile_18', got {value!r}")
+        return value
+
+
+_TAB_PROFILE = re.compile(r"tab_profile(?:_(\d+(?:_\d+)?))?")
+
+
+def _tab_outline(where: str, profile: str, holes: list[Point2], hole_radius: float, pocket: Point2) -> list[Point2]:
+    """The foot outline ``profile`` names (see the module docstring), counter-clockwise, global X/Y."""
+    match = _TAB_PROFILE.fullmatch(profile)
+    if match is None:
+        raise BuildError(f"{where}: unknown profile {profile!r}; the known outline is 'tab_profile_<N>' (N: tab width, mm)")
+    wall = max(2 * hole_radius, 2.0)
+    half_x = max([abs(x) + hole_radius + wall for x, _ in holes] + [pocket[0] / 2 + wall])
+    half_y = max([abs(y) + hole_radius + wall for _, y in holes] + [pocket[1] / 2 + wall])
+    tab = float(match.group(1).replace("_", ".")) if match.group(1) else 2 * half_x
+    _positive(where, **{"the tab width in profile": tab})
+    half_x = max(half_x, tab / 2)
+    half_tab = min(tab, 2 * half_y) / 2
+    x1, x2 = half_x, half_x + tab / 2
+    return [(-half_x, -half_y), (x1, -half_y), (x1, -half_tab), (x2, -half_tab), (x2, half_tab), (x1, half_tab),
+            (x1, half_y), (-half_x, half_y)]
+
+
+@_composite("asymmetric_tab_profile_foot",
+            [Arg("profile", OutlineName(), doc="outline name: 'tab_profile_<N>', a foot with one N mm tab on +X"),
+             Arg("thickness", LENGTH, doc="plate size along Z"), Arg("hole_radius", LENGTH),
+             Arg("hole_positions", POINTS2, doc="through holes, global X/Y"),
+             Arg("pocket_length", LENGTH, doc="top pocket along X"), Arg("pocket_width", LENGTH, doc="top pocket along Y"),
+             Arg("pocket_height", LENGTH, doc="top pocket depth")])
+def asymmetric_tab_profile_foot(profile: str, thickness: float, hole_radius: float, hole_positions: list[Point2],
+                                pocket_length: float, pocket_width: float, pocket_height: float) -> cq.Shape:
+    """A foot plate with one tab on its +X end, a centred top pocket and through holes."""
+    where = "asymmetric_tab_profile_foot"
+    _positive(where, thickness=thickness, hole_radius=hole_radius, pocket_length=pocket_length,
+              pocket_width=pocket_width, pocket_height=pocket_height)
+    if pocket_height >= thickness:
+        raise BuildError(f"{where}: pocket_height ({pocket_height:g}) must be below thickness ({thickness:g})")
+    outline = _tab_outline(where, profile, hole_positions, hole_radius, (pocket_length, pocket_width))
+    wire = cq.Wire.makePolygon([cq.Vector(x, y, 0) for x, y in outline], close=True)
+    foot = cq.Solid.extrudeLinear(wire, [], cq.Vector(0, 0, thickness))
+    pocket = cq.Solid.makeBox(pocket_length, pocket_width, pocket_height + 1,
+                              cq.Vector(-pocket_length / 2, -pocket_width / 2, thickness - pocket_height))
+    return _drill(_one_solid(cut(foot, pocket), where, "the pocket splits the foot"), where, hole_radius, hole_positions)
 
 
 # round composites --------------------------------------------------------------------------

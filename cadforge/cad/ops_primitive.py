@@ -19,6 +19,11 @@ Geometry conventions (Z up; ``origin``, our extension keyword, moves the body by
 * ``wedge``: ``size`` [dx, dy, dz]: a dx x dy base centred in X/Y on z = 0, its top face at z = dz,
   ``ltx`` long in X and flush with the base's -X end (OCCT's ``BRepPrimAPI_MakeWedge(dx, dy, dz,
   ltx)`` convention, with its height axis laid on Z); ``ltx = 0`` makes a ridge, ``ltx = dx`` a box.
+  Real programs call it two ways, both accepted (every keyword is optional in the declaration; the
+  kernel checks that exactly one form is given, and the program and IR write what the call passed):
+  ``size=[dx, dy, dz], ltx=`` or ``length=, width=, height=`` (dx, dy, dz) with an optional ``ltx``.
+  Without ``ltx`` the wedge has a top face half as long as its base (``ltx = dx / 2``): a ramp,
+  not a ridge, the middle of the range the real programs give ``ltx`` (0.41 to 0.53 of the length).
 * ``prism``: a regular polygon with one vertex on +X; ``diameter`` is the circumscribed diameter.
   Our extension: ``radius`` (circumscribed) may be given instead of ``diameter`` (a real
   ``prism_stock`` program writes ``radius=``); exactly one of the two.
@@ -27,13 +32,14 @@ Geometry conventions (Z up; ``origin``, our extension keyword, moves the body by
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import cadquery as cq
 from OCP.BRepBuilderAPI import BRepBuilderAPI_GTransform
 from OCP.gp import gp_GTrsf, gp_Mat, gp_XYZ
 
 from cadforge.cad.kernel import single_solid
-from cadforge.cad.registry import LENGTH, OPTIONAL_LENGTH, POINT3, Arg, Choice, Count, operation
+from cadforge.cad.registry import LENGTH, OPTIONAL_LENGTH, POINT3, Arg, Choice, Count, Point, Resolver, Scope, operation
 from cadforge.errors import BuildError
 
 Vec3 = tuple[float, float, float]
@@ -107,13 +113,50 @@ def torus(major_radius: float, minor_radius: float, origin: Vec3) -> cq.Shape:
     return cq.Solid.makeTorus(major_radius, minor_radius, cq.Vector(*origin))
 
 
+class OptionalPoint(Point):
+    """A point (a list of lengths) or None: ``wedge``'s ``size``, which the ``length=`` form leaves out."""
+
+    def __init__(self, dims: int):
+        super().__init__(dims)
+        self.name = f"point{dims}|None"
+        self.python_type = "Sequence[Expr | float] | None"
+
+    def encode(self, value: Any, where: str, part: Scope) -> Any:
+        return None if value is None else super().encode(value, where, part)
+
+    def resolve(self, data: Any, ctx: Resolver) -> Any:
+        return None if data is None else super().resolve(data, ctx)
+
+
+def _wedge_size(size: Vec3 | None, length: float | None, width: float | None, height: float | None) -> Vec3:
+    """[dx, dy, dz] from exactly one of the two forms (``size``, or ``length``/``width``/``height``)."""
+    separate = {"length": length, "width": width, "height": height}
+    given = [name for name, value in separate.items() if value is not None]
+    if size is not None and given:
+        raise BuildError(f"wedge: give either size or length/width/height, not both (got size and {', '.join(given)})")
+    if size is not None:
+        return size
+    if len(given) < 3:
+        missing = [name for name in separate if name not in given]
+        raise BuildError(f"wedge: give size=[dx, dy, dz] or all of length, width, height (missing {', '.join(missing)})")
+    assert length is not None and width is not None and height is not None
+    return (length, width, height)
+
+
 @operation("OP_WEDGE", returns="solid", base="wedge", variable="wedge", role="primary_body", semantic="wedge_block",
-           args=[Arg("size", POINT3, doc="[dx, dy, dz]: base along X and Y, height along Z"),
-                 Arg("ltx", LENGTH, doc="length of the top face along X (0: a ridge)"), _ORIGIN_ARG])
-def wedge(size: Vec3, ltx: float, origin: Vec3) -> cq.Shape:
+           args=[Arg("size", OptionalPoint(3), None, "[dx, dy, dz]: base along X and Y, height along Z"),
+                 Arg("ltx", OPTIONAL_LENGTH, None, "length of the top face along X (0: a ridge; default: half the base)"),
+                 Arg("length", OPTIONAL_LENGTH, None, "dx, with width and height instead of size"),
+                 Arg("width", OPTIONAL_LENGTH, None, "dy, with length and height instead of size"),
+                 Arg("height", OPTIONAL_LENGTH, None, "dz, with length and width instead of size"), _ORIGIN_ARG])
+def wedge(size: Vec3 | None, ltx: float | None, length: float | None, width: float | None, height: float | None,
+          origin: Vec3) -> cq.Shape:
     """A wedge: a block whose top face is ``ltx`` long in X, flush with the base's -X end."""
-    dx, dy, dz = size
-    _positive("wedge", **{"size[0]": dx, "size[1]": dy, "size[2]": dz})
+    dx, dy, dz = _wedge_size(size, length, width, height)
+    names = ("size[0]", "size[1]", "size[2]") if size is not None else ("length", "width", "height")
+    _positive("wedge", **dict(zip(names, (dx, dy, dz))))
+    if ltx is None:
+        ltx = dx / 2
     if ltx < 0:
         raise BuildError(f"wedge: ltx must not be negative, got {ltx:g}")
     x0 = -dx / 2

@@ -14,7 +14,15 @@ Conventions:
   projected onto the face, so a centre ``[x, y]`` on a top face is the global point (x, y).
 * ``sketch_polygon`` cleans what real programs write: repeated points (a closing point equal to the
   first one), collinear points and back-tracking spikes (a vertex whose edges run back on each
-  other) are dropped before the face is built; a self-intersecting outline is an error.
+  other) are dropped before the face is built. A self-intersecting outline (the real
+  ``cross_tab_profile_mount`` writes one, and the real runtime built it) is split at its crossings
+  and the regions it encloses (the bounded faces of the split, whatever their winding) are fused
+  into one face, e.g. a pentagram gives the star. Where those regions do not make one piece
+  (loops that meet only at a crossing point, like a bow-tie's two triangles, or the real cross tab
+  whose arm was written upside down: a bar and two tabs touching at corners), the points are
+  read as the corners of a star-shaped outline listed out of order: they are taken in angular
+  order around their centroid (the bow-tie becomes its square; the cross tab a plate under its
+  boss, its steps cut as chamfers). An outline that gives no valid face even so is an error.
   ``closed=False`` asks for no closing edge: the points must then come back to the first point
   themselves (a profile is a closed face; open lines are ``path_polyline``'s).
 * ``sketch_circle`` records ``segments`` (the real programs' polygon resolution) and draws an
@@ -31,6 +39,8 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import cadquery as cq
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Splitter
+from OCP.TopTools import TopTools_ListOfShape
 
 from cadforge.cad.kernel import Profile, face_workplane, local_face, offset_plane, place, sketch_face
 from cadforge.cad.registry import (
@@ -108,11 +118,72 @@ def clean_polygon(points: list[Point2], where: str = "sketch_polygon") -> list[P
     return pts if area > 0 else pts[::-1]
 
 
+def _polygon_wire(pts: list[Point2]) -> cq.Wire:
+    return cq.Wire.makePolygon([cq.Vector(x, y, 0) for x, y in pts], close=True)
+
+
+def enclosed_regions(pts: list[Point2]) -> list[cq.Face]:
+    """The bounded faces into which the closed polyline through ``pts`` splits its plane (z = 0).
+
+    OCCT's general fuse (``BRepAlgoAPI_Splitter``) splits a frame face larger than the outline by
+    the outline's edges; the pieces that do not reach the frame are the enclosed regions.
+    """
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    margin = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
+    x0, x1, y0, y1 = min(xs) - margin, max(xs) + margin, min(ys) - margin, max(ys) + margin
+    frame = local_face(_polygon_wire([(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+    arguments, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    arguments.Append(frame.wrapped)
+    for i, end in enumerate(pts):
+        tools.Append(cq.Edge.makeLine(cq.Vector(*pts[i - 1], 0), cq.Vector(*end, 0)).wrapped)
+    splitter = BRepAlgoAPI_Splitter()
+    splitter.SetArguments(arguments)
+    splitter.SetTools(tools)
+    splitter.Build()
+    if not splitter.IsDone():  # pragma: no cover - OCCT splits planar line arrangements reliably
+        return []
+    inset = 1e-6 * margin
+    regions = []
+    for face in cq.Shape.cast(splitter.Shape()).Faces():
+        box = face.BoundingBox()
+        if box.xmin > x0 + inset and box.xmax < x1 - inset and box.ymin > y0 + inset and box.ymax < y1 - inset:
+            regions.append(face)
+    return regions
+
+
+def _fused_region(pts: list[Point2]) -> cq.Face | None:
+    """The enclosed regions of a self-intersecting outline fused into one face, or None if they are not one piece."""
+    regions = enclosed_regions(pts)
+    if not regions:
+        return None
+    merged = regions[0].fuse(*regions[1:]).clean() if len(regions) > 1 else regions[0]
+    faces = merged.Faces()
+    if len(faces) != 1:
+        return None
+    face = local_face(faces[0].outerWire(), list(faces[0].innerWires()))
+    return face if face.isValid() else None
+
+
+def star_order(pts: list[Point2]) -> list[Point2]:
+    """``pts`` in angular order around their centroid (the vertex mean), ties broken by distance."""
+    cx, cy = sum(p[0] for p in pts) / len(pts), sum(p[1] for p in pts) / len(pts)
+    return sorted(pts, key=lambda p: (math.atan2(p[1] - cy, p[0] - cx), math.hypot(p[0] - cx, p[1] - cy)))
+
+
 def _polygon_face(points: list[Point2], where: str) -> cq.Face:
+    """The face of a polygon outline; a self-intersecting one is repaired (see the module docstring)."""
     pts = clean_polygon(points, where)
-    face = local_face(cq.Wire.makePolygon([cq.Vector(x, y, 0) for x, y in pts], close=True))
+    face = local_face(_polygon_wire(pts))
+    if face.isValid():
+        return face
+    fused = _fused_region(pts)
+    if fused is not None:
+        return fused
+    star = clean_polygon(star_order(pts), where)
+    face = local_face(_polygon_wire(star))
     if not face.isValid():
-        raise BuildError(f"{where}: the outline crosses itself")
+        raise BuildError(f"{where}: the outline crosses itself and neither its enclosed regions nor its points in "
+                         "angular order make one face")
     return face
 
 

@@ -9,9 +9,12 @@ import pytest
 from cadforge.cad import ops_composite as C
 from cadforge.cad import ops_primitive as P
 from cadforge.cad import ops_solid as D
+from cadforge.cad.ir_grammar import check_ir
+from cadforge.cad.program import load_program
+from cadforge.cad.training_ir import ir_to_tree
 from cadforge.cad.validity import check_solid
 from cadforge.cad.vocabulary import BY_METHOD
-from cadforge.errors import BuildError
+from cadforge.errors import ArgumentTypeError, BuildError
 
 PLATE = ["width", "height", "thickness"]
 KEYWORDS = {
@@ -26,6 +29,8 @@ KEYWORDS = {
     "shelled_cover_plate": [*PLATE, "hole_radius", "hole_positions", "shell_thickness", "shell_faces_to_remove"],
     "ribbed_support_plate": [*PLATE, "hole_radius", "hole_positions", "rib_length", "rib_width", "rib_height", "rib_offset_y"],
     "mirrored_lug_plate": [*PLATE, "hole_radius", "hole_positions", "lug_length", "lug_width", "lug_height", "lug_offset_x"],
+    "asymmetric_tab_profile_foot": ["profile", "thickness", "hole_radius", "hole_positions", "pocket_length", "pocket_width",
+                                    "pocket_height"],
 }
 CORNERS = [(-28.0, -18.0), (28.0, -18.0), (-28.0, 18.0), (28.0, 18.0)]
 
@@ -35,8 +40,13 @@ def test_declaration_follows_the_contract(method):
     spec = BY_METHOD[method]
     assert [a.name for a in spec.args] == KEYWORDS[method]
     assert (spec.token, spec.base, spec.variable, spec.role, spec.semantic, spec.returns, spec.first_solid_rule) == (
-        f"OP_{method.upper()}", method, method, "primary_body", method, "solid", False)
+        f"OP_{method.upper()}", method, C.VARIABLES.get(method, method), "primary_body", method, "solid", False)
     assert all(a.required for a in spec.args if a.name != "shell_faces_to_remove")
+
+
+def test_variables_are_what_the_real_programs_bind():
+    assert C.VARIABLES == {"clipped_offset_stock": "stock", "ribbed_support_plate": "ribbed_plate",
+                           "asymmetric_tab_profile_foot": "asymmetric_tab_foot"}
 
 
 def test_bossed_plate_ir_extra_counts_the_holes():
@@ -112,6 +122,55 @@ def test_mirrored_lug_plate_lugs_touch_the_plate_ends():
     assert shape.BoundingBox().xlen == pytest.approx(130.0)
     with pytest.raises(BuildError, match="lug_offset_x"):
         C.mirrored_lug_plate(100.0, 50.0, 6.0, 3.0, CORNERS, 15.0, 20.0, 12.0, 80.0)
+
+
+REAL_FOOT_HOLES = [(-3.12, -16.8), (3.12, -16.8), (-3.12, 16.8), (3.12, 16.8)]
+
+
+def test_asymmetric_tab_foot_is_sized_from_its_holes_and_pocket_with_one_tab():
+    # the real program's values: tab_profile_18, holes at (+/-3.12, +/-16.8), a 13.1 x 10.1 x 3 pocket, 6.2 thick
+    shape = C.asymmetric_tab_profile_foot("tab_profile_18", 6.2, 1.23, REAL_FOOT_HOLES, 13.1, 10.1, 3.0)
+    report = _valid(shape)
+    wall = 2 * 1.23
+    half_x, half_y = 13.1 / 2 + wall, 16.8 + 1.23 + wall  # the pocket's walls set the X size, the holes' the Y size
+    assert _bounds(shape) == (-half_x, half_x + 9.0, -half_y, half_y, 0.0, 6.2)
+    outline = 2 * half_x * 2 * half_y + 9 * 18
+    volume = outline * 6.2 - 13.1 * 10.1 * 3 - 4 * math.pi * 1.23 ** 2 * 6.2
+    assert report["volume"] == pytest.approx(volume, rel=1e-6)
+    # the pocket is centred on the origin and 3 deep: the top face there is at z = 3.2
+    assert any(abs(f.Center().z - 3.2) < 1e-9 and f.Area() == pytest.approx(13.1 * 10.1) for f in shape.Faces())
+
+
+def test_asymmetric_tab_foot_without_a_number_and_bad_values():
+    shape = C.asymmetric_tab_profile_foot("tab_profile", 5.0, 1.0, [(-10.0, 0.0), (10.0, 0.0)], 8.0, 6.0, 2.0)
+    _valid(shape)
+    assert shape.BoundingBox().xmin == pytest.approx(-13.0)
+    assert shape.BoundingBox().xmax == pytest.approx(13.0 + 13.0)  # tab N = the foot's X size (26), out by N / 2
+    with pytest.raises(BuildError, match="unknown profile 'star_7'"):
+        C.asymmetric_tab_profile_foot("star_7", 5.0, 1.0, REAL_FOOT_HOLES, 8.0, 6.0, 2.0)
+    with pytest.raises(BuildError, match="pocket_height .* must be below thickness"):
+        C.asymmetric_tab_profile_foot("tab_profile_18", 3.0, 1.0, REAL_FOOT_HOLES, 8.0, 6.0, 3.0)
+
+
+def test_asymmetric_tab_foot_program_round_trips_through_the_ir():
+    source = (
+        "params = Parameters()\n"
+        "params.add('thickness', 6.2, min=2.0, max=14.0, semantic_type='thickness')\n\n"
+        "part = Part('f', category='asymmetric_tab_profile_foot', parameters=params, seed=1, sample_id='f', units='mm')\n"
+        "asymmetric_tab_foot = part.asymmetric_tab_profile_foot(name='foot', profile='tab_profile_18', "
+        "thickness=params['thickness'], hole_radius=1.23, hole_positions=[[-3.12, -16.8], [3.12, 16.8]], "
+        "pocket_length=13.1, pocket_width=10.1, pocket_height=3.0, semantic_type='asymmetric_tab_foot')\n\n"
+        "__all__ = ['part']\n")
+    part = load_program(source)
+    assert part.validate()
+    assert "asymmetric_tab_foot = part.asymmetric_tab_profile_foot(name='foot', profile='tab_profile_18'," in part.to_program()
+    ir = part.to_ir()
+    assert "F asymmetric_tab_profile_foot_001 OP_ASYMMETRIC_TAB_PROFILE_FOOT SEM asymmetric_tab_foot ROLE primary_body" in ir
+    assert " profile=tab_profile_18 " in ir
+    assert check_ir(ir) == []
+    assert ir_to_tree(ir)["features"][0]["args"]["profile"] == "tab_profile_18"
+    with pytest.raises(ArgumentTypeError, match="outline name"):
+        load_program(source.replace("'tab_profile_18'", "'Tab Profile'"))
 
 
 def test_sweep_tube_runs_from_the_origin_and_jogs():

@@ -8,6 +8,7 @@ import re
 import pytest
 
 from cadforge.cad import ops_primitive as P
+from cadforge.cad.program import load_program
 from cadforge.cad.validity import check_solid
 from cadforge.cad.vocabulary import BY_METHOD
 from cadforge.errors import BuildError
@@ -22,7 +23,7 @@ TABLE = {
                  "cylindrical_body"),
     "sphere": (["radius", "origin"], "OP_SPHERE", "sphere", "sphere", "primary_body", False, "spherical_body"),
     "torus": (["major_radius", "minor_radius", "origin"], "OP_TORUS", "torus", "torus", "primary_body", False, "toroidal_ring"),
-    "wedge": (["size", "ltx", "origin"], "OP_WEDGE", "wedge", "wedge", "primary_body", False, "wedge_block"),
+    "wedge": (["size", "ltx", "length", "width", "height", "origin"], "OP_WEDGE", "wedge", "wedge", "primary_body", False, "wedge_block"),
     "capsule": (["radius", "height", "origin"], "OP_CAPSULE", "capsule", "capsule", "primary_body", False, "capsule_body"),
     "ellipsoid": (["radii", "origin"], "OP_ELLIPSOID", "ellipsoid", "ellipsoid", "primary_body", False, "ellipsoid_body"),
     "cone": (["bottom_radius", "top_radius", "height", "axis", "origin"], "OP_CONE", "cone", "cone", "primary_body", True,
@@ -90,7 +91,7 @@ def test_primitive_is_valid_and_placed_by_the_conventions(build, bounds, volume)
     ((6.0, 4.0, 5.0), 8.0, (6 + 8) / 2 * 5 * 4),           # an overhanging top
 ])
 def test_wedge_top_is_ltx_long_and_flush_with_the_minus_x_end(size, ltx, volume):
-    shape = P.wedge(size, ltx, ORIGIN)
+    shape = P.wedge(size, ltx, None, None, None, ORIGIN)
     report = _valid(shape)
     dx, dy, dz = size
     assert report["volume"] == pytest.approx(volume, rel=1e-9)
@@ -100,6 +101,37 @@ def test_wedge_top_is_ltx_long_and_flush_with_the_minus_x_end(size, ltx, volume)
         (face,) = top
         fb = face.BoundingBox()
         assert (fb.xmin, fb.xmax) == pytest.approx((-dx / 2, -dx / 2 + ltx))
+
+
+def test_wedge_by_length_width_height_defaults_to_a_top_half_as_long():
+    # the real wedge_stock programs write either size=[l, w, h], ltx= or length=, width=, height= (no ltx)
+    by_size = P.wedge((10.1, 13.1, 10.64), 10.1 / 2, None, None, None, ORIGIN)
+    by_names = P.wedge(None, None, 10.1, 13.1, 10.64, ORIGIN)
+    report = _valid(by_names)
+    assert report["volume"] == pytest.approx((10.1 + 5.05) / 2 * 10.64 * 13.1, rel=1e-9)
+    assert _bounds(by_names) == pytest.approx(_bounds(by_size))
+    ridge = P.wedge(None, 0.0, 6.0, 4.0, 5.0, (1.0, 0.0, 0.0))
+    assert _valid(ridge)["volume"] == pytest.approx(6 * 5 / 2 * 4)
+    assert _bounds(ridge) == pytest.approx((-2, 4, -2, 2, 0, 5))
+
+
+def test_wedge_program_writes_the_form_it_was_given():
+    source = (
+        "params = Parameters()\n"
+        "params.add('height', 10.64, min=4.0, max=28.0, semantic_type='primitive_height')\n"
+        "params.add('length', 10.1, min=8.0, max=32.0, semantic_type='primitive_length')\n"
+        "params.add('width', 13.1, min=5.0, max=21.0, semantic_type='primitive_width')\n\n"
+        "part = Part('w', category='wedge_stock', parameters=params, seed=1, sample_id='w', units='mm')\n"
+        "wedge = part.wedge(name='body', length=params['length'], width=params['width'], height=params['height'], "
+        "semantic_type='primitive_stock')\n\n__all__ = ['part']\n")
+    part = load_program(source)
+    assert part.validate()
+    assert "length=params['length'], width=params['width'], height=params['height']" in part.to_program()
+    assert "size=" not in part.to_program() and "ltx=" not in part.to_program()
+    assert "PARAMS height=@height length=@length width=@width\n" in part.to_ir()
+    part = load_program(source.replace("length=params['length'], ", "size=[1.0, 2.0, 3.0], length=params['length'], "))
+    with pytest.raises(BuildError, match="give either size or length/width/height"):
+        part.build()
 
 
 def test_box_is_centred_so_a_seed_placed_by_its_centre_sinks_into_the_plate():
@@ -114,8 +146,13 @@ def test_box_is_centred_so_a_seed_placed_by_its_centre_sinks_into_the_plate():
     (lambda: P.plate(10.0, 0.0, 2.0, ORIGIN), "plate: size y must be positive"),
     (lambda: P.box(-1.0, 2.0, 2.0, ORIGIN), "box: size x must be positive"),
     (lambda: P.torus(3.0, 3.0, ORIGIN), "torus: major_radius"),
-    (lambda: P.wedge((5.0, 5.0, 5.0), -1.0, ORIGIN), "wedge: ltx must not be negative"),
-    (lambda: P.wedge((5.0, 0.0, 5.0), 1.0, ORIGIN), "wedge: size[1] must be positive"),
+    (lambda: P.wedge((5.0, 5.0, 5.0), -1.0, None, None, None, ORIGIN), "wedge: ltx must not be negative"),
+    (lambda: P.wedge((5.0, 0.0, 5.0), 1.0, None, None, None, ORIGIN), "wedge: size[1] must be positive"),
+    (lambda: P.wedge(None, None, 5.0, -2.0, 5.0, ORIGIN), "wedge: width must be positive"),
+    (lambda: P.wedge((5.0, 5.0, 5.0), 1.0, 5.0, None, None, ORIGIN), "wedge: give either size or length/width/height"),
+    (lambda: P.wedge(None, 1.0, 5.0, 5.0, None, ORIGIN), "wedge: give size=[dx, dy, dz] or all of length, width, height "
+                                                         "(missing height)"),
+    (lambda: P.wedge(None, None, None, None, None, ORIGIN), "missing length, width, height"),
     (lambda: P.capsule(3.0, 5.0, ORIGIN), "capsule: height (5) must be at least twice the radius"),
     (lambda: P.ellipsoid((1.0, 0.0, 1.0), ORIGIN), "ellipsoid: radii[1] must be positive"),
     (lambda: P.cone(0.0, 0.0, 3.0, "Z", ORIGIN), "cone: bottom_radius and top_radius"),

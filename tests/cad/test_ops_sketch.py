@@ -108,8 +108,49 @@ def test_clockwise_points_give_the_same_profile():
     assert check_solid(extrude_profile(b, 2.0))["volume"] == pytest.approx(32.0)
 
 
+STAR = [(math.cos(math.radians(90 + 144 * i)), math.sin(math.radians(90 + 144 * i))) for i in range(5)]
+# the real cross_tab_profile_mount outline (flluma_0005001): its arm was written upside down, so it crosses itself
+REAL_CROSS_TAB = [(-15.16, -10.5), (15.16, -10.5), (15.16, 10.5), (22.14, 10.5), (22.14, -6.65), (-22.14, -6.65),
+                  (-22.14, 10.5), (-15.16, 10.5)]
+
+
+def test_a_self_intersecting_outline_splits_into_the_regions_it_encloses():
+    assert len(S.enclosed_regions(STAR)) == 6  # five points and the pentagon
+    assert len(S.enclosed_regions(REAL_CROSS_TAB)) == 3  # the bar and two tabs, meeting at corners only
+    profile = S.sketch_polygon(XY, STAR, True)  # the regions fuse into the star
+    inner = math.cos(math.radians(72)) / math.cos(math.radians(36))  # radius of the pentagon's corners
+    star_area = 5 * math.sin(math.radians(36)) * inner  # ten triangles (centre, tip, inner corner)
+    assert _area(profile) == pytest.approx(star_area, rel=1e-9)
+    assert len(profile.face.outerWire().Vertices()) == 10
+    _solid(profile)
+
+
+@pytest.mark.parametrize("points, corners, area", [
+    ([(0.0, 0.0), (4.0, 4.0), (4.0, 0.0), (0.0, 4.0)], [(0, 0), (4, 0), (4, 4), (0, 4)], 16.0),  # a bow-tie: its square
+    (REAL_CROSS_TAB, [(-22.14, -6.65), (-15.16, -10.5), (15.16, -10.5), (22.14, -6.65), (22.14, 10.5), (-22.14, 10.5)],
+     44.28 * 17.15 + (30.32 + 44.28) / 2 * 3.85),
+])
+def test_regions_that_touch_only_at_points_take_the_points_in_angular_order(points, corners, area):
+    profile = S.sketch_polygon(XY, points, True)
+    got = sorted((round(v.X, 6), round(v.Y, 6)) for v in profile.face.outerWire().Vertices())
+    assert got == sorted(corners)
+    assert _area(profile) == pytest.approx(area, rel=1e-9)
+    _solid(profile)
+
+
+def test_real_cross_tab_plate_joins_its_boss():
+    plate = _solid(S.sketch_polygon(XY, REAL_CROSS_TAB, True), 7.2)
+    boss = P.cylinder(5.14, 11.1, "Z", (0.0, 0.0, 4.95))
+    report = check_solid(plate.fuse(boss).clean())
+    assert report["ok"] and report["solids"] == 1
+
+
+def test_star_order_sorts_around_the_vertex_mean():
+    assert S.star_order([(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)]) == [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0),
+                                                                                   (-1.0, 1.0)]
+
+
 @pytest.mark.parametrize("points, message", [
-    ([(0.0, 0.0), (4.0, 4.0), (4.0, 0.0), (0.0, 4.0)], "crosses itself"),
     ([(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)], "enclose no area"),
     ([(0.0, 0.0), (0.0, 0.0), (1.0, 0.0)], "enclose no area"),
 ])

@@ -158,6 +158,28 @@ class CompositeOperations:
         """
         raise AssertionError("replaced by @recorded")
 
+    @recorded("asymmetric_tab_profile_foot")
+    def asymmetric_tab_profile_foot(self: Recorder, *, name: str | None = None, profile: str, thickness: Expr | float,
+                                    hole_radius: Expr | float, hole_positions: Sequence[Sequence[Expr | float]],
+                                    pocket_length: Expr | float, pocket_width: Expr | float,
+                                    pocket_height: Expr | float, semantic_type: str | None = None) -> Handle:
+        """A foot plate with one tab on its +X end, a centred top pocket and through holes.
+
+        Token ``OP_ASYMMETRIC_TAB_PROFILE_FOOT``; id ``asymmetric_tab_profile_foot_NNN``; role ``primary_body``; returns a solid handle.
+
+        Args:
+            name: the feature's name (default: its id).
+            profile (outline): outline name: 'tab_profile_<N>', a foot with one N mm tab on +X
+            thickness (length): plate size along Z
+            hole_radius (length):
+            hole_positions (points2): through holes, global X/Y
+            pocket_length (length): top pocket along X
+            pocket_width (length): top pocket along Y
+            pocket_height (length): top pocket depth
+            semantic_type: what the feature is, a snake word (default ``asymmetric_tab_profile_foot``).
+        """
+        raise AssertionError("replaced by @recorded")
+
     @recorded("sweep_tube")
     def sweep_tube(self: Recorder, *, name: str | None = None, radius: Expr | float, path_length: Expr | float,
                    path_mid_length: Expr | float, path_offset: Expr | float, path_height: Expr | float,

@@ -101,16 +101,21 @@ class PrimitiveOperations:
         raise AssertionError("replaced by @recorded")
 
     @recorded("wedge")
-    def wedge(self: Recorder, *, name: str | None = None, size: Sequence[Expr | float], ltx: Expr | float,
-              origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
+    def wedge(self: Recorder, *, name: str | None = None, size: Sequence[Expr | float] | None = None,
+              ltx: Expr | float | None = None, length: Expr | float | None = None, width: Expr | float | None = None,
+              height: Expr | float | None = None, origin: Sequence[Expr | float] = (0, 0, 0),
+              semantic_type: str | None = None) -> Handle:
         """A wedge: a block whose top face is ``ltx`` long in X, flush with the base's -X end.
 
         Token ``OP_WEDGE``; id ``wedge_NNN``; role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
-            size (point3): [dx, dy, dz]: base along X and Y, height along Z
-            ltx (length): length of the top face along X (0: a ridge)
+            size (point3|None): [dx, dy, dz]: base along X and Y, height along Z
+            ltx (length|None): length of the top face along X (0: a ridge; default: half the base)
+            length (length|None): dx, with width and height instead of size
+            width (length|None): dy, with length and height instead of size
+            height (length|None): dz, with length and width instead of size
             origin (point3): where the body's reference point goes (see the module docstring)
             semantic_type: what the feature is, a snake word (default ``wedge_block``).
         """
