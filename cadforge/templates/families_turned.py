@@ -1,462 +1,611 @@
-"""Turned (revolved) families of levels 1-3: turned stock, washers, dowel pins, standoffs, hubs,
-V pulleys, shaft couplings, gear blanks and knobs.
+"""Turned (revolved) families of levels 1-3 in the FllumaOne dialect: turned stock, washers, dowel
+pins, standoffs, hubs, V pulleys, shaft couplings, gear blanks and knobs.
 
-Every dependent dimension is an expression of declared parameters, and parameter ranges are chosen
-so that any combination inside them keeps walls, webs and margins positive.
+Every dependent dimension is a declared derived parameter with a readable name (no arithmetic in
+a call), and parameter ranges are chosen so that any combination inside them keeps walls, webs
+and margins positive. Tools are primitives combined with ``boolean_cut`` / ``boolean_join``;
+patterns pattern the tool, then the pattern is cut from or joined to the body. Face features
+always take their face from the latest body (a face feature modifies the solid its face belongs
+to). Turned profiles are ``sketch_polygon`` points (x = radius, y = height) revolved about Z.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import Coord, Point2, polar
-from cadforge.templates.turned_features import HEX_CORNER, OCT_CORNER, cut_flat, groove_rect, keyway_box, v_groove
+from cadforge.templates.turned_features import (
+    HEX_CORNER,
+    OCT_CORNER,
+    Coord,
+    Dims,
+    counterbored_holes,
+    cut_flat,
+    keyway_box,
+    polar_point,
+    ring_groove,
+    ring_positions,
+    ring_start,
+    set_screw_flat,
+    side_position,
+    v_groove,
+)
 
 
 # L1 -------------------------------------------------------------------------------------------
 @template("turned_primitive", level=1, category="stock")
-def turned_primitive(s: Sampler, part) -> None:
+def turned_primitive(s: Sampler, part: Any) -> None:
     """A single turned primitive (cylinder, cone, sphere or torus), maybe with one edge break or trim."""
+    d = Dims(s)
     kind = s.choice(["cylinder", "cylinder", "cone", "cone", "sphere", "torus"])
     if kind == "cylinder":
-        radius = s.param("radius", 4, 50, "radius", 0.05)
-        length = s.param("length", 5, 150, "length", 0.05)
-        body = part.cylinder(radius=radius, height=length, axis=s.choice(["Z", "X", "Y"]),
-                             label=s.choice(["cylindrical_stock", "shaft_body", "round_boss_body"])).named("blank")
+        radius = s.param("radius", 4, 50, "stock_radius", 0.05)
+        length = s.param("length", 5, 150, "stock_length", 0.05)
+        axis = s.choice(["Z", "X", "Y"])
+        placed = {} if axis == "Z" else {"axis": axis}
+        body = part.cylinder(name="blank", radius=radius, height=length, **placed,
+                             semantic_type=s.choice(["cylindrical_stock", "shaft_body", "round_bar"]))
         finish = s.choice(["none", "chamfer", "chamfer", "fillet"])
         if finish != "none":
-            edge = s.param("edge_break", 0.2, 2.0, "offset", 0.05)
+            edge = s.param("edge_break", 0.2, 2.0, "edge_break", 0.05)
             if finish == "chamfer":
-                part.chamfer(target=body, edges=body.edges("%CIRCLE"), distance=edge,
-                             label=s.choice(["edge_chamfer", "lead_in_chamfer"])).named("broken_edges")
+                part.chamfer(name="broken_edges", target=body.edges("%CIRCLE"), distance=edge,
+                             semantic_type=s.choice(["edge_chamfer", "lead_in_chamfer"]))
             else:
-                part.fillet(target=body, edges=body.edges("%CIRCLE"), radius=edge, label="edge_fillet").named("rounded")
+                part.fillet(name="rounded", target=body.edges("%CIRCLE"), radius=edge, semantic_type="edge_fillet")
     elif kind == "cone":
-        bottom = s.param("bottom_radius", 6, 50, "radius", 0.05)
+        bottom = s.param("bottom_radius", 6, 50, "base_radius", 0.05)
         pointed = s.chance(0.3)
-        top = 0 if pointed else s.param("top_radius", 1, 5, "radius", 0.05)
-        height = s.param("height", 5, 100, "height", 0.05)
-        body = part.cone(bottom_radius=bottom, top_radius=top, height=height,
-                         label=s.choice(["conical_body", "tapered_tip"])).named("cone")
+        top: Coord = 0 if pointed else s.param("top_radius", 1, 5, "tip_radius", 0.05)
+        height = s.param("height", 5, 100, "overall_height", 0.05)
+        body = part.cone(name="cone", bottom_radius=bottom, top_radius=top, height=height,
+                         semantic_type=s.choice(["conical_body", "tapered_tip"]))
         if s.chance(0.6):
-            part.chamfer(target=body, edges=body.edges("<Z"), distance=s.param("base_chamfer", 0.2, 1.5, "offset", 0.05),
-                         label="edge_chamfer").named("chamfered")
+            part.chamfer(name="chamfered", target=body.edges("<Z"),
+                         distance=s.param("base_chamfer", 0.2, 1.5, "chamfer_distance", 0.05), semantic_type="edge_chamfer")
     elif kind == "sphere":
-        radius = s.param("radius", 4, 50, "radius", 0.05)
-        body = part.sphere(radius=radius, label=s.choice(["spherical_body", "ball_knob"])).named("ball")
+        radius = s.param("radius", 4, 50, "sphere_radius", 0.05)
+        body = part.sphere(name="ball", radius=radius, semantic_type=s.choice(["spherical_body", "ball_knob"]))
         trim = s.choice(["none", "flat", "flat", "half"])
         if trim == "flat":
-            flat = s.param("flat_depth", 0.5, 3.5, "depth", 0.05)
-            part.split(target=body, plane="XY", offset=flat - radius, keep="positive", label="trimmed_body").named("flat_ball")
+            flat = s.param("flat_depth", 0.5, 3.5, "flat_depth", 0.05)
+            cut_at = d("flat_offset", radius - flat, "trim_offset")
+            part.split(name="flat_ball", target=body, plane="XY", offset=-cut_at, keep="positive", semantic_type="trimmed_body")
         elif trim == "half":
-            part.split(target=body, plane=s.choice(["XY", "YZ"]), offset=0, keep=s.choice(["positive", "negative"]),
-                       label="split_half").named("dome")
+            part.split(name="dome", target=body, plane=s.choice(["XY", "YZ"]), keep=s.choice(["positive", "negative"]),
+                       semantic_type="split_half")
     else:
-        major = s.param("major_radius", 10, 60, "radius", 0.05)
-        minor = s.param("minor_radius", 1.5, 8, "radius", 0.05)
-        body = part.torus(major_radius=major, minor_radius=minor, label=s.choice(["toroidal_ring", "o_ring_body"])).named("ring")
+        major = s.param("major_radius", 10, 60, "torus_major_radius", 0.05)
+        minor = s.param("minor_radius", 1.5, 8, "torus_minor_radius", 0.05)
+        body = part.torus(name="ring", major_radius=major, minor_radius=minor,
+                          semantic_type=s.choice(["toroidal_ring", "o_ring_body"]))
         if s.chance(0.4):
-            part.split(target=body, plane=s.choice(["XY", "XZ"]), offset=0, keep=s.choice(["positive", "negative"]),
-                       label="split_half").named("half_ring")
+            part.split(name="half_ring", target=body, plane=s.choice(["XY", "XZ"]), keep=s.choice(["positive", "negative"]),
+                       semantic_type="split_half")
 
 
 # L2 -------------------------------------------------------------------------------------------
 @template("plain_washer", level=2, category="washer")
-def plain_washer(s: Sampler, part) -> None:
+def plain_washer(s: Sampler, part: Any) -> None:
     """A flat, split-lock or tooth-lock washer: a turned ring with optional chamfers, slit or teeth."""
-    ri = s.param("inner_radius", 2, 20, "radius", 0.05)
-    width = s.param("ring_width", 3, 20, "width", 0.05)
+    d = Dims(s)
+    ri = s.param("inner_radius", 2, 20, "inner_radius", 0.05)
+    width = s.param("ring_width", 3, 20, "ring_width", 0.05)
     t = s.param("thickness", 0.8, 5, "thickness", 0.05)
-    ro = ri + width
-    if s.chance(0.5):
-        section = part.sketch_rectangle(plane="XZ", width=width, height=t, center=(ri + width / 2, t / 2),
-                                        label="rectangular_profile").named("section")
-        body = part.revolve(sketch=section, angle=360, axis="Z", label=s.choice(["turned_profile", "revolved_body"])).named("washer")
+    ro = d("outer_radius", ri + width, "outer_radius")
+    if s.chance(0.5):  # a section centred on z = 0
+        th = d("half_thickness", t * 0.5, "half_thickness")
+        section = part.sketch_polygon(name="section", points=[[ri, -th], [ro, -th], [ro, th], [ri, th]], closed=True,
+                                      semantic_type="washer_section")
+        body = part.revolve(name="washer", profile=section, semantic_type=s.choice(["turned_profile", "revolved_solid"]))
     else:
-        body = part.tube(outer_radius=ro, inner_radius=ri, height=t, label="spacer_body").named("washer")
+        body = part.tube(name="washer", outer_radius=ro, inner_radius=ri, height=t, semantic_type="spacer_body")
     if s.chance(0.6):
-        body = part.chamfer(target=body, edges=body.edges(s.choice([">Z", "%CIRCLE"])),
-                            distance=s.param("edge_chamfer", 0.1, 0.38, "offset", 0.01), label="edge_chamfer").named("chamfered")
+        body = part.chamfer(name="chamfered", target=body.edges(s.choice([">Z", "%CIRCLE"])),
+                            distance=s.param("edge_chamfer", 0.1, 0.38, "chamfer_distance", 0.01), semantic_type="edge_chamfer")
     style = s.choice(["external_teeth", "external_teeth", "internal_teeth", "split", "split", "plain"])
     if style in ("external_teeth", "internal_teeth"):
-        depth = s.param("tooth_depth", 0.5, 1.8, "depth", 0.05)
         count = s.integer(8, 14)
         if style == "external_teeth":
-            notch_w = ro * s.param("notch_ratio", 0.08, 0.14, "ratio", 0.002)
+            notch_r = d("notch_radius", ro * s.param("notch_ratio", 0.04, 0.07, "notch_ratio", 0.001), "notch_radius")
             centre = ro
         else:
-            notch_w = ri * s.param("notch_ratio", 0.12, 0.2, "ratio", 0.002)
+            notch_r = d("notch_radius", ri * s.param("notch_ratio", 0.06, 0.1, "notch_ratio", 0.001), "notch_radius")
             centre = ri
-        notch = part.box(length=depth * 2, width=notch_w, height=t * 3, origin=(centre, 0, -t),
-                         label="stock_block").named("notch")
-        part.circular_pattern(target=body, tool=notch, count=count, mode="cut",
-                              label="circular_feature_pattern").named("teeth")
+        notch = part.cylinder(name="notch", radius=notch_r, height=d("tool_height", t * 3, "tool_height"),
+                              origin=[*polar_point(d, "notch", centre, 180 / count), -t], semantic_type="tooth_notch")
+        ring = part.circular_pattern(name="notch_ring", target=notch, count=count, semantic_type="notch_array")
+        part.boolean_cut(name="teeth", target=body, tool=ring, semantic_type="lock_teeth")
     elif style == "split":
-        slit_w = s.param("slit_width", 0.4, 1.5, "width", 0.05)
-        slit = part.box(length=width * 2 + ri, width=slit_w, height=t * 3, origin=(ro, 0, -t),
-                        label="stock_block").named("slit_tool")
-        part.cut_solid(target=body, tool=slit, label="clearance_cut").named("split_ring")
+        slit_w = s.param("slit_width", 0.4, 1.5, "slit_width", 0.05)
+        slit = part.box(name="slit_tool", length=d("slit_length", width * 2 + ri, "slit_length"), width=slit_w,
+                        height=d("tool_height", t * 3, "tool_height"), origin=[ro, 0, t], semantic_type="slit_cutter")
+        part.boolean_cut(name="split_ring", target=body, tool=slit, semantic_type="split_slit")
 
 
 @template("dowel_pin", level=2, category="pin")
-def dowel_pin(s: Sampler, part) -> None:
+def dowel_pin(s: Sampler, part: Any) -> None:
     """A dowel or clevis pin: chamfered or rounded ends, optional head, flutes, ring grooves and tapped end."""
-    r = s.param("radius", 1.5, 8, "radius", 0.05)
-    length = s.param("length", 16, 90, "length", 0.1)
-    ratio = s.param("edge_ratio", 0.08, 0.25, "ratio", 0.005)
-    pin = part.cylinder(radius=r, height=length, label="shaft_body").named("pin")
+    d = Dims(s)
+    r = s.param("radius", 1.5, 8, "pin_radius", 0.05)
+    length = s.param("length", 16, 90, "pin_length", 0.1)
+    edge = d("edge_break", r * s.param("edge_ratio", 0.08, 0.25, "edge_break_ratio", 0.005), "edge_break")
+    pin = part.cylinder(name="pin", radius=r, height=length, semantic_type="pin_body")
     headed = s.chance(0.3)
     edges = pin.edges(">Z") if headed else pin.edges("%CIRCLE")
     if s.chance(0.6):
-        body = part.chamfer(target=pin, edges=edges, distance=r * ratio, label="lead_in_chamfer").named("ends")
+        body = part.chamfer(name="ends", target=edges, distance=edge, semantic_type="lead_in_chamfer")
     else:
-        body = part.fillet(target=pin, edges=edges, radius=r * ratio, label="edge_fillet").named("ends")
-    ends = body
+        body = part.fillet(name="ends", target=edges, radius=edge, semantic_type="edge_fillet")
     if headed:
-        head_h = s.param("head_height", 1.2, 5, "height", 0.05)
-        head = part.cylinder(radius=r + s.param("head_overhang", 0.8, 4, "offset", 0.05), height=head_h,
-                             origin=(0, 0, -head_h), label="round_boss_body").named("head")
-        head = part.chamfer(target=head, edges=head.edges("<Z"), distance=head_h * 0.2, label="edge_chamfer").named("head_chamfer")
-        body = part.join(target=body, tool=head, label="merged_feature").named("headed_pin")
+        head_h = s.param("head_height", 1.2, 5, "head_height", 0.05)
+        head_d = d("head_diameter", (r + s.param("head_overhang", 0.8, 4, "head_overhang", 0.05)) * 2, "head_diameter")
+        body = part.boss(name="head", target=body.bottom_face(), diameter=head_d, height=head_h, semantic_type="pin_head")
+        body = part.chamfer(name="head_chamfer", target=body.edges("<Z"), distance=d("head_chamfer", head_h * 0.2, "chamfer_distance"),
+                            semantic_type="edge_chamfer")
     elif s.chance(0.35):
-        flute = part.box(length=r * s.param("flute_depth_ratio", 0.1, 0.25, "ratio", 0.005) * 2,
-                         width=r * s.param("flute_width_ratio", 0.25, 0.45, "ratio", 0.005),
-                         height=length * 2, origin=(r, 0, -length / 2), label="stock_block").named("flute")
-        body = part.circular_pattern(target=body, tool=flute, count=3, mode="cut",
-                                     label="circular_feature_pattern").named("grooved_pin")
+        fr = d("flute_radius", r * s.param("flute_ratio", 0.1, 0.25, "flute_ratio", 0.005), "flute_radius")
+        flute = part.cylinder(name="flute", radius=fr, height=d("flute_length", length * 2, "flute_length"),
+                              origin=[*polar_point(d, "flute", r, 60), -d("flute_start", length * 0.5, "flute_offset")],
+                              semantic_type="flute_cutter")
+        ring = part.circular_pattern(name="flute_ring", target=flute, count=3, semantic_type="flute_array")
+        body = part.boolean_cut(name="grooved_pin", target=body, tool=ring, semantic_type="fluted_pin")
     grooves = s.choice([0, 1, 1, 2])
     if grooves:
-        g_depth = s.param("groove_depth", 0.15, 0.5, "depth", 0.01)
-        g_width = s.param("groove_width", 0.5, 1.5, "width", 0.05)
-        offset = s.param("groove_offset", 3, 6, "offset", 0.05)
-        for i, z in enumerate([length - offset, offset][:grooves]):
-            sk = groove_rect(part, r, g_depth, z, g_width, f"groove_profile_{i + 1}")
-            body = part.groove(target=body, sketch=sk, axis="Z", label="turned_groove").named(f"ring_groove_{i + 1}")
+        g_depth = s.param("groove_depth", 0.15, 0.5, "groove_depth", 0.01)
+        g_width = s.param("groove_width", 0.5, 1.5, "groove_width", 0.05)
+        offset = s.param("groove_offset", 3, 6, "groove_offset", 0.05)
+        heights = [d("upper_groove_height", length - offset, "groove_height"), offset][:grooves]
+        for i, z in enumerate(heights):
+            body = ring_groove(d, part, body, r, g_depth, z, g_width, f"ring_groove_{i + 1}", "retaining_groove")
     if s.chance(0.4):
-        part.threaded_hole(target=body, face=ends.top_face(), diameter=r * 0.9, pitch=r * 0.15,
-                           depth=s.param("tap_depth", 3, 10, "depth", 0.05)).named("extraction_thread")
+        part.threaded_hole_on_face(name="extraction_thread", target=body.top_face(),
+                                   major_diameter=d("tap_diameter", r * 0.9, "thread_major_diameter"),
+                                   pitch=d("tap_pitch", r * 0.15, "thread_pitch"),
+                                   depth=s.param("tap_depth", 3, 10, "thread_depth", 0.05), offset_mode="face", direction="inward",
+                                   semantic_type="extraction_thread")
 
 
 @template("round_standoff", level=2, category="standoff")
-def round_standoff(s: Sampler, part) -> None:
+def round_standoff(s: Sampler, part: Any) -> None:
     """A hex, octagonal or round standoff with tapped ends (or a male stud) and chamfered ends."""
-    d = s.param("thread_diameter", 2.5, 6, "diameter", 0.05)
-    wall = s.param("wall", 1.5, 4, "wall", 0.05)
-    length = s.param("length", 18, 50, "length", 0.1)
+    d = Dims(s)
+    dia = s.param("thread_diameter", 2.5, 6, "thread_major_diameter", 0.05)
+    wall = s.param("wall", 1.5, 4, "wall_thickness", 0.05)
+    length = s.param("length", 18, 50, "overall_length", 0.1)
     shape = s.choice(["hex", "hex", "polygon", "round"])
-    across_flats = d + wall * 2
+    across_flats = d("across_flats", dia + wall * 2, "across_flats")
     if shape == "hex":
-        body = part.prism(sides=6, diameter=across_flats * HEX_CORNER, height=length,
-                          label=s.choice(["hex_body", "polygonal_prism"])).named("standoff")
+        body = part.prism(name="standoff", sides=6, diameter=d("across_corners", across_flats * HEX_CORNER, "across_corners"),
+                          height=length, semantic_type=s.choice(["hex_body", "polygonal_prism"]))
     elif shape == "polygon":
         sides = s.choice([6, 8])
-        profile = part.sketch_polygon(plane="XY", sides=sides, diameter=across_flats * (HEX_CORNER if sides == 6 else OCT_CORNER),
-                                      angle=s.choice([0, 30 if sides == 6 else 22.5]), label="polygon_profile").named("section")
-        body = part.extrude(sketch=profile, distance=length, label="extruded_profile_body").named("standoff")
+        corner_r = d("corner_radius", across_flats * ((HEX_CORNER if sides == 6 else OCT_CORNER) * 0.5), "corner_radius")
+        corners = ring_positions(d, "corner_offset", corner_r, sides, 45 if sides == 6 else s.choice([22.5, 67.5]))
+        profile = part.sketch_polygon(name="section", points=corners, closed=True, semantic_type="polygon_profile")
+        body = part.extrude(name="standoff", profile=profile, height=length, semantic_type="polygonal_standoff")
     else:
-        body = part.cylinder(radius=across_flats / 2, height=length, label="round_boss_body").named("standoff")
+        body = part.cylinder(name="standoff", radius=d("body_radius", across_flats * 0.5, "body_radius"), height=length,
+                             semantic_type="round_standoff_body")
     if s.chance(0.75):
-        chamfer = s.param("end_chamfer", 0.3, 0.8, "offset", 0.05)
-        body = part.chamfer(target=body, edges=body.edges(">Z"), distance=chamfer, label="edge_chamfer").named("top_chamfer")
-        body = part.chamfer(target=body, edges=body.edges("<Z"), distance=chamfer, label="edge_chamfer").named("bottom_chamfer")
-    ends = body
+        chamfer = s.param("end_chamfer", 0.3, 0.8, "chamfer_distance", 0.05)
+        body = part.chamfer(name="top_chamfer", target=body.edges(">Z"), distance=chamfer, semantic_type="edge_chamfer")
+        body = part.chamfer(name="bottom_chamfer", target=body.edges("<Z"), distance=chamfer, semantic_type="edge_chamfer")
+    pitch = d("thread_pitch", dia * 0.15, "thread_pitch")
     ending = s.choice(["female", "female", "male", "through"])
     if ending == "through":
-        part.threaded_hole(target=body, face=ends.top_face(), diameter=d, pitch=d * 0.15).named("through_thread")
+        part.threaded_hole_on_face(name="through_thread", target=body.top_face(), major_diameter=dia, pitch=pitch,
+                                   depth=d("through_depth", length * 1.2, "thread_depth"), offset_mode="face", direction="inward",
+                                   semantic_type="through_thread")
         return
-    depth = s.param("thread_depth", 3, 8, "depth", 0.05)
-    body = part.threaded_hole(target=body, face=ends.top_face(), diameter=d, pitch=d * 0.15, depth=depth).named("top_thread")
+    depth = s.param("thread_depth", 3, 8, "thread_depth", 0.05)
+    body = part.threaded_hole_on_face(name="top_thread", target=body.top_face(), major_diameter=dia, pitch=pitch, depth=depth,
+                                      offset_mode="face", direction="inward", semantic_type="female_thread")
     if ending == "female":
-        part.threaded_hole(target=body, face=ends.bottom_face(), diameter=d, pitch=d * 0.15, depth=depth).named("bottom_thread")
+        part.threaded_hole_on_face(name="bottom_thread", target=body.bottom_face(), major_diameter=dia, pitch=pitch, depth=depth,
+                                   offset_mode="face", direction="inward", semantic_type="female_thread")
     else:
-        stud_len = s.param("stud_length", 4, 12, "length", 0.05)
-        stud = part.cylinder(radius=d / 2, height=stud_len, origin=(0, 0, -stud_len), label="shaft_body").named("stud")
-        stud = part.chamfer(target=stud, edges=stud.edges("<Z"), distance=d * 0.1, label="lead_in_chamfer").named("stud_chamfer")
-        part.join(target=body, tool=stud, label="merged_feature").named("male_female")
+        stud = part.boss(name="stud", target=body.bottom_face(), diameter=dia,
+                         height=s.param("stud_length", 4, 12, "stud_length", 0.05), semantic_type="male_stud")
+        part.chamfer(name="stud_chamfer", target=stud.edges("<Z"), distance=d("stud_chamfer", dia * 0.1, "chamfer_distance"),
+                     semantic_type="lead_in_chamfer")
 
 
 # L3 -------------------------------------------------------------------------------------------
-@template("revolved_hub", level=3, category="hub")
-def revolved_hub(s: Sampler, part) -> None:
-    """A flanged hub turned from a stepped profile, with a bore, a keyway and flange bolt holes."""
-    rb = s.param("bore_radius", 5, 14, "radius")
-    hub_r = rb + s.param("hub_wall", 6, 14, "wall")
-    overhang = s.param("flange_overhang", 14, 26, "offset")
-    flange_r = hub_r + overhang
-    tf = s.param("flange_thickness", 5, 12, "thickness")
-    top = tf + s.param("hub_length", 8, 30, "length")
-    bored = s.chance(0.5)
-    x0: Coord = rb if bored else 0
+def _hub_profile(s: Sampler, d: Dims, rb: Any, hub_r: Any, flange_r: Any, fh: Any, top: Any,
+                 bored: bool) -> tuple[list[list[Coord]], bool]:
+    """The half-section of a flanged hub (x = radius, y = height; the flange's mid-plane on z = 0) and
+    whether it has a pilot spigot under the flange.
+
+    An unbored hub is turned on a pilot bore of half the bore radius (the bore is drilled after).
+    """
+    x0 = rb if bored else d("pilot_bore_radius", rb * 0.5, "pilot_bore_radius")
     pilot = s.chance(0.4)
-    chamfered = s.chance(0.6)
-    c = s.param("edge_chamfer", 0.5, 1.2, "offset", 0.05) if chamfered else None
-    bc = s.param("bore_chamfer", 0.4, 1.0, "offset", 0.05) if bored and s.chance(0.6) else None
-    bottom: Coord
-    pts: list[Point2]
+    c = s.param("edge_chamfer", 0.5, 1.2, "chamfer_distance", 0.05) if s.chance(0.6) else None
+    bc = s.param("bore_chamfer", 0.4, 1.0, "chamfer_distance", 0.05) if bored and s.chance(0.6) else None
+    pts: list[list[Coord]]
     if pilot:
-        ph = s.param("pilot_height", 2, 5, "height")
-        pilot_r = hub_r + s.param("pilot_step", 2, 6, "offset")
-        bottom = -ph
-        pts = [(x0, -ph), (pilot_r, -ph), (pilot_r, 0)]
+        bottom = d("pilot_bottom", fh + s.param("pilot_height", 2, 5, "pilot_height"), "pilot_bottom_depth")
+        pilot_r = d("pilot_radius", hub_r + s.param("pilot_step", 2, 6, "pilot_step"), "pilot_radius")
+        pts = [[x0, -bottom], [pilot_r, -bottom], [pilot_r, -fh]]
     else:
-        bottom = 0
-        pts = [(x0, 0)]
+        bottom = fh
+        pts = [[x0, -fh]]
     if bc is not None:
-        pts = [(rb, bottom + bc), (rb + bc, bottom)] + pts[1:]
-    pts.append((flange_r, 0))
-    pts += [(flange_r, tf - c), (flange_r - c, tf)] if c is not None else [(flange_r, tf)]
-    pts.append((hub_r, tf))
-    pts += [(hub_r, top - c), (hub_r - c, top)] if c is not None else [(hub_r, top)]
-    pts += [(rb + bc, top), (rb, top - bc)] if bc is not None else [(x0, top)]
-    profile = part.sketch_polyline(plane="XZ", points=pts, label=s.choice(["polyline_profile", "irregular_profile"])).named("profile")
-    rev = part.revolve(sketch=profile, angle=360, axis="Z", label=s.choice(["turned_profile", "revolved_body"])).named("hub_body")
-    body = rev
+        pts = [[rb, -d("bore_chamfer_depth", bottom - bc, "chamfer_height")],
+               [d("bore_chamfer_radius", rb + bc, "chamfer_radius"), -bottom]] + pts[1:]
+    pts.append([flange_r, -fh])
+    if c is not None:
+        pts += [[flange_r, d("flange_chamfer_height", fh - c, "chamfer_height")],
+                [d("flange_chamfer_radius", flange_r - c, "chamfer_radius"), fh]]
+    else:
+        pts.append([flange_r, fh])
+    pts.append([hub_r, fh])
+    if c is not None:
+        pts += [[hub_r, d("hub_chamfer_height", top - c, "chamfer_height")], [d("hub_chamfer_radius", hub_r - c, "chamfer_radius"), top]]
+    else:
+        pts.append([hub_r, top])
+    if bc is not None:
+        pts += [[d("bore_chamfer_radius", rb + bc, "chamfer_radius"), top], [rb, d("top_bore_chamfer_height", top - bc, "chamfer_height")]]
+    else:
+        pts.append([x0, top])
+    return pts, pilot
+
+
+def _flange_holes(s: Sampler, d: Dims, part: Any, body: Any, hub_r: Any, overhang: Any, pilot: bool) -> Any:
+    """Plain (hole_pattern), counterbored or countersunk bolt holes drilled from the bottom face.
+
+    The bottom face is the flange's underside, or the pilot spigot's end when there is one: then the
+    holes are plain through holes (a counterbore measured from the spigot would not reach the flange).
+    """
+    bc_r = d("bolt_circle_radius", hub_r + overhang * 0.5, "bolt_circle_radius")
+    style = s.choice(["plain", "counterbore", "countersink"])
+    if style == "plain" or pilot:
+        count = s.integer(3, 8)
+        return part.hole_pattern(name="bolt_holes", target=body.bottom_face(),
+                                 radius=s.param("bolt_radius", 1.5, 3, "hole_radius", 0.05), depth="through",
+                                 positions=ring_positions(d, "bolt_offset", bc_r, count, ring_start(s, count)),
+                                 semantic_type=s.choice(["bolt_hole_pattern", "flange_bolt_holes"]))
+    hd = s.param("bolt_diameter", 3, 6, "hole_diameter", 0.05)
+    count = s.integer(4, 6)
+    start = ring_start(s, count)
+    head_d = d("head_diameter", hd + s.param("head_extra", 1.5, 3, "head_clearance", 0.05), "head_diameter")
+    positions = ring_positions(d, "bolt_offset", bc_r, count, start)
+    if style == "counterbore":
+        return counterbored_holes(d, part, body, positions, hd, head_d, s.param("cbore_depth", 1.5, 3.5, "counterbore_depth", 0.05),
+                                  "bolt_holes")
+    for i, pos in enumerate(positions):
+        body = part.countersink(name=f"bolt_hole_{i + 1}", target=body.bottom_face(), diameter=hd, csk_diameter=head_d,
+                                position=pos, semantic_type="countersunk_bolt_hole")
+    return body
+
+
+@template("revolved_hub", level=3, category="hub")
+def revolved_hub(s: Sampler, part: Any) -> None:
+    """A flanged hub turned from a stepped profile, with a bore, a keyway and flange bolt holes."""
+    d = Dims(s)
+    rb = s.param("bore_radius", 5, 14, "bore_radius")
+    hub_r = d("hub_radius", rb + s.param("hub_wall", 6, 14, "wall_thickness"), "hub_radius")
+    overhang = s.param("flange_overhang", 14, 26, "flange_overhang")
+    flange_r = d("flange_radius", hub_r + overhang, "flange_radius")
+    fh = d("flange_half_thickness", s.param("flange_thickness", 5, 12, "thickness") * 0.5, "half_thickness")
+    hub_len = s.param("hub_length", 8, 30, "hub_length")
+    top = d("hub_top", fh + hub_len, "hub_top_height")
+    bored = s.chance(0.5)
+    pts, pilot = _hub_profile(s, d, rb, hub_r, flange_r, fh, top, bored)
+    profile = part.sketch_polygon(name="profile", points=pts, closed=True, semantic_type=s.choice(["revolve_profile", "hub_section"]))
+    body = part.revolve(name="hub_body", profile=profile, semantic_type=s.choice(["turned_profile", "revolved_solid"]))
     if not bored:
-        body = part.hole(target=body, face=rev.bottom_face(), diameter=rb * 2, label="bore").named("bore")
+        body = part.hole(name="bore", target=body.bottom_face(), diameter=d("bore_diameter", rb * 2, "bore_diameter"), semantic_type="bore")
     if s.chance(0.85):
-        flange_face = rev.faces("+Z")  # the flange's annular top face (the largest upward face)
-        bc_r = hub_r + overhang / 2
-        hd = s.param("bolt_diameter", 3, 6, "diameter", 0.05)
-        style = s.choice(["plain", "counterbore", "countersink"])
-        start = s.choice([0, 15, 30, 45])
-        if style == "plain":
-            body = part.bolt_circle(target=body, face=flange_face, diameter=hd, count=s.integer(3, 8), radius=bc_r,
-                                    start_angle=start, label=s.choice(["bolt_circle", "flange_bolt_holes"])).named("bolt_holes")
-        else:
-            count = s.integer(4, 6)
-            extra = s.param("head_extra", 1.5, 3, "diameter", 0.05)
-            cb_depth = s.param("cbore_depth", 1.5, 3.5, "depth", 0.05) if style == "counterbore" else None
-            for i in range(count):
-                pos = polar(bc_r, start + 360 * i / count)
-                if style == "counterbore":
-                    body = part.counterbore(target=body, face=flange_face, diameter=hd, cbore_diameter=hd + extra,
-                                            cbore_depth=cb_depth, position=pos).named(f"bolt_hole_{i + 1}")
-                else:
-                    body = part.countersink(target=body, face=flange_face, diameter=hd, csk_diameter=hd + extra,
-                                            csk_angle=90, position=pos).named(f"bolt_hole_{i + 1}")
+        body = _flange_holes(s, d, part, body, hub_r, overhang, pilot)
     if s.chance(0.6):
-        fd = s.param("flat_depth", 0.8, 2, "depth", 0.05)
-        flat = cut_flat(part, body, hub_r, fd, top - (top - tf) * 0.8, top, "+X", "screw_flat")
-        ss = s.param("set_screw_diameter", 3, 5, "diameter", 0.05)
-        body = part.threaded_hole(target=flat, face=flat.faces("+X"), diameter=ss, pitch=ss * 0.15,
-                                  depth=hub_r - fd - rb * 0.5).named("set_screw")
+        body = set_screw_flat(s, d, part, body, hub_r, rb, d("screw_flat_center", fh + hub_len * 0.7, "flat_center_height"), hub_len,
+                          d("set_screw_z", fh + hub_len * 0.6, "set_screw_height"))
     if s.chance(0.8):
-        kw = s.param("key_width", 3, 6, "width", 0.05)
-        kd = s.param("key_depth", 1.5, 3.5, "depth", 0.05)
+        kw = s.param("key_width", 3, 6, "key_width", 0.05)
+        kd = s.param("key_depth", 1.5, 3.5, "key_depth", 0.05)
         if s.chance(0.5):
-            keyway_box(part, body, kw, rb + kd, -top, top * 3)
+            keyway_box(d, part, body, kw, rb + kd, d("keyway_center", hub_len * 0.5, "keyway_center_height"), top * 3)
         else:
-            part.slot_cut(target=body, face=rev.top_face(), length=kd, width=kw, position=(0, rb), angle=90,
-                          label="slot_cutout").named("keyway")
+            part.slot_cut(name="keyway", target=body.top_face(), length=kd, width=kw, position=[rb, 0], semantic_type="keyway_slot")
+
+
+def _pulley_profile(s: Sampler, d: Dims, x0: Coord, hub_r: Any, inner_r: Any, outer_r: Any, h: Any, z0: Coord, z1: Any,
+                    webbed: bool, one_sided: bool) -> list[list[Coord]]:
+    """Half-section of a V pulley (x = radius, y = height; the rim, 2h wide, centred on z = 0)."""
+    if s.chance(0.6):
+        c = s.param("rim_chamfer", 0.4, 1.0, "chamfer_distance", 0.05)
+        r_c = d("rim_chamfer_radius", outer_r - c, "chamfer_radius")
+        hc = d("rim_chamfer_height", h - c, "chamfer_height")
+        rim: list[list[Coord]] = [[r_c, -h], [outer_r, -hc], [outer_r, hc], [r_c, h]]
+    else:
+        rim = [[outer_r, -h], [outer_r, h]]
+    if webbed:
+        wh = d("web_half_thickness", s.param("web_thickness", 4, 8, "web_thickness") * 0.5, "half_thickness")
+        return [[x0, z0], [hub_r, z0], [hub_r, -wh], [inner_r, -wh], [inner_r, -h]] + rim + [
+            [inner_r, h], [inner_r, wh], [hub_r, wh], [hub_r, z1], [x0, z1]]
+    if one_sided:
+        return [[x0, -h]] + rim + [[hub_r, h], [hub_r, z1], [x0, z1]]
+    return [[x0, z0], [hub_r, z0], [hub_r, -h]] + rim + [[hub_r, h], [hub_r, z1], [x0, z1]]
+
+
+def _pulley_grooves(d: Dims, part: Any, body: Any, n: int, outer_r: Any, gd: Any, gw: Any, pitch: Any) -> Any:
+    """1-3 V belt grooves centred on the rim (z = 0, +-pitch/2 or 0 and +-pitch)."""
+    heights: list[Coord] = [0]
+    if n == 2:
+        g = d("groove_offset", pitch * 0.5, "groove_offset")
+        heights = [-g, g]
+    elif n == 3:
+        heights = [-pitch, 0, pitch]
+    for i, z in enumerate(heights):
+        body = v_groove(d, part, body, outer_r, gd, gw, z, f"belt_groove_{i + 1}")
+    return body
 
 
 @template("v_pulley", level=3, category="pulley")
-def v_pulley(s: Sampler, part) -> None:
+def v_pulley(s: Sampler, part: Any) -> None:
     """A V-belt pulley turned from a web or disc profile, with 1-3 belt grooves, bore, keyway and set screw."""
-    rb = s.param("bore_radius", 4, 10, "radius")
-    hub_r = rb + s.param("hub_wall", 5, 10, "wall")
+    d = Dims(s)
+    rb = s.param("bore_radius", 4, 10, "bore_radius")
+    hub_r = d("hub_radius", rb + s.param("hub_wall", 5, 10, "wall_thickness"), "hub_radius")
     n = s.choice([1, 1, 2, 3])
-    gw = s.param("groove_top_width", 8, 13, "width", 0.05)
-    gd = s.param("groove_depth", 6, 10, "depth", 0.05)
-    land = s.param("rim_land", 2.5, 5, "width", 0.05)
-    pitch: Coord = gw
-    rim_w = gw + land * 2
+    gw = s.param("groove_top_width", 8, 13, "groove_width", 0.05)
+    gd = s.param("groove_depth", 6, 10, "groove_depth", 0.05)
+    land = s.param("rim_land", 2.5, 5, "rim_land", 0.05)
+    pitch: Any = gw
     if n > 1:
-        pitch = gw + s.param("groove_land", 2, 5, "width", 0.05)
-        rim_w = pitch * (n - 1) + gw + land * 2
-    span = s.param("web_span", 4, 20, "length")
-    rim_t = s.param("rim_thickness", 3, 6, "thickness")
-    inner_r = hub_r + span
-    outer_r = inner_r + rim_t + gd
+        pitch = d("groove_pitch", gw + s.param("groove_land", 2, 5, "groove_land", 0.05), "groove_pitch")
+        rim_w = d("rim_width", pitch * (n - 1) + gw + land * 2, "rim_width")
+    else:
+        rim_w = d("rim_width", gw + land * 2, "rim_width")
+    h = d("rim_half_width", rim_w * 0.5, "half_width")
+    span = s.param("web_span", 4, 20, "web_span")
+    inner_r = d("rim_inner_radius", hub_r + span, "rim_inner_radius")
+    outer_r = d("outer_radius", inner_r + s.param("rim_thickness", 3, 6, "rim_thickness") + gd, "outer_radius")
     webbed = s.chance(0.65)
     one_sided = s.chance(0.5)
-    z0: Coord
     if one_sided:
-        hub_ext = s.param("hub_extension", 10, 24, "length")
-        z0, z1 = 0, rim_w + hub_ext
+        hub_ext = s.param("hub_extension", 10, 24, "hub_extension")
+        z0, z1 = -h, d("hub_top", h + hub_ext, "hub_top_height")
     else:
-        hub_ext = s.param("hub_extension", 2, 16, "length")
-        z0, z1 = -hub_ext / 2, rim_w + hub_ext / 2
+        hub_ext = s.param("hub_extension", 2, 16, "hub_extension")
+        z1 = d("hub_end", h + hub_ext * 0.5, "hub_end_height")
+        z0 = -z1
     bored = s.chance(0.5)
-    x0 = rb if bored else 0
-    if s.chance(0.6):
-        c = s.param("rim_chamfer", 0.4, 1.0, "offset", 0.05)
-        rim = [(outer_r - c, 0), (outer_r, c), (outer_r, rim_w - c), (outer_r - c, rim_w)]
-    else:
-        rim = [(outer_r, 0), (outer_r, rim_w)]
-    if webbed:
-        wt = s.param("web_thickness", 4, 8, "thickness")
-        zw0, zw1 = rim_w / 2 - wt / 2, rim_w / 2 + wt / 2
-        pts = [(x0, z0), (hub_r, z0), (hub_r, zw0), (inner_r, zw0), (inner_r, 0)] + rim + [
-               (inner_r, rim_w), (inner_r, zw1), (hub_r, zw1), (hub_r, z1), (x0, z1)]
-    elif one_sided:
-        pts = [(x0, 0)] + rim + [(hub_r, rim_w), (hub_r, z1), (x0, z1)]
-    else:
-        pts = [(x0, z0), (hub_r, z0), (hub_r, 0)] + rim + [(hub_r, rim_w), (hub_r, z1), (x0, z1)]
-    profile = part.sketch_polyline(plane="XZ", points=pts, label="polyline_profile").named("profile")
-    rev = part.revolve(sketch=profile, angle=360, axis="Z", label=s.choice(["turned_profile", "revolved_body"])).named("pulley_body")
-    body = rev
-    for i in range(n):
-        body = v_groove(part, body, outer_r, gd, gw, land + gw / 2 + pitch * i, f"belt_groove_{i + 1}")
+    x0 = rb if bored else d("pilot_bore_radius", rb * 0.5, "pilot_bore_radius")
+    pts = _pulley_profile(s, d, x0, hub_r, inner_r, outer_r, h, z0, z1, webbed, one_sided)
+    profile = part.sketch_polygon(name="profile", points=pts, closed=True, semantic_type="pulley_section")
+    body = part.revolve(name="pulley_body", profile=profile, semantic_type=s.choice(["turned_profile", "revolved_solid"]))
+    body = _pulley_grooves(d, part, body, n, outer_r, gd, gw, pitch)
     if not bored:
-        body = part.hole(target=body, face=rev.bottom_face(), diameter=rb * 2, label="bore").named("bore")
+        body = part.hole(name="bore", target=body.bottom_face(), diameter=d("bore_diameter", rb * 2, "bore_diameter"), semantic_type="bore")
+    reach = d("tool_reach", rim_w + hub_ext, "tool_offset")
     if webbed and s.chance(0.65):
-        length = (rim_w + hub_ext) * 3
-        window = part.cylinder(radius=span * 0.3, height=length, origin=(hub_r + span / 2, 0, -(rim_w + hub_ext)),
-                               label="cylindrical_stock").named("web_window")
-        body = part.circular_pattern(target=body, tool=window, count=s.integer(3, 6), mode="cut",
-                                     label="circular_feature_pattern").named("web_windows")
+        count = s.integer(3, 6)
+        window = part.cylinder(name="web_window", radius=d("window_radius", span * 0.3, "window_radius"),
+                               height=d("window_length", reach * 3, "tool_length"),
+                               origin=[*polar_point(d, "window", d("window_offset", hub_r + span * 0.5, "window_offset"), 180 / count),
+                                       -reach],
+                               semantic_type="window_cutter")
+        windows = part.circular_pattern(name="window_ring", target=window, count=count, semantic_type="window_array")
+        body = part.boolean_cut(name="web_windows", target=body, tool=windows, semantic_type="lightening_windows")
     if one_sided:
-        fd = s.param("flat_depth", 0.8, 2, "depth", 0.05)
-        flat = cut_flat(part, body, hub_r, fd, rim_w + hub_ext * 0.15, hub_ext * 2, "+X", "screw_flat")
-        ss = s.param("set_screw_diameter", 3, 5, "diameter", 0.05)
-        body = part.threaded_hole(target=flat, face=flat.faces("+X"), diameter=ss, pitch=ss * 0.15,
-                                  depth=hub_r - fd - rb * 0.5).named("set_screw")
+        body = set_screw_flat(s, d, part, body, hub_r, rb, d("screw_flat_center", h + hub_ext * 1.15, "flat_center_height"),
+                          d("screw_flat_length", hub_ext * 2, "flat_length"), d("set_screw_z", h + hub_ext * 0.575, "set_screw_height"))
     if s.chance(0.8):
-        kd = s.param("key_depth", 1.2, 2.5, "depth", 0.05)
-        keyway_box(part, body, s.param("key_width", 2.5, 5, "width", 0.05), rb + kd, z0 - rim_w, (z1 - z0) + rim_w * 2)
+        kd = s.param("key_depth", 1.2, 2.5, "key_depth", 0.05)
+        kw = s.param("key_width", 2.5, 5, "key_width", 0.05)
+        if one_sided:
+            keyway_box(d, part, body, kw, rb + kd, d("keyway_center", hub_ext * 0.5, "keyway_center_height"), reach * 2)
+        else:
+            keyway_box(d, part, body, kw, rb + kd, z1, z1 * 6)
 
 
 @template("shaft_coupling", level=3, category="coupling")
-def shaft_coupling(s: Sampler, part) -> None:
+def shaft_coupling(s: Sampler, part: Any) -> None:
     """A rigid sleeve coupling: tube with chamfers, optional stepped bore, set screws on flats, keyway, clamp slit."""
-    rb = s.param("bore_radius", 4, 10, "radius")
-    outer = rb + s.param("wall", 6, 12, "wall")
-    length = s.param("length", 20, 60, "length")
-    tube = part.tube(outer_radius=outer, inner_radius=rb, height=length,
-                     label=s.choice(["sleeve_body", "tube_body"])).named("sleeve")
-    body = tube
+    d = Dims(s)
+    rb = s.param("bore_radius", 4, 10, "bore_radius")
+    outer = d("outer_radius", rb + s.param("wall", 6, 12, "wall_thickness"), "outer_radius")
+    length = s.param("length", 20, 60, "overall_length")
+    body = part.tube(name="sleeve", outer_radius=outer, inner_radius=rb, height=length,
+                     semantic_type=s.choice(["sleeve_body", "tube_body"]))
     if s.chance(0.8):
-        body = part.chamfer(target=body, edges=tube.edges("%CIRCLE"), distance=s.param("edge_chamfer", 0.3, 1.0, "offset", 0.05),
-                            label="edge_chamfer").named("chamfered")
+        body = part.chamfer(name="chamfered", target=body.edges("%CIRCLE"),
+                            distance=s.param("edge_chamfer", 0.3, 1.0, "chamfer_distance", 0.05), semantic_type="edge_chamfer")
     step = None
+    half = d("half_length", length * 0.5, "half_length")
     if s.chance(0.4):
-        step = s.param("bore_step", 1.6, 3, "offset", 0.05)
-        body = part.hole(target=body, face=tube.top_face(), diameter=(rb + step) * 2, depth=length / 2,
-                         label="bore").named("stepped_bore")
+        step = s.param("bore_step", 1.6, 3, "bore_step", 0.05)
+        body = part.hole(name="stepped_bore", target=body.top_face(), diameter=d("step_bore_diameter", (rb + step) * 2, "bore_diameter"),
+                         depth=half, semantic_type="stepped_bore")
     if s.chance(0.5):
-        sk = groove_rect(part, rb, s.param("relief_depth", 0.5, 1.2, "depth", 0.05), length / 2,
-                          s.param("relief_width", 2, 5, "width", 0.05), "relief_profile")
-        body = part.groove(target=body, sketch=sk, axis="Z", label=s.choice(["turned_groove", "seal_groove"])).named("bore_relief")
-    ss = s.param("set_screw_diameter", 2.5, 5, "diameter", 0.05)
-    fd = s.param("flat_depth", 0.8, 2, "depth", 0.05)
-    depth = outer - fd - rb * 0.5
-    flat = cut_flat(part, body, outer, fd, length * 0.1, length * 0.8, "+X", "screw_flat")
-    body = flat
-    for i, y in enumerate([length / 4, -length / 4]):
-        body = part.threaded_hole(target=body, face=flat.faces("+X"), diameter=ss, pitch=ss * 0.15, depth=depth,
-                                  position=(0, y)).named(f"set_screw_{i + 1}")
-    if s.chance(0.5):
-        flat2 = cut_flat(part, body, outer, fd, length * 0.1, length * 0.8, "+Y", "screw_flat_2")
-        body = flat2
-        for i, y in enumerate([length / 4, -length / 4]):
-            body = part.threaded_hole(target=body, face=flat2.faces("+Y"), diameter=ss, pitch=ss * 0.15, depth=depth,
-                                      position=(0, y)).named(f"set_screw_{i + 3}")
+        body = ring_groove(d, part, body, rb, s.param("relief_depth", 0.5, 1.2, "groove_depth", 0.05), half,
+                           s.param("relief_width", 2, 5, "groove_width", 0.05), "bore_relief",
+                           s.choice(["turned_groove", "seal_groove"]))
+    ss = s.param("set_screw_diameter", 2.5, 5, "thread_major_diameter", 0.05)
+    fd = s.param("flat_depth", 0.8, 2, "flat_depth", 0.05)
+    pitch = d("set_screw_pitch", ss * 0.15, "thread_pitch")
+    depth = d("set_screw_depth", outer - fd - rb * 0.5, "thread_depth")
+    flat_h = d("flat_length", length * 0.4, "flat_length")
+    screw_z = [d("lower_screw_height", length * 0.25, "set_screw_height"), d("upper_screw_height", length * 0.75, "set_screw_height")]
+    sides = ["+X", "+Y"] if s.chance(0.5) else ["+X"]
+    for k, side in enumerate(sides):  # one flat and one set screw per shaft end, on each side
+        for i, z in enumerate(screw_z):
+            n = 2 * k + i + 1
+            body = cut_flat(d, part, body, outer, fd, z, flat_h, side, f"screw_flat_{n}")
+            body = part.threaded_hole_on_face(name=f"set_screw_{n}", target=body.faces(side), major_diameter=ss,
+                                              pitch=pitch, depth=depth, offset=side_position(d, "set_screw", z), offset_mode="face",
+                                              direction="inward", semantic_type="set_screw_hole")
+    tool_len = d("tool_length", length * 2, "tool_length")
     if s.chance(0.6):
-        kd = s.param("key_depth", 1.2, 2.5, "depth", 0.05)
+        kd = s.param("key_depth", 1.2, 2.5, "key_depth", 0.05)
         reach = rb + kd if step is None else rb + step + kd
-        body = keyway_box(part, body, s.param("key_width", 2, 4, "width", 0.05), reach, -length / 2, length * 2,
-                           side="-Y")
+        body = keyway_box(d, part, body, s.param("key_width", 2, 4, "key_width", 0.05), reach, half, tool_len, side="-Y")
     if s.chance(0.3):
-        slit = part.box(length=outer, width=s.param("slit_width", 0.8, 2, "width", 0.05), height=length * 2,
-                        origin=(-(outer + rb) / 2, 0, -length / 2), label="stock_block").named("slit_tool")
-        part.cut_solid(target=body, tool=slit, label="clearance_cut").named("clamp_slit")
+        slit = part.box(name="slit_tool", length=outer, width=s.param("slit_width", 0.8, 2, "slit_width", 0.05), height=tool_len,
+                        origin=[-d("slit_offset", (outer + rb) * 0.5, "slit_offset"), 0, half], semantic_type="slit_cutter")
+        part.boolean_cut(name="clamp_slit", target=body, tool=slit, semantic_type="clamp_slit")
+
+
+def _gear_teeth(s: Sampler, d: Dims, part: Any, outer: Any, t: Any, td: Any, gw: Any, count: int) -> Any:
+    """A toothed disc: roller seats cut into a full disc (a sprocket), or trapezoid teeth joined to a root disc."""
+    if s.chance(0.7):
+        body = part.cylinder(name="disc", radius=outer, height=t, semantic_type="gear_disc")
+        if s.chance(0.6):
+            body = part.chamfer(name="chamfered_disc", target=body.edges("%CIRCLE"),
+                                distance=s.param("edge_chamfer", 0.4, 1.2, "chamfer_distance", 0.05), semantic_type="edge_chamfer")
+        gap = part.cylinder(name="tooth_gap", radius=d("gap_radius", gw * 0.5, "gap_radius"), height=d("gap_height", t * 3, "tool_height"),
+                            origin=[*polar_point(d, "gap", d("gap_center_radius", outer - td + gw * 0.5, "gap_center_radius"),
+                                                 180 / count), -t],
+                            semantic_type="gap_cutter")
+        gaps = part.circular_pattern(name="gap_ring", target=gap, count=count, semantic_type="tooth_gap_array")
+        return part.boolean_cut(name="teeth", target=body, tool=gaps, semantic_type="sprocket_teeth")
+    body = part.cylinder(name="disc", radius=d("root_radius", outer - td, "root_radius"), height=t, semantic_type="gear_disc")
+    root_in = d("tooth_base_radius", outer - td * 1.5, "tooth_base_radius")
+    half_w, tip_w = d("tooth_half_width", gw * 0.5, "tooth_half_width"), d("tooth_tip_half_width", gw * 0.3, "tooth_tip_half_width")
+    outline = part.sketch_polygon(name="tooth_profile", points=[[root_in, -half_w], [outer, -tip_w], [outer, tip_w], [root_in, half_w]],
+                                  closed=True, semantic_type="tooth_profile")
+    tooth = part.extrude(name="tooth", profile=outline, height=t, semantic_type="gear_tooth")
+    teeth = part.circular_pattern(name="tooth_ring", target=tooth, count=count, semantic_type="tooth_array")
+    return part.boolean_join(name="teeth", target=body, tool=teeth, semantic_type="gear_teeth")
 
 
 @template("gear_blank", level=3, category="gear")
-def gear_blank(s: Sampler, part) -> None:
-    """A gear or sprocket blank: disc with tooth-like gaps (or added teeth), hub bosses, bore, keyway, windows."""
-    outer = s.param("outside_radius", 30, 70, "radius")
-    t = s.param("face_width", 6, 18, "thickness")
-    td = s.param("tooth_depth", 2, 5, "depth", 0.05)
-    gw = s.param("tooth_width", 2, 5, "width", 0.05)
-    rb = s.param("bore_radius", 4, 10, "radius")
-    count = s.choice([6, 8, 10, 12])
-    if s.chance(0.7):
-        disc = part.cylinder(radius=outer, height=t, label="round_boss_body").named("disc")
-        body = disc
-        if s.chance(0.6):
-            body = part.chamfer(target=disc, edges=disc.edges("%CIRCLE"), distance=s.param("edge_chamfer", 0.4, 1.2, "offset", 0.05),
-                                label="edge_chamfer").named("chamfered_disc")
-        gap = part.box(length=td * 2, width=gw, height=t * 3, origin=(outer, 0, -t), label="stock_block").named("tooth_gap")
-        body = part.circular_pattern(target=body, tool=gap, count=count, mode="cut", label="circular_feature_pattern").named("teeth")
-    else:
-        disc = part.cylinder(radius=outer - td, height=t, label="round_boss_body").named("disc")
-        tooth = part.box(length=td * 1.5, width=gw, height=t, origin=(outer - td * 0.75, 0, 0), label="stock_block").named("tooth")
-        body = part.circular_pattern(target=disc, tool=tooth, count=count, mode="add", label="circular_feature_pattern").named("teeth")
-    inner = rb * 1.8
+def gear_blank(s: Sampler, part: Any) -> None:
+    """A gear or sprocket blank: disc with roller seats (or added teeth), hub bosses, bore, keyway, windows."""
+    d = Dims(s)
+    outer = s.param("outside_radius", 30, 70, "outside_radius")
+    t = s.param("face_width", 6, 18, "face_width")
+    td = s.param("tooth_depth", 2, 5, "tooth_depth", 0.05)
+    gw = s.param("tooth_width", 2, 5, "tooth_width", 0.05)
+    rb = s.param("bore_radius", 4, 10, "bore_radius")
+    body = _gear_teeth(s, d, part, outer, t, td, gw, s.choice([6, 8, 10, 12]))
+    inner: Any = None
     hub_h = None
     if s.chance(0.7):
-        inner = rb + s.param("hub_wall", 5, 10, "wall")
-        hub_h = s.param("hub_height", 4, 14, "height")
-        body = part.boss(target=body, face=disc.top_face(), diameter=inner * 2, height=hub_h, label="standoff_boss").named("hub")
+        inner = d("hub_radius", rb + s.param("hub_wall", 5, 10, "wall_thickness"), "hub_radius")
+        hub_h = s.param("hub_height", 4, 14, "hub_height")
+        hub_d = d("hub_diameter", inner * 2, "hub_diameter")
+        body = part.boss(name="hub", target=body.top_face(), diameter=hub_d, height=hub_h, semantic_type="hub_boss")
         if s.chance(0.3):
-            body = part.boss(target=body, face=disc.bottom_face(), diameter=inner * 2, height=hub_h,
-                             label="standoff_boss").named("rear_hub")
-    bored = part.hole(target=body, face=body.bottom_face(), diameter=rb * 2, label="bore").named("bore")
-    body = bored
+            body = part.boss(name="rear_hub", target=body.bottom_face(), diameter=hub_d, height=hub_h, semantic_type="hub_boss")
+    body = part.hole(name="bore", target=body.bottom_face(), diameter=d("bore_diameter", rb * 2, "bore_diameter"), semantic_type="bore")
     if s.chance(0.5):
         root = outer - td
-        body = part.bolt_circle(target=body, face=disc.bottom_face(), diameter=(root - inner) * 0.45, count=s.integer(4, 6),
-                                radius=(root + inner) / 2, start_angle=s.choice([0, 30]), label="bolt_circle").named("windows")
+        inner = inner if inner is not None else d("hub_radius", rb * 1.8, "hub_radius")
+        windows = s.integer(4, 6)
+        body = part.hole_pattern(name="windows", target=body.bottom_face(),
+                                 radius=d("window_radius", (root - inner) * 0.225, "window_radius"),
+                                 depth="through",
+                                 positions=ring_positions(d, "window_offset",
+                                                          d("window_circle_radius", (root + inner) * 0.5, "window_circle_radius"),
+                                                          windows, ring_start(s, windows, (0, 180 / windows, 15))),
+                                 semantic_type="lightening_holes")
     if s.chance(0.8):
-        kd = s.param("key_depth", 1.2, 2.5, "depth", 0.05)
-        span = t + hub_h * 2 if hub_h is not None else t
-        keyway_box(part, body, s.param("key_width", 2.5, 5, "width", 0.05), rb + kd, -span, span * 3)
+        kd = s.param("key_depth", 1.2, 2.5, "key_depth", 0.05)
+        span = d("hub_span", t + hub_h * 2, "overall_height") if hub_h is not None else t
+        keyway_box(d, part, body, s.param("key_width", 2.5, 5, "key_width", 0.05), rb + kd,
+                   d("keyway_center", t * 0.5, "keyway_center_height"),
+                   span * 3)
+
+
+def _fluted(s: Sampler, d: Dims, part: Any, body: Any, r: Any, h: Any, edge: Any) -> Any:
+    """Round flutes around a cylinder grip: one cutter half a pitch off +X, patterned about Z and cut."""
+    count = s.integer(6, 14)
+    fr = d("flute_radius", r * s.param("flute_ratio", 0.06, 0.12, "flute_ratio", 0.002), "flute_radius")
+    flute = part.cylinder(name="flute", radius=fr, height=d("flute_length", (h - edge) * 2, "tool_length"),
+                          origin=[*polar_point(d, "flute", d("flute_offset", r + fr * 0.3, "flute_offset"), 180 / count), -h],
+                          semantic_type="flute_cutter")
+    flutes = part.circular_pattern(name="flute_ring", target=flute, count=count, semantic_type="flute_array")
+    return part.boolean_cut(name="fluted", target=body, tool=flutes, semantic_type="fluted_grip")
+
+
+def _star_grip(s: Sampler, d: Dims, part: Any, r: Any, h: Any) -> Any:
+    """A lobed (star) grip: an extruded outline of ``n`` lobes of radius ``r`` and ``n`` valleys between them.
+
+    The 2n corners start at 45/n degrees, which keeps every one of them off the X and Y axes.
+    """
+    lobes = s.integer(5, 8)
+    valley = d("valley_radius", r * (1 - s.param("valley_ratio", 0.1, 0.2, "valley_ratio", 0.005)), "valley_radius")
+    outer = ring_positions(d, "lobe_offset", r, lobes, 45 / lobes)
+    inner = ring_positions(d, "valley_offset", valley, lobes, 45 / lobes + 180 / lobes)
+    points = [p for pair in zip(outer, inner) for p in pair]
+    outline = part.sketch_polygon(name="grip_outline", points=points, closed=True, semantic_type="star_profile")
+    return part.extrude(name="grip", profile=outline, height=h, semantic_type="star_grip")
+
+
+def _cylinder_knob(s: Sampler, d: Dims, part: Any) -> None:
+    """Fluted cylinder or lobed star knob with optional skirt and finger recess, bored or tapped from below."""
+    r = s.param("radius", 10, 30, "knob_radius")
+    h = s.param("height", 10, 30, "knob_height")
+    star = s.chance(0.5)
+    body = _star_grip(s, d, part, r, h) if star else part.cylinder(name="grip", radius=r, height=h, semantic_type="grip_body")
+    edge = s.param("top_edge", 0.8, 2.5, "edge_break", 0.05)
+    if s.chance(0.6):
+        body = part.fillet(name="crown", target=body.edges(">Z"), radius=edge, semantic_type="edge_fillet")
+    else:
+        body = part.chamfer(name="crown", target=body.edges(">Z"), distance=edge, semantic_type="edge_chamfer")
+    if not star:
+        body = _fluted(s, d, part, body, r, h, edge)
+    if s.chance(0.4):
+        skirt = part.cylinder(name="skirt",
+                              radius=d("skirt_radius", r + s.param("skirt_overhang", 2, 6, "skirt_overhang", 0.05), "skirt_radius"),
+                              height=s.param("skirt_height", 2, 5, "skirt_height", 0.05), semantic_type="skirt_flange")
+        body = part.boolean_join(name="skirted", target=body, tool=skirt, semantic_type="skirted_knob")
+    if s.chance(0.45):
+        sk = part.sketch_on_face(name="recess_outline", target=body.top_face(), profile="circle", width=r, height=r,
+                                 semantic_type="recess_outline")
+        body = part.extrude_on_face(name="finger_recess", target=body.top_face(), sketch=sk,
+                                    depth=s.param("dimple_depth", 0.5, 2, "recess_depth", 0.05), operation="cut",
+                                    semantic_type="finger_recess")
+    bd = s.param("bore_diameter", 4, 8, "bore_diameter", 0.05)
+    depth = d("bore_depth", h * 0.6, "bore_depth")
+    if s.chance(0.5):
+        part.hole(name="shaft_bore", target=body.bottom_face(), diameter=bd, depth=depth, semantic_type="blind_bore")
+    else:
+        part.threaded_hole_on_face(name="insert_thread", target=body.bottom_face(), major_diameter=bd,
+                                   pitch=d("thread_pitch", bd * 0.15, "thread_pitch"), depth=depth, offset_mode="face", direction="inward",
+                                   semantic_type="threaded_insert_hole")
+
+
+def _ball_knob(s: Sampler, d: Dims, part: Any) -> None:
+    """Ball knob: a ball cut flat underneath with a neck boss, optionally flat-topped and fluted, tapped stem."""
+    rb = s.param("ball_radius", 8, 20, "ball_radius")
+    rn = d("neck_radius", rb * s.param("neck_ratio", 0.35, 0.55, "neck_ratio", 0.005), "neck_radius")
+    nh = s.param("neck_height", 5, 20, "neck_height")
+    body = part.sphere(name="ball", radius=rb, semantic_type="ball_knob")
+    body = part.split(name="neck_seat", target=body, plane="XY", offset=-d("neck_seat_depth", rb * 0.8, "seat_offset"), keep="positive",
+                      semantic_type="seat_flat")
+    body = part.boss(name="neck", target=body.bottom_face(), diameter=d("neck_diameter", rn * 2, "neck_diameter"), height=nh,
+                     semantic_type="neck_body")
+    if s.chance(0.5):
+        body = part.chamfer(name="neck_chamfer", target=body.edges("<Z"), distance=d("neck_chamfer", rn * 0.1, "chamfer_distance"),
+                            semantic_type="edge_chamfer")
+    if s.chance(0.5):
+        body = part.split(name="flat_top", target=body, plane="XY",
+                          offset=d("flat_top_height", rb - s.param("top_flat", 0.5, 3, "flat_depth", 0.05), "trim_offset"),
+                          keep="negative", semantic_type="trimmed_body")
+    if s.chance(0.6):
+        count = s.integer(5, 10)
+        fr = d("flute_radius", rb * s.param("flute_ratio", 0.08, 0.14, "flute_ratio", 0.002), "flute_radius")
+        reach = d("flute_reach", nh + rb, "tool_offset")
+        flute = part.cylinder(name="flute", radius=fr, height=d("flute_length", reach * 2, "tool_length"),
+                              origin=[*polar_point(d, "flute", d("flute_offset", rb + fr * 0.3, "flute_offset"), 180 / count), -reach],
+                              semantic_type="flute_cutter")
+        flutes = part.circular_pattern(name="flute_ring", target=flute, count=count, semantic_type="flute_array")
+        body = part.boolean_cut(name="fluted", target=body, tool=flutes, semantic_type="fluted_ball")
+    part.threaded_hole_on_face(name="stem_thread", target=body.bottom_face(), major_diameter=rn,
+                               pitch=d("thread_pitch", rn * 0.15, "thread_pitch"), depth=d("stem_depth", nh * 0.8, "thread_depth"),
+                               offset_mode="face", direction="inward", semantic_type="stem_thread")
 
 
 @template("knob", level=3, category="knob")
-def knob(s: Sampler, part) -> None:
-    """A control knob: fluted cylinder (optional skirt and finger dimple) or fluted ball on a neck, with a bore."""
+def knob(s: Sampler, part: Any) -> None:
+    """A control knob: fluted cylinder (optional skirt and finger recess) or fluted ball on a neck, with a bore."""
+    d = Dims(s)
     if s.chance(0.7):
-        r = s.param("radius", 10, 30, "radius")
-        h = s.param("height", 10, 30, "height")
-        body = part.cylinder(radius=r, height=h, label="round_boss_body").named("grip")
-        edge = s.param("top_edge", 0.8, 2.5, "radius", 0.05)
-        if s.chance(0.6):
-            top = part.fillet(target=body, edges=body.edges(">Z"), radius=edge, label="edge_fillet").named("crown")
-        else:
-            top = part.chamfer(target=body, edges=body.edges(">Z"), distance=edge, label="edge_chamfer").named("crown")
-        if s.chance(0.5):
-            fr = r * s.param("flute_ratio", 0.06, 0.12, "ratio", 0.002)
-            flute = part.cylinder(radius=fr, height=(h - edge) * 2, origin=(r + fr * 0.3, 0, -h),
-                                  label="cylindrical_stock").named("flute")
-        else:
-            flute = part.box(length=r * s.param("flute_depth_ratio", 0.04, 0.08, "ratio", 0.002) * 2,
-                             width=r * s.param("flute_width_ratio", 0.08, 0.16, "ratio", 0.002), height=(h - edge) * 2,
-                             origin=(r, 0, -h), label="stock_block").named("flute")
-        grip = part.circular_pattern(target=top, tool=flute, count=s.integer(6, 14), mode="cut",
-                                     label="circular_feature_pattern").named("fluted")
-        if s.chance(0.4):
-            sh = s.param("skirt_height", 2, 5, "height", 0.05)
-            skirt = part.cylinder(radius=r + s.param("skirt_overhang", 2, 6, "offset", 0.05), height=sh,
-                                  label="round_boss_body").named("skirt")
-            grip = part.join(target=grip, tool=skirt, label="merged_feature").named("skirted")
-        if s.chance(0.45):
-            dd = s.param("dimple_depth", 0.5, 2, "depth", 0.05)
-            ball = part.sphere(radius=r, origin=(0, 0, h + r - dd), label="spherical_body").named("dimple_tool")
-            grip = part.cut_solid(target=grip, tool=ball, label="cut_body").named("finger_dimple")
-        bd = s.param("bore_diameter", 4, 8, "diameter", 0.05)
-        if s.chance(0.5):
-            part.hole(target=grip, face=body.bottom_face(), diameter=bd, depth=h * 0.6, label="blind_hole").named("shaft_bore")
-        else:
-            part.threaded_hole(target=grip, face=body.bottom_face(), diameter=bd, pitch=bd * 0.15, depth=h * 0.6).named("insert_thread")
+        _cylinder_knob(s, d, part)
     else:
-        rb = s.param("ball_radius", 8, 20, "radius")
-        rn = rb * s.param("neck_ratio", 0.35, 0.55, "ratio", 0.005)
-        nh = s.param("neck_height", 5, 20, "height")
-        neck = part.cylinder(radius=rn, height=nh + rb * 0.5, label="shaft_body").named("neck")
-        base = neck
-        if s.chance(0.5):
-            base = part.chamfer(target=neck, edges=neck.edges("<Z"), distance=rn * 0.1, label="edge_chamfer").named("neck_chamfer")
-        ball = part.sphere(radius=rb, origin=(0, 0, nh + rb * 0.8), label="ball_knob").named("ball")
-        body = part.join(target=base, tool=ball, label="merged_feature").named("ball_knob")
-        if s.chance(0.5):
-            body = part.split(target=body, plane="XY", offset=nh + rb * 1.8 - s.param("top_flat", 0.5, 3, "depth", 0.05),
-                              keep="negative", label="trimmed_body").named("flat_top")
-        if s.chance(0.6):
-            fr = rb * s.param("flute_ratio", 0.08, 0.14, "ratio", 0.002)
-            flute = part.cylinder(radius=fr, height=(nh + rb * 2) * 2, origin=(rb + fr * 0.3, 0, 0),
-                                  label="cylindrical_stock").named("flute")
-            body = part.circular_pattern(target=body, tool=flute, count=s.integer(5, 10), mode="cut",
-                                         label="circular_feature_pattern").named("fluted")
-        part.threaded_hole(target=body, face=neck.bottom_face(), diameter=rn, pitch=rn * 0.15, depth=nh * 0.8).named("stem_thread")
+        _ball_knob(s, d, part)

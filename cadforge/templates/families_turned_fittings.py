@@ -1,460 +1,600 @@
-"""Turned shafts, bushings, fittings and housings of levels 3-4: keyed shafts, flanged bushings,
-cable glands, spoked pulleys, round bearing housings, manifold caps and flanged spools.
+"""Turned shafts, bushings, fittings and housings of levels 3-4 in the FllumaOne dialect: keyed
+shafts, flanged bushings, cable glands, spoked pulleys, round bearing housings, manifold caps and
+flanged spools.
 
-Every dependent dimension is an expression of declared parameters, and parameter ranges are chosen
-so that any combination inside them keeps walls, webs and margins positive.
+Every dependent dimension is a declared derived parameter with a readable name (no arithmetic in
+a call), and parameter ranges are chosen so that any combination inside them keeps walls, webs
+and margins positive. Stepped bodies stack ``boss`` features on the previous step's end face
+(no placement literals); turned profiles are ``sketch_polygon`` points (x = radius, y = height)
+revolved about Z; tools are primitives cut with ``boolean_cut``; patterns pattern the tool.
 """
 
 from __future__ import annotations
 
-from cadforge.cad.handles import Handle
+from typing import Any
+
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import Coord, Point2, polar
-from cadforge.templates.turned_features import HEX_CORNER, cut_flat, groove_rect, keyway_box, v_groove
+from cadforge.templates.turned_features import (
+    HEX_CORNER,
+    Coord,
+    Dims,
+    counterbored_holes,
+    cut_flat,
+    first_clear_start,
+    keyway_box,
+    polar_point,
+    ring_groove,
+    ring_positions,
+    ring_start,
+    set_screw_flat,
+    side_position,
+    v_groove,
+)
+
+
+def _shaft_keyway(d: Dims, part: Any, body: Any, milled: bool, kw: Any, kd: Any, r: Any, z0: Coord, length: Any,
+                  side: str, name: str) -> Any:
+    """A keyway on a shaft step of radius ``r`` spanning [z0, z0 + length] on ``side`` ('+X' or '-Y').
+
+    Milled: a keyseat of a ball-end cutter, an ellipsoid centred on the surface (``kd`` deep, ``kw``
+    wide, 40% of the step long); else a box cut (``kd`` deep, ``kw`` wide, half the step long).
+    """
+    at_base = isinstance(z0, (int, float)) and z0 == 0
+    zc = d(f"{name}_center", length * 0.5 if at_base else z0 + length * 0.5, "keyway_center_height")
+    if milled:
+        half_w = d("key_half_width", kw * 0.5, "key_half_width")
+        half_l = d(f"{name}_half_length", length * 0.2, "keyway_half_length")
+        radii = [kd, half_w, half_l] if side == "+X" else [half_w, kd, half_l]
+        origin: list[Coord] = [r, 0, zc] if side == "+X" else [0, -r, zc]
+        tool = part.ellipsoid(name=f"{name}_tool", radii=radii, origin=origin, semantic_type="keyseat_cutter")
+    else:
+        cut_depth = d("key_cut_depth", kd * 2, "key_cut_depth")
+        box_len = d(f"{name}_box_length", length * 0.5, "keyway_length")
+        if side == "+X":
+            tool = part.box(name=f"{name}_tool", length=cut_depth, width=kw, height=box_len, origin=[r, 0, zc],
+                            semantic_type="keyway_cutter")
+        else:
+            tool = part.box(name=f"{name}_tool", length=kw, width=cut_depth, height=box_len, origin=[0, -r, zc],
+                            semantic_type="keyway_cutter")
+    return part.boolean_cut(name=name, target=body, tool=tool, semantic_type="shaft_keyway")
 
 
 @template("keyed_shaft", level=3, category="shaft")
-def keyed_shaft(s: Sampler, part) -> None:
-    """A stepped shaft of joined cylinders with chamfered ends, keyways, a retaining-ring groove and centre holes."""
-    r0 = s.param("collar_radius", 8, 20, "radius")
-    r_left = r0 - s.param("left_step", 1, 2.5, "offset", 0.05)
-    l_left = s.param("left_length", 16, 50, "length")
-    l_col = s.param("collar_length", 5, 25, "length")
-    r_right = r0 - s.param("right_step", 1, 2.5, "offset", 0.05)
-    l_right = s.param("right_length", 16, 60, "length")
-    sections = [(r_left, l_left), (r0, l_col), (r_right, l_right)]
+def keyed_shaft(s: Sampler, part: Any) -> None:
+    """A stepped shaft of stacked turned steps with chamfered ends, keyways, a retaining-ring groove and centre holes."""
+    d = Dims(s)
+    r0 = s.param("collar_radius", 8, 20, "collar_radius")
+    r_left = d("left_radius", r0 - s.param("left_step", 1, 2.5, "step_height", 0.05), "journal_radius")
+    l_left = s.param("left_length", 16, 50, "journal_length")
+    l_col = s.param("collar_length", 5, 25, "collar_length")
+    r_right = d("right_radius", r0 - s.param("right_step", 1, 2.5, "step_height", 0.05), "journal_radius")
+    l_right = s.param("right_length", 16, 60, "journal_length")
+    sections = [(r0, l_col), (r_right, l_right)]
     if s.chance(0.5):
-        sections.append((r_right - s.param("end_step", 1, 2.5, "offset", 0.05), s.param("end_length", 12, 30, "length")))
-    z: Coord = 0
-    starts = []
-    body: Handle | None = None
-    for i, (r, length) in enumerate(sections):
-        starts.append(z)
-        cyl = part.cylinder(radius=r, height=length, origin=(0, 0, z),
-                            label="shaft_body" if i != 1 else "round_boss_body").named(f"step_{i + 1}")
-        body = cyl if body is None else part.join(target=body, tool=cyl, label="joined_body").named(f"shaft_{i + 1}")
-        z = z + length
-    total = z
-    assert body is not None  # there are three or four sections
-    ce = s.param("end_chamfer", 0.5, 1.5, "offset", 0.05)
-    body = part.chamfer(target=body, edges=body.edges("<Z"), distance=ce, label="lead_in_chamfer").named("chamfer_left")
-    body = part.chamfer(target=body, edges=body.edges(">Z"), distance=ce, label="lead_in_chamfer").named("chamfer_right")
-    ends = body
-    kw = s.param("key_width", 2, 5, "width", 0.05)
-    kd = s.param("key_depth", 1, 2.5, "depth", 0.05)
+        sections.append((d("end_radius", r_right - s.param("end_step", 1, 2.5, "step_height", 0.05), "journal_radius"),
+                         s.param("end_length", 12, 30, "journal_length")))
+    body = part.cylinder(name="step_1", radius=r_left, height=l_left, semantic_type="shaft_journal")
+    for i, (r, length) in enumerate(sections, start=2):
+        body = part.boss(name=f"step_{i}", target=body.top_face(), diameter=d(f"step_{i}_diameter", r * 2, "step_diameter"),
+                         height=length, semantic_type="shaft_collar" if i == 2 else "shaft_step")
+    ce = s.param("end_chamfer", 0.5, 1.5, "chamfer_distance", 0.05)
+    body = part.chamfer(name="chamfer_left", target=body.edges("<Z"), distance=ce, semantic_type="lead_in_chamfer")
+    body = part.chamfer(name="chamfer_right", target=body.edges(">Z"), distance=ce, semantic_type="lead_in_chamfer")
+    kw = s.param("key_width", 2, 5, "key_width", 0.05)
+    kd = s.param("key_depth", 1, 2.5, "key_depth", 0.05)
     milled = s.chance(0.6)
-
-    def keyway(body, r, z0, length, side, name):
-        if milled:
-            wp = part.workplane(plane="YZ" if side == "+X" else "XZ", offset=r).named(f"{name}_plane")
-            sk = part.sketch_slot(plane=wp, length=length * 0.4, width=kw, center=(0, z0 + length / 2), angle=90,
-                                  label="slot_profile").named(f"{name}_profile")
-            return part.face_extrude_cut(target=body, sketch=sk, depth=kd, label="face_cutout").named(name)
-        if side == "+X":
-            tool = part.box(length=kd * 2, width=kw, height=length * 0.5, origin=(r, 0, z0 + length * 0.25), label="stock_block")
-        else:
-            tool = part.box(length=kw, width=kd * 2, height=length * 0.5, origin=(0, -r, z0 + length * 0.25), label="stock_block")
-        tool.named(f"{name}_tool")
-        return part.cut_solid(target=body, tool=tool, label="cut_body").named(name)
-
-    body = keyway(body, r_left, 0, l_left, "+X", "keyway")
+    body = _shaft_keyway(d, part, body, milled, kw, kd, r_left, 0, l_left, "+X", "keyway")
     if s.chance(0.4):
-        wf = r_left * s.param("wrench_flat_ratio", 0.08, 0.15, "ratio", 0.002)
+        wf = d("wrench_flat_depth", r_left * s.param("wrench_flat_ratio", 0.08, 0.15, "flat_ratio", 0.002), "flat_depth")
         for i, side in enumerate(("+Y", "-Y")):
-            body = cut_flat(part, body, r_left, wf, -l_left, l_left * 1.2, side, f"wrench_flat_{i + 1}")
+            body = cut_flat(d, part, body, r_left, wf, d("wrench_flat_center", l_left * 0.2, "flat_center_height"),
+                            d("wrench_flat_length", l_left * 0.4, "flat_length"), side, f"wrench_flat_{i + 1}")
     if s.chance(0.4):
-        body = keyway(body, r_right, starts[2], l_right, "-Y", "keyway_2")
+        body = _shaft_keyway(d, part, body, milled, kw, kd, r_right, d("right_start", l_left + l_col, "step_start_height"), l_right,
+                             "-Y", "keyway_2")
     r_last, _ = sections[-1]
     if s.chance(0.75):
-        sk = groove_rect(part, r_last, s.param("groove_depth", 0.3, 0.9, "depth", 0.05),
-                          total - s.param("groove_offset", 3, 6, "offset", 0.05),
-                          s.param("groove_width", 0.8, 1.8, "width", 0.05), "groove_profile")
-        body = part.groove(target=body, sketch=sk, axis="Z", label="turned_groove").named("ring_groove")
+        total = d("overall_length", sum((length for _, length in sections), l_left), "overall_length")
+        body = ring_groove(d, part, body, r_last, s.param("groove_depth", 0.3, 0.9, "groove_depth", 0.05),
+                           total - s.param("groove_offset", 3, 6, "groove_offset", 0.05),
+                           s.param("groove_width", 0.8, 1.8, "groove_width", 0.05), "ring_groove", "retaining_ring_groove")
     if s.chance(0.5):
-        cd = s.param("centre_drill", 1.5, 3, "diameter", 0.05)
-        body = part.countersink(target=body, face=ends.bottom_face(), diameter=cd, csk_diameter=cd * 2.2, csk_angle=60,
-                                depth=cd * 2.5).named("centre_hole")
+        cd = s.param("centre_drill", 1.5, 3, "drill_diameter", 0.05)
+        body = part.countersink(name="centre_hole", target=body.bottom_face(), diameter=cd,
+                                csk_diameter=d("centre_csk_diameter", cd * 2.2, "countersink_diameter"), csk_angle=60,
+                                depth=d("centre_depth", cd * 2.5, "drill_depth"), semantic_type="centre_hole")
     if s.chance(0.4):
-        part.threaded_hole(target=body, face=ends.top_face(), diameter=r_last, pitch=r_last * 0.15,
-                           depth=r_last * 1.5).named("end_thread")
+        part.threaded_hole_on_face(name="end_thread", target=body.top_face(), major_diameter=r_last,
+                                   pitch=d("end_thread_pitch", r_last * 0.15, "thread_pitch"),
+                                   depth=d("end_thread_depth", r_last * 1.5, "thread_depth"), offset_mode="face", direction="inward",
+                                   semantic_type="end_thread")
+
+
+def _bushing_profile(s: Sampler, d: Dims, rb: Any, ro: Any, rf: Any, ls: Any, top: Any) -> list[list[Coord]]:
+    """Half-section of a flanged bushing (x = radius, y = height) with optional chamfers."""
+    c1 = s.param("lead_chamfer", 0.4, 1.2, "chamfer_distance", 0.05) if s.chance(0.7) else None
+    c2 = s.param("flange_chamfer", 0.4, 1.2, "chamfer_distance", 0.05) if s.chance(0.7) else None
+    c3 = s.param("bore_chamfer", 0.4, 1.2, "chamfer_distance", 0.05) if s.chance(0.6) else None
+    pts: list[list[Coord]] = [[rb, 0]]
+    pts += [[d("lead_chamfer_radius", ro - c1, "chamfer_radius"), 0], [ro, c1]] if c1 is not None else [[ro, 0]]
+    pts += [[ro, ls], [rf, ls]]
+    if c2 is not None:
+        pts += [[rf, d("flange_chamfer_height", top - c2, "chamfer_height")], [d("flange_chamfer_radius", rf - c2, "chamfer_radius"), top]]
+    else:
+        pts.append([rf, top])
+    if c3 is not None:
+        pts += [[d("bore_chamfer_radius", rb + c3, "chamfer_radius"), top], [rb, d("bore_chamfer_height", top - c3, "chamfer_height")]]
+    else:
+        pts.append([rb, top])
+    return pts
 
 
 @template("bushing_flanged", level=3, category="bushing")
-def bushing_flanged(s: Sampler, part) -> None:
+def bushing_flanged(s: Sampler, part: Any) -> None:
     """A flanged bushing turned from one profile, with countersunk or plain flange holes, oil groove and flat."""
-    rb = s.param("bore_radius", 3, 14, "radius")
-    ro = rb + s.param("wall", 2.5, 8, "wall")
-    overhang = s.param("flange_overhang", 12, 22, "offset")
-    rf = ro + overhang
-    ls = s.param("sleeve_length", 8, 40, "length")
-    top = ls + s.param("flange_thickness", 2.5, 8, "thickness")
-    c1 = s.param("lead_chamfer", 0.4, 1.2, "offset", 0.05) if s.chance(0.7) else None
-    c2 = s.param("flange_chamfer", 0.4, 1.2, "offset", 0.05) if s.chance(0.7) else None
-    c3 = s.param("bore_chamfer", 0.4, 1.2, "offset", 0.05) if s.chance(0.6) else None
-    pts: list[Point2] = [(rb, 0)]
-    pts += [(ro - c1, 0), (ro, c1)] if c1 is not None else [(ro, 0)]
-    pts += [(ro, ls), (rf, ls)]
-    pts += [(rf, top - c2), (rf - c2, top)] if c2 is not None else [(rf, top)]
-    pts += [(rb + c3, top), (rb, top - c3)] if c3 is not None else [(rb, top)]
-    profile = part.sketch_polyline(plane="XZ", points=pts, label="polyline_profile").named("profile")
-    rev = part.revolve(sketch=profile, angle=360, axis="Z", label=s.choice(["turned_profile", "revolved_body"])).named("bushing")
-    body = rev
+    d = Dims(s)
+    rb = s.param("bore_radius", 3, 14, "bore_radius")
+    ro = d("sleeve_radius", rb + s.param("wall", 2.5, 8, "wall_thickness"), "sleeve_radius")
+    overhang = s.param("flange_overhang", 12, 22, "flange_overhang")
+    rf = d("flange_radius", ro + overhang, "flange_radius")
+    ls = s.param("sleeve_length", 8, 40, "sleeve_length")
+    tf = s.param("flange_thickness", 2.5, 8, "thickness")
+    top = d("overall_height", ls + tf, "overall_height")
+    profile = part.sketch_polygon(name="profile", points=_bushing_profile(s, d, rb, ro, rf, ls, top), closed=True,
+                                  semantic_type="bushing_section")
+    body = part.revolve(name="bushing", profile=profile, semantic_type=s.choice(["turned_profile", "revolved_solid"]))
     flat = s.chance(0.35)
     if flat:
-        body = part.split(target=body, plane="YZ", offset=rf - s.param("flat_depth", 1, 3, "depth", 0.05), keep="negative",
-                          label="trimmed_body").named("anti_rotation_flat")
+        body = part.split(name="anti_rotation_flat", target=body, plane="YZ",
+                          offset=d("flat_offset", rf - s.param("flat_depth", 1, 3, "flat_depth", 0.05), "flat_offset"),
+                          keep="negative", semantic_type="anti_rotation_flat")
     style = s.choice(["countersink", "countersink", "plain", "counterbore"])
     count = s.integer(3, 5) if flat else s.integer(4, 8 if style == "plain" else 6)
-    start = 180 / count if flat else s.choice([0, 30, 45])
-    bc_r = ro + overhang / 2
-    hd = s.param("hole_diameter", 2.5, 5, "diameter", 0.05)
+    start = first_clear_start(count, (180 / count, 40, 27, 20)) if flat else ring_start(s, count, (0, 30, 45, 15))
+    bc_r = d("bolt_circle_radius", ro + overhang * 0.5, "bolt_circle_radius")
+    positions = ring_positions(d, "hole_offset", bc_r, count, start)
     if style == "plain":
-        body = part.bolt_circle(target=body, face=rev.top_face(), diameter=hd, count=count, radius=bc_r, start_angle=start,
-                                label="flange_bolt_holes").named("flange_holes")
+        body = part.hole_pattern(name="flange_holes", target=body.top_face(), radius=s.param("hole_radius", 1.25, 2.5, "hole_radius", 0.05),
+                                 depth="through", positions=positions, semantic_type="flange_bolt_holes")
     else:
-        extra = s.param("head_extra", 1.5, 3.5, "diameter", 0.05)
-        for i in range(count):
-            pos = polar(bc_r, start + 360 * i / count)
+        hd = s.param("hole_diameter", 2.5, 5, "hole_diameter", 0.05)
+        head_d = d("head_diameter", hd + s.param("head_extra", 1.5, 3.5, "head_clearance", 0.05), "head_diameter")
+        first_angle = s.choice([82, 90])
+        for i, pos in enumerate(positions):
             if style == "countersink":
-                body = part.countersink(target=body, face=rev.top_face(), diameter=hd, csk_diameter=hd + extra,
-                                        csk_angle=s.choice([82, 90]) if i == 0 else 90, position=pos).named(f"flange_hole_{i + 1}")
+                angled = {"csk_angle": first_angle} if i == 0 and first_angle != 90 else {}
+                body = part.countersink(name=f"flange_hole_{i + 1}", target=body.top_face(), diameter=hd, csk_diameter=head_d,
+                                        **angled, position=pos, semantic_type="countersunk_hole")
             else:
-                body = part.counterbore(target=body, face=rev.top_face(), diameter=hd, cbore_diameter=hd + extra,
-                                        cbore_depth=(top - ls) * 0.5, position=pos).named(f"flange_hole_{i + 1}")
+                body = part.counterbore(name=f"flange_hole_{i + 1}", target=body.top_face(), diameter=hd, cbore_diameter=head_d,
+                                        cbore_depth=d("cbore_depth", tf * 0.5, "counterbore_depth"), position=pos,
+                                        semantic_type="counterbored_hole")
     if s.chance(0.5):
-        sk = groove_rect(part, rb, s.param("groove_depth", 0.4, 1.0, "depth", 0.05), ls / 2,
-                          s.param("groove_width", 1, 3, "width", 0.05), "groove_profile")
-        body = part.groove(target=body, sketch=sk, axis="Z", label="seal_groove").named("oil_groove")
+        body = ring_groove(d, part, body, rb, s.param("groove_depth", 0.4, 1.0, "groove_depth", 0.05),
+                           d("groove_height", ls * 0.5, "groove_height"), s.param("groove_width", 1, 3, "groove_width", 0.05),
+                           "oil_groove", "oil_groove")
     if s.chance(0.4):
-        slot = part.box(length=s.param("oil_slot_depth", 0.3, 0.8, "depth", 0.05) * 2,
-                        width=rb * s.param("oil_slot_ratio", 0.2, 0.35, "ratio", 0.005), height=top * 0.8,
-                        origin=(rb, 0, top * 0.1), label="stock_block").named("oil_slot")
-        part.circular_pattern(target=body, tool=slot, count=s.choice([2, 3, 4]), mode="cut",
-                              label="circular_feature_pattern").named("oil_slots")
+        slot = part.box(name="oil_slot",
+                        length=d("oil_slot_cut", s.param("oil_slot_depth", 0.3, 0.8, "slot_depth", 0.05) * 2, "slot_cut_depth"),
+                        width=d("oil_slot_width", rb * s.param("oil_slot_ratio", 0.2, 0.35, "slot_ratio", 0.005), "slot_width"),
+                        height=d("oil_slot_length", top * 0.8, "slot_length"),
+                        origin=[rb, 0, d("oil_slot_center", top * 0.5, "slot_center_height")],
+                        semantic_type="oil_slot_cutter")
+        slots = part.circular_pattern(name="oil_slot_ring", target=slot, count=s.choice([2, 3, 4]), semantic_type="oil_slot_array")
+        part.boolean_cut(name="oil_slots", target=body, tool=slots, semantic_type="oil_slots")
 
 
 @template("cable_gland", level=3, category="fitting")
-def cable_gland(s: Sampler, part) -> None:
+def cable_gland(s: Sampler, part: Any) -> None:
     """A cable gland: hex body (cone-chamfered or edge-chamfered), threaded neck, cap, bore, relief groove, seal ring."""
-    rn = s.param("neck_radius", 6, 16, "radius")
-    across_flats = (rn + s.param("hex_margin", 5.5, 9, "offset", 0.05)) * 2
-    hh = s.param("hex_height", 6, 14, "height")
-    nl = s.param("neck_length", 9, 20, "length")
-    nw = s.param("neck_wall", 2, 4, "wall", 0.05)
+    d = Dims(s)
+    rn = s.param("neck_radius", 6, 16, "neck_radius")
+    af = d("across_flats", (rn + s.param("hex_margin", 5.5, 9, "hex_margin", 0.05)) * 2, "across_flats")
+    hh = s.param("hex_height", 6, 14, "hex_height")
+    nl = s.param("neck_length", 9, 20, "neck_length")
+    nw = s.param("neck_wall", 2, 4, "wall_thickness", 0.05)
+    corner = d("across_corners", af * HEX_CORNER, "across_corners")
     if s.chance(0.5):
-        hexagon = part.prism(sides=6, diameter=across_flats * HEX_CORNER, height=hh, label="hex_body").named("hex")
+        body = part.prism(name="hex", sides=6, diameter=corner, height=hh, semantic_type="hex_body")
     else:
-        sk = part.sketch_polygon(plane="XY", sides=6, diameter=across_flats * HEX_CORNER, angle=s.choice([0, 30]),
-                                 label="polygon_profile").named("hex_profile")
-        hexagon = part.extrude(sketch=sk, distance=hh, label="extruded_solid").named("hex")
-    body = hexagon
+        corners = ring_positions(d, "corner_offset", d("corner_radius", af * (HEX_CORNER * 0.5), "corner_radius"), 6, s.choice([15, 45]))
+        sk = part.sketch_polygon(name="hex_profile", points=corners, closed=True, semantic_type="hex_profile")
+        body = part.extrude(name="hex", profile=sk, height=hh, semantic_type="hex_body")
     finish = s.choice(["cone", "cone", "edge", "none"])
     if finish == "cone":
-        cone = part.cone(bottom_radius=across_flats * 0.475 + hh * 1.732, top_radius=across_flats * 0.475, height=hh,
-                         label="conical_body").named("chamfer_cone")
-        body = part.intersect_solid(target=body, tool=cone, label="trimmed_envelope").named("chamfered_hex")
+        top_r = d("chamfer_cone_top", af * 0.475, "cone_radius")
+        cone = part.cone(name="chamfer_cone", bottom_radius=d("chamfer_cone_base", top_r + hh * 1.732, "cone_radius"), top_radius=top_r,
+                         height=hh, semantic_type="chamfer_cone")
+        body = part.boolean_intersect(name="chamfered_hex", target=body, tool=cone, semantic_type="chamfered_hex")
     elif finish == "edge":
-        body = part.chamfer(target=body, edges=body.edges(">Z"), distance=hh * 0.08, label="edge_chamfer").named("chamfered_hex")
-    neck = part.cylinder(radius=rn, height=nl + hh * 0.5, origin=(0, 0, -nl), label="shaft_body").named("neck")
-    body = part.join(target=body, tool=neck, label="merged_feature").named("gland_body")
+        body = part.chamfer(name="chamfered_hex", target=body.edges(">Z"), distance=d("hex_chamfer", hh * 0.08, "chamfer_distance"),
+                            semantic_type="edge_chamfer")
+    body = part.boss(name="neck", target=body.bottom_face(), diameter=d("neck_diameter", rn * 2, "neck_diameter"), height=nl,
+                     semantic_type="threaded_neck")
     if s.chance(0.7):
-        hc = s.param("cap_height", 4, 12, "height")
+        hc = s.param("cap_height", 4, 12, "cap_height")
+        body = part.boss(name="cap", target=body.top_face(), diameter=d("cap_diameter", af * 0.8, "cap_diameter"), height=hc,
+                         semantic_type="gland_cap")
         if s.chance(0.5):
-            cap = part.cylinder(radius=across_flats * 0.4, height=hc + hh * 0.2, origin=(0, 0, hh * 0.8),
-                                label="round_boss_body").named("cap")
             if s.chance(0.6):
-                grip = part.box(length=across_flats * 0.06, width=across_flats * s.param("grip_ratio", 0.04, 0.07, "ratio", 0.001),
-                                height=hc, origin=(across_flats * 0.4, 0, hh + hc * 0.25), label="stock_block").named("grip_flute")
-                cap = part.circular_pattern(target=cap, tool=grip, count=s.integer(6, 12), mode="cut",
-                                            label="circular_feature_pattern").named("gripped_cap")
+                count = s.integer(6, 12)
+                grip_at = polar_point(d, "grip", d("cap_radius", af * 0.4, "cap_radius"), 180 / count)
+                grip = part.cylinder(name="grip_flute",
+                                     radius=d("grip_radius", af * s.param("grip_ratio", 0.02, 0.035, "flute_ratio", 0.001), "flute_radius"),
+                                     height=hc, origin=[*grip_at,
+                                                        d("grip_start", hh + hc * 0.25, "flute_start_height")], semantic_type="grip_cutter")
+                grips = part.circular_pattern(name="grip_ring", target=grip, count=count, semantic_type="grip_array")
+                body = part.boolean_cut(name="gripped_cap", target=body, tool=grips, semantic_type="gripped_cap")
         else:
-            cap = part.cone(bottom_radius=across_flats * 0.4, top_radius=across_flats * 0.3, height=hc + hh * 0.2,
-                            origin=(0, 0, hh * 0.8), label="conical_body").named("cap")
-        body = part.join(target=body, tool=cap, label="merged_feature").named("capped")
-    body = part.hole(target=body, face=neck.bottom_face(), diameter=(rn - nw) * 2, label="bore").named("cable_bore")
-    tm = s.param("seal_section", 0.8, 1.8, "radius", 0.05)
+            body = part.chamfer(name="domed_cap", target=body.edges(">Z"), distance=d("cap_chamfer", hc * 0.4, "chamfer_distance"),
+                                semantic_type="tapered_cap")
+    body = part.hole(name="cable_bore", target=body.bottom_face(), diameter=d("cable_bore_diameter", (rn - nw) * 2, "bore_diameter"),
+                     semantic_type="cable_bore")
+    tm = s.param("seal_section", 0.8, 1.8, "seal_radius", 0.05)
     relief = s.chance(0.8)
-    gw = s.param("relief_width", 1, 2.5, "width", 0.05) if relief else None
-    seal_cut = s.chance(0.5)
-    if seal_cut:
-        ring = part.torus(major_radius=rn + tm + s.param("seal_gap", 0.5, 1.5, "clearance", 0.05), minor_radius=tm,
-                          label="o_ring_body").named("seal_tool")
-        body = part.cut_solid(target=body, tool=ring, label="cut_body").named("seal_groove")
+    gw = s.param("relief_width", 1, 2.5, "groove_width", 0.05) if relief else None
+    if s.chance(0.5):
+        groove_r = d("seal_groove_radius", rn + tm + s.param("seal_gap", 0.5, 1.5, "seal_gap", 0.05), "seal_ring_radius")
+        ring = part.torus(name="seal_tool", major_radius=groove_r,
+                          minor_radius=tm, semantic_type="seal_cutter")
+        body = part.boolean_cut(name="seal_groove", target=body, tool=ring, semantic_type="seal_groove")
         zc = -gw if gw is not None else None
     else:
-        ring = part.torus(major_radius=rn + tm * 0.5, minor_radius=tm, origin=(0, 0, -tm * 0.6),
-                          label="o_ring_body").named("seal_ring")
-        body = part.join(target=body, tool=ring, label="merged_feature").named("sealed")
-        zc = -(tm * 2 + gw) if gw is not None else None
+        ring = part.torus(name="seal_ring", major_radius=d("seal_ring_radius", rn + tm * 0.5, "seal_ring_radius"), minor_radius=tm,
+                          semantic_type="o_ring")
+        body = part.boolean_join(name="sealed", target=body, tool=ring, semantic_type="sealed_gland")
+        zc = -d("relief_height", tm * 2 + gw, "groove_height") if gw is not None else None
     if relief:
-        sk = groove_rect(part, rn, s.param("relief_depth", 0.4, 1.2, "depth", 0.05), zc, gw, "relief_profile")
-        part.groove(target=body, sketch=sk, axis="Z", label="turned_groove").named("thread_relief")
+        ring_groove(d, part, body, rn, s.param("relief_depth", 0.4, 1.2, "groove_depth", 0.05), zc, gw, "thread_relief", "thread_relief")
 
 
 # L4 -------------------------------------------------------------------------------------------
-@template("pulley_spoked", level=4, category="pulley")
-def pulley_spoked(s: Sampler, part) -> None:
-    """A spoked pulley: chamfered rim and hub joined by patterned box or round spokes, bore, keyway, belt groove."""
-    rb = s.param("bore_radius", 5, 12, "radius")
-    hw = s.param("hub_wall", 5, 12, "wall")
-    hub_r = rb + hw
-    width = s.param("rim_width", 16, 40, "width")
-    rim_t = s.param("rim_thickness", 4, 9, "thickness")
-    inner_r = hub_r + s.param("spoke_length", 25, 70, "length")
-    outer_r = inner_r + rim_t
-    hub_ext = s.param("hub_extension", 10, 24, "length")
-    rim = part.tube(outer_radius=outer_r, inner_radius=inner_r, height=width, label="tube_body").named("rim")
-    rim = part.chamfer(target=rim, edges=rim.edges("%CIRCLE"), distance=s.param("rim_chamfer", 0.5, 1.5, "offset", 0.05),
-                       label="edge_chamfer").named("rim_chamfered")
-    hub_z0 = -hub_ext * 0.25
-    hub = part.cylinder(radius=hub_r, height=width + hub_ext, origin=(0, 0, hub_z0), label="round_boss_body").named("hub")
-    body = hub
-    if s.chance(0.6):
-        body = part.chamfer(target=hub, edges=hub.edges("%CIRCLE"), distance=s.param("hub_chamfer", 0.5, 1.5, "offset", 0.05),
-                            label="edge_chamfer").named("hub_chamfered")
-    sw = s.param("spoke_width", 4, 12, "width")
-    x_in = (rb + hub_r) / 2
-    x_out = inner_r + rim_t / 2
+def _spokes(s: Sampler, d: Dims, part: Any, rb: Any, hub_r: Any, inner_r: Any, rim_t: Any, width: Any) -> Any:
+    """The spoke array: a box or round spoke from the hub to the rim, maybe clocked, patterned about Z."""
+    sw = s.param("spoke_width", 4, 12, "spoke_width")
+    x_in = d("spoke_root", (rb + hub_r) * 0.5, "spoke_root_radius")
+    x_out = d("spoke_tip", inner_r + rim_t * 0.5, "spoke_tip_radius")
+    span = d("spoke_span", x_out - x_in, "spoke_length")
+    mid = d("rim_mid_height", width * 0.5, "spoke_height")
     if s.chance(0.65):
-        st = s.param("spoke_thickness", 4, 12, "thickness")
-        spoke = part.box(length=x_out - x_in, width=sw, height=st, origin=((x_in + x_out) / 2, 0, width / 2 - st / 2),
-                         label="stock_block").named("spoke")
+        st = s.param("spoke_thickness", 4, 12, "spoke_thickness")
+        spoke = part.box(name="spoke", length=span, width=sw, height=st,
+                         origin=[d("spoke_center", (x_in + x_out) * 0.5, "spoke_center_radius"), 0, mid],
+                         semantic_type="box_spoke")
     else:
-        spoke = part.cylinder(radius=sw / 2, height=x_out - x_in, axis="X", origin=(x_in, 0, width / 2),
-                              label="shaft_body").named("spoke")
+        spoke = part.cylinder(name="spoke", radius=d("spoke_radius", sw * 0.5, "spoke_radius"), height=span, axis="X",
+                              origin=[x_in, 0, mid], semantic_type="round_spoke")
     count = s.choice([4, 5, 6])
     if s.chance(0.4):
-        spoke = part.rotate(target=spoke, axis="Z", angle=180 / count, label="rotated_body").named("spoke_clocked")
-    body = part.circular_pattern(target=body, tool=spoke, count=count, mode="add", label="spoke_array").named("spokes")
-    body = part.join(target=body, tool=rim, label="merged_feature").named("wheel")
-    body = part.hole(target=body, face=hub.bottom_face(), diameter=rb * 2, label="bore").named("bore")
+        spoke = part.rotate(name="spoke_clocked", target=spoke, angle=180 / count, semantic_type="spoke_clocking")
+    return part.circular_pattern(name="spoke_ring", target=spoke, count=count, semantic_type="spoke_array")
+
+
+@template("pulley_spoked", level=4, category="pulley")
+def pulley_spoked(s: Sampler, part: Any) -> None:
+    """A spoked pulley: chamfered rim and hub joined by patterned box or round spokes, bore, keyway, belt groove."""
+    d = Dims(s)
+    rb = s.param("bore_radius", 5, 12, "bore_radius")
+    hw = s.param("hub_wall", 5, 12, "wall_thickness")
+    hub_r = d("hub_radius", rb + hw, "hub_radius")
+    width = s.param("rim_width", 16, 40, "rim_width")
+    rim_t = s.param("rim_thickness", 4, 9, "rim_thickness")
+    inner_r = d("rim_inner_radius", hub_r + s.param("spoke_length", 25, 70, "spoke_length"), "rim_inner_radius")
+    outer_r = d("outer_radius", inner_r + rim_t, "outer_radius")
+    hub_ext = s.param("hub_extension", 10, 24, "hub_extension")
+    rim = part.tube(name="rim", outer_radius=outer_r, inner_radius=inner_r, height=width, semantic_type="pulley_rim")
+    rim = part.chamfer(name="rim_chamfered", target=rim.edges("%CIRCLE"),
+                       distance=s.param("rim_chamfer", 0.5, 1.5, "chamfer_distance", 0.05),
+                       semantic_type="edge_chamfer")
+    hub_len = d("hub_length", width + hub_ext, "hub_length")
+    body = part.cylinder(name="hub", radius=hub_r, height=hub_len, semantic_type="pulley_hub")
+    if s.chance(0.6):
+        body = part.chamfer(name="hub_chamfered", target=body.edges("%CIRCLE"),
+                            distance=s.param("hub_chamfer", 0.5, 1.5, "chamfer_distance", 0.05), semantic_type="edge_chamfer")
+    if s.chance(0.6):  # on the bare hub, where the flat is the only planar face looking along +X
+        body = set_screw_flat(s, d, part, body, hub_r, rb, width + hub_ext * 1.15, d("flat_length", hub_ext * 2, "flat_length"),
+                              width + hub_ext * 0.575)
+    spokes = _spokes(s, d, part, rb, hub_r, inner_r, rim_t, width)
+    body = part.boolean_join(name="spoked_hub", target=body, tool=spokes, semantic_type="spoked_hub")
+    body = part.boolean_join(name="wheel", target=body, tool=rim, semantic_type="wheel_union")
+    body = part.hole(name="bore", target=body.bottom_face(), diameter=d("bore_diameter", rb * 2, "bore_diameter"), semantic_type="bore")
     groove = s.choice(["v", "round", "none"])
     if groove == "v":
-        gd = s.param("groove_depth", 2, 3.5, "depth", 0.05)
-        body = v_groove(part, body, outer_r, gd, width * s.param("groove_ratio", 0.35, 0.6, "ratio", 0.005), width / 2, "belt_groove")
+        gd = s.param("groove_depth", 2, 3.5, "groove_depth", 0.05)
+        gw = d("groove_top_width", width * s.param("groove_ratio", 0.35, 0.6, "groove_ratio", 0.005), "groove_width")
+        body = v_groove(d, part, body, outer_r, gd, gw, d("rim_mid_height", width * 0.5, "spoke_height"), "belt_groove")
     elif groove == "round":
-        sk = part.sketch_circle(plane="XZ", radius=s.param("groove_radius", 1.5, 3, "radius", 0.05), center=(outer_r, width / 2),
-                                label="circular_profile").named("groove_profile")
-        body = part.groove(target=body, sketch=sk, axis="Z", label="turned_groove").named("belt_groove")
-    if s.chance(0.6):
-        fd = s.param("flat_depth", 0.8, 2, "depth", 0.05)
-        protrusion = hub_ext * 0.75
-        flat = cut_flat(part, body, hub_r, fd, width + protrusion * 0.15, protrusion * 2, "+X", "screw_flat")
-        ss = s.param("set_screw_diameter", 3, 5, "diameter", 0.05)
-        body = part.threaded_hole(target=flat, face=flat.faces("+X"), diameter=ss, pitch=ss * 0.15,
-                                  depth=hub_r - fd - rb * 0.5).named("set_screw")
+        sk = part.sketch_circle(name="groove_profile", plane="XZ", radius=s.param("groove_radius", 1.5, 3, "groove_radius", 0.05),
+                                center=[outer_r, d("rim_mid_height", width * 0.5, "spoke_height")], semantic_type="round_belt_section")
+        body = part.groove(name="belt_groove", target=body, sketch=sk, semantic_type="round_belt_groove")
     if s.chance(0.5):
-        td = hw * s.param("bush_thread_ratio", 0.3, 0.4, "ratio", 0.005)
-        tdepth = hub_ext * s.param("bush_depth_ratio", 0.3, 0.6, "ratio", 0.005)
+        td = d("bush_thread_diameter", hw * s.param("bush_thread_ratio", 0.3, 0.4, "thread_ratio", 0.005), "thread_major_diameter")
+        tdepth = d("bush_thread_depth", hub_ext * s.param("bush_depth_ratio", 0.3, 0.6, "depth_ratio", 0.005), "thread_depth")
         k = s.choice([2, 4])
-        for i in range(k):
-            body = part.threaded_hole(target=body, face=hub.top_face(), diameter=td, pitch=td * 0.15, depth=tdepth,
-                                      position=polar(rb + hw / 2, 45 + 360 * i / k)).named(f"bush_thread_{i + 1}")
+        for i, pos in enumerate(ring_positions(d, "bush_offset", d("bush_circle_radius", rb + hw * 0.5, "bolt_circle_radius"), k, 45)):
+            body = part.threaded_hole_on_face(name=f"bush_thread_{i + 1}", target=body.top_face(), major_diameter=td,
+                                              pitch=d("bush_thread_pitch", td * 0.15, "thread_pitch"), depth=tdepth, offset=pos,
+                                              offset_mode="face", direction="inward", semantic_type="taper_bush_thread")
     if s.chance(0.85):
-        kd = s.param("key_depth", 1.5, 3, "depth", 0.05)
-        keyway_box(part, body, s.param("key_width", 3, 6, "width", 0.05), rb + kd, hub_z0 - width, (width + hub_ext) * 3)
+        kd = s.param("key_depth", 1.5, 3, "key_depth", 0.05)
+        keyway_box(d, part, body, s.param("key_width", 3, 6, "key_width", 0.05), rb + kd,
+                   d("keyway_center", hub_len * 0.5, "keyway_center_height"),
+                   hub_len * 3)
+
+
+def _housing_profile(s: Sampler, d: Dims, bore_r: Any, body_r: Any, flange_r: Any, tf: Any, top: Any, wall: Any) -> list[list[Coord]]:
+    """Half-section of a round bearing housing with its through bore (x = radius, y = height)."""
+    if s.chance(0.5):
+        sp_h = s.param("spigot_height", 2, 5, "spigot_height", 0.05)
+        sp_r = d("spigot_radius", body_r - wall * 0.5, "spigot_radius")
+        pts: list[list[Coord]] = [[bore_r, -sp_h], [sp_r, -sp_h], [sp_r, 0], [flange_r, 0]]
+    else:
+        pts = [[bore_r, 0], [flange_r, 0]]
+    if s.chance(0.5):
+        c = s.param("flange_chamfer", 0.6, 1.5, "chamfer_distance", 0.05)
+        pts += [[flange_r, d("flange_chamfer_height", tf - c, "chamfer_height")],
+                [d("flange_chamfer_radius", flange_r - c, "chamfer_radius"), tf]]
+    else:
+        pts.append([flange_r, tf])
+    return pts + [[body_r, tf], [body_r, top], [bore_r, top]]
+
+
+def _gussets(s: Sampler, d: Dims, part: Any, body: Any, body_r: Any, wall: Any, overhang: Any, tf: Any, body_h: Any, count: int) -> Any:
+    """Triangular gussets between flange and body: one extruded both ways from 'XZ', patterned about Z."""
+    x_in = d("gusset_root", body_r - wall * 0.3, "gusset_root_radius")
+    x_out = d("gusset_tip", body_r + overhang * 0.8, "gusset_tip_radius")
+    z_low = d("gusset_base", tf * 0.5, "gusset_base_height")
+    pts = [[x_in, z_low], [x_out, z_low], [x_out, tf], [x_in, d("gusset_top", tf + body_h * 0.35, "gusset_top_height")]]
+    sk = part.sketch_polygon(name="gusset_profile", plane="XZ", points=pts, closed=True, semantic_type="gusset_profile")
+    rib = part.extrude(name="gusset", profile=sk, height=s.param("gusset_thickness", 3, 6, "rib_thickness", 0.05), direction="both",
+                       semantic_type="gusset_web")
+    ribs = part.circular_pattern(name="gusset_ring", target=rib, count=count, semantic_type="gusset_array")
+    return part.boolean_join(name="gussets", target=body, tool=ribs, semantic_type="gusseted_housing")
+
+
+def _housing_ports(s: Sampler, d: Dims, part: Any, body: Any, body_r: Any, tf: Any, body_h: Any, fr: Any, wall: Any) -> Any:
+    """A grease port (and maybe a drain port) tapped into milled flats on the body's side.
+
+    Cut before the gussets, so that the flat is the part's only planar face looking along +-X.
+    """
+    fd = s.param("flat_depth", 1, 2.5, "flat_depth", 0.05)
+    z0 = d("flat_start", tf + body_h * 0.45, "flat_start_height")
+    band = d("flat_length", body_h * 0.45 - fr, "flat_length")  # from z0 up to 10% of the body below the fillet
+    port_z = d("port_height", z0 + band * 0.5, "port_height")
+    port = side_position(d, "port", port_z)
+    gd = s.param("grease_port_diameter", 3, 4.5, "thread_major_diameter", 0.05)
+    pitch = d("port_pitch", gd * 0.15, "thread_pitch")
+    flat = cut_flat(d, part, body, body_r, fd, port_z, band, "+X", "port_flat")
+    body = part.threaded_hole_on_face(name="grease_port", target=flat.faces("+X"), major_diameter=gd, pitch=pitch, depth=wall,
+                                      offset=port, offset_mode="face", direction="inward", semantic_type="grease_port")
+    if s.chance(0.4):
+        flat2 = cut_flat(d, part, body, body_r, fd, port_z, band, "-X", "drain_flat")
+        body = part.threaded_hole_on_face(name="drain_port", target=flat2.faces("-X"), major_diameter=gd, pitch=pitch, depth=wall,
+                                          offset=port, offset_mode="face", direction="inward", semantic_type="drain_port")
+    return body
+
+
+def _housing_holes(s: Sampler, d: Dims, part: Any, body: Any, seat_r: Any, wall: Any, bw: Any, body_r: Any, overhang: Any,
+                   count: int) -> Any:
+    """Cover screw holes around the bearing seat and the flange's through bolt holes."""
+    if s.chance(0.6):
+        k = s.choice([4, 6])
+        body = part.hole_pattern(name="cover_holes", target=body.top_face(), radius=d("cover_hole_radius", wall * 0.1, "hole_radius"),
+                                 depth=d("cover_hole_depth", bw * s.param("cover_hole_depth_ratio", 0.3, 0.6, "depth_ratio", 0.005),
+                                         "hole_depth"),
+                                 positions=ring_positions(d, "cover_offset",
+                                                          d("cover_circle_radius", seat_r + wall * 0.5, "bolt_circle_radius"),
+                                                          k, first_clear_start(k, (180 / k, 15))), semantic_type="cover_screw_holes")
+    bc_r = d("bolt_circle_radius", body_r + overhang * 0.5, "bolt_circle_radius")
+    return part.hole_pattern(name="bolt_holes", target=body.bottom_face(), radius=s.param("bolt_radius", 2, 4, "hole_radius", 0.05),
+                             depth="through", positions=ring_positions(d, "bolt_offset", bc_r, count,
+                                                                       first_clear_start(count, (180 / count, 15))),
+                             semantic_type=s.choice(["flange_bolt_holes", "bolt_hole_pattern"]))
 
 
 @template("bearing_housing_round", level=4, category="housing")
-def bearing_housing_round(s: Sampler, part) -> None:
-    """A round flanged bearing housing: revolved body, bearing-seat counterbore, circlip groove, bolt circle,
+def bearing_housing_round(s: Sampler, part: Any) -> None:
+    """A round flanged bearing housing: revolved bored body, bearing seat, circlip groove, bolt holes,
     gussets, seal recess and a grease port on a milled flat."""
-    seat_r = s.param("bearing_radius", 10, 30, "radius")
-    wall = s.param("wall", 5, 10, "wall")
-    body_r = seat_r + wall
-    overhang = s.param("flange_overhang", 10, 22, "offset")
-    flange_r = body_r + overhang
+    d = Dims(s)
+    seat_r = s.param("bearing_radius", 10, 30, "bearing_radius")
+    wall = s.param("wall", 5, 10, "wall_thickness")
+    body_r = d("body_radius", seat_r + wall, "body_radius")
+    overhang = s.param("flange_overhang", 10, 22, "flange_overhang")
+    flange_r = d("flange_radius", body_r + overhang, "flange_radius")
     tf = s.param("flange_thickness", 6, 14, "thickness")
-    body_h = s.param("body_height", 20, 40, "height")
-    top = tf + body_h
-    if s.chance(0.5):
-        sp_h = s.param("spigot_height", 2, 5, "height", 0.05)
-        sp_r = body_r - wall * 0.5
-        pts = [(0, -sp_h), (sp_r, -sp_h), (sp_r, 0), (flange_r, 0)]
-    else:
-        pts = [(0, 0), (flange_r, 0)]
-    if s.chance(0.5):
-        c = s.param("flange_chamfer", 0.6, 1.5, "offset", 0.05)
-        pts += [(flange_r, tf - c), (flange_r - c, tf)]
-    else:
-        pts.append((flange_r, tf))
-    pts += [(body_r, tf), (body_r, top), (0, top)]
-    profile = part.sketch_polyline(plane="XZ", points=pts, label="polyline_profile").named("profile")
-    rev = part.revolve(sketch=profile, angle=360, axis="Z", label=s.choice(["revolved_body", "turned_profile"])).named("housing")
-    fr = wall * s.param("top_fillet_ratio", 0.12, 0.25, "ratio", 0.005)
-    body = part.fillet(target=rev, edges=rev.edges(">Z"), radius=fr, label=s.choice(["edge_fillet", "blend_fillet"])).named("rounded")
+    body_h = s.param("body_height", 20, 40, "body_height")
+    top = d("overall_height", tf + body_h, "overall_height")
+    shoulder = s.param("seat_shoulder", 2, 6, "seat_shoulder", 0.05)
+    bore_r = d("shaft_bore_radius", seat_r - shoulder, "bore_radius")
+    profile = part.sketch_polygon(name="profile", points=_housing_profile(s, d, bore_r, body_r, flange_r, tf, top, wall),
+                                  closed=True, semantic_type="housing_section")
+    body = part.revolve(name="housing", profile=profile, semantic_type=s.choice(["revolved_solid", "turned_profile"]))
+    fr = d("top_fillet", wall * s.param("top_fillet_ratio", 0.12, 0.25, "fillet_ratio", 0.005), "fillet_radius")
+    body = part.fillet(name="rounded", target=body.edges(">Z"), radius=fr, semantic_type=s.choice(["edge_fillet", "blend_fillet"]))
     if s.chance(0.6):
-        body = part.chamfer(target=body, edges=body.edges("<Z"), distance=s.param("base_chamfer", 0.5, 1.5, "offset", 0.05),
-                            label="edge_chamfer").named("base_chamfered")
+        body = part.chamfer(name="base_chamfered", target=body.edges("<Z"),
+                            distance=s.param("base_chamfer", 0.5, 1.5, "chamfer_distance", 0.05),
+                            semantic_type="edge_chamfer")
+    body = _housing_ports(s, d, part, body, body_r, tf, body_h, fr, wall)
     count = s.choice([3, 4, 6, 8])
     if s.chance(0.65):
-        rib_h = body_h * 0.35
-        x_in = body_r - wall * 0.3
-        x_out = body_r + overhang * 0.8
-        rib_pts = [(x_in, tf * 0.5), (x_out, tf * 0.5), (x_out, tf), (x_in, tf + rib_h)]
-        rib_sk = part.sketch_polyline(plane="XZ", points=rib_pts, label="polyline_profile").named("gusset_profile")
-        rib = part.extrude(sketch=rib_sk, distance=s.param("gusset_thickness", 3, 6, "thickness", 0.05), direction="both",
-                           label="extruded_profile_body").named("gusset")
-        rib = part.rotate(target=rib, axis="Z", angle=180 / count, label="rotated_body").named("gusset_clocked")
-        body = part.circular_pattern(target=body, tool=rib, count=count, mode="add", label="circular_feature_pattern").named("gussets")
-    shoulder = s.param("seat_shoulder", 2, 6, "offset", 0.05)
-    bw = s.param("bearing_width", 5, 12, "width", 0.05)
-    body = part.counterbore(target=body, face=rev.top_face(), diameter=(seat_r - shoulder) * 2, cbore_diameter=seat_r * 2,
-                            cbore_depth=bw, label="counterbored_hole").named("bearing_seat")
+        body = _gussets(s, d, part, body, body_r, wall, overhang, tf, body_h, count)
+    bw = s.param("bearing_width", 5, 12, "bearing_width", 0.05)
+    body = part.hole(name="bearing_seat", target=body.top_face(), diameter=d("seat_diameter", seat_r * 2, "seat_diameter"), depth=bw,
+                     semantic_type="bearing_seat")
     if s.chance(0.6):
-        sk = groove_rect(part, seat_r, s.param("circlip_depth", 0.5, 1.2, "depth", 0.05),
-                         top - s.param("circlip_offset", 1.5, 3, "offset", 0.05),
-                         s.param("circlip_width", 0.8, 1.6, "width", 0.05), "circlip_profile")
-        body = part.groove(target=body, sketch=sk, axis="Z", label="seal_groove").named("circlip_groove")
+        body = ring_groove(d, part, body, seat_r, s.param("circlip_depth", 0.5, 1.2, "groove_depth", 0.05),
+                           top - s.param("circlip_offset", 1.5, 3, "groove_offset", 0.05), s.param("circlip_width", 0.8, 1.6,
+                                                                                                   "groove_width", 0.05),
+                           "circlip_groove", "circlip_groove")
     if s.chance(0.5):
-        body = part.hole(target=body, face=rev.bottom_face(),
-                         diameter=(seat_r - shoulder + s.param("seal_step", 1.5, 4, "offset", 0.05)) * 2,
-                         depth=s.param("seal_depth", 1.5, 3.5, "depth", 0.05), label="blind_hole").named("seal_recess")
-    if s.chance(0.6):
-        k = s.choice([4, 6])
-        body = part.bolt_circle(target=body, face=rev.top_face(), diameter=wall * 0.2, count=k, radius=seat_r + wall / 2,
-                                start_angle=180 / k, depth=bw * s.param("cover_hole_depth_ratio", 0.3, 0.6, "ratio", 0.005),
-                                label="bolt_circle").named("cover_holes")
-    body = part.bolt_circle(target=body, face=rev.bottom_face(), diameter=s.param("bolt_diameter", 4, 8, "diameter", 0.05), count=count,
-                            radius=body_r + overhang / 2, label=s.choice(["flange_bolt_holes", "bolt_circle"])).named("bolt_holes")
-    fd = s.param("flat_depth", 1, 2.5, "depth", 0.05)
-    z0 = tf + body_h * 0.45
-    band = top - body_h * 0.1 - fr - z0
-    flat = cut_flat(part, body, body_r, fd, z0, band, "+X", "port_flat")
-    gd = s.param("grease_port_diameter", 3, 4.5, "diameter", 0.05)
-    body = part.threaded_hole(target=flat, face=flat.faces("+X"), diameter=gd, pitch=gd * 0.15, depth=wall).named("grease_port")
-    if s.chance(0.4):
-        flat2 = cut_flat(part, body, body_r, fd, z0, band, "-X", "drain_flat")
-        part.threaded_hole(target=flat2, face=flat2.faces("-X"), diameter=gd, pitch=gd * 0.15, depth=wall).named("drain_port")
+        body = part.hole(name="seal_recess", target=body.bottom_face(),
+                         diameter=d("seal_recess_diameter", (bore_r + s.param("seal_step", 1.5, 4, "seal_step", 0.05)) * 2,
+                                    "recess_diameter"),
+                         depth=s.param("seal_depth", 1.5, 3.5, "recess_depth", 0.05), semantic_type="seal_recess")
+    _housing_holes(s, d, part, body, seat_r, wall, bw, body_r, overhang, count)
+
+
+def _cap_blank(s: Sampler, d: Dims, part: Any, body_r: Any, flange_r: Any, tf: Any, bh: Any) -> Any:
+    """Flange, body and top boss stacked with ``boss`` features, the body's top edge chamfered."""
+    body = part.cylinder(name="flange", radius=flange_r, height=tf, semantic_type="cap_flange")
+    body = part.boss(name="cap_body", target=body.top_face(), diameter=d("body_diameter", body_r * 2, "body_diameter"), height=bh,
+                     semantic_type="cap_body")
+    body = part.chamfer(name="body_chamfer", target=body.edges(">Z"), distance=s.param("body_chamfer", 0.5, 1.5, "chamfer_distance", 0.05),
+                        semantic_type="edge_chamfer")
+    boss_r = d("boss_radius", body_r - s.param("boss_inset", 4, 10, "boss_inset"), "boss_radius")
+    body = part.boss(name="top_boss", target=body.top_face(), diameter=d("boss_diameter", boss_r * 2, "boss_diameter"),
+                     height=s.param("boss_height", 3, 8, "boss_height"), semantic_type="port_boss")
+    if s.chance(0.5):
+        body = part.chamfer(name="boss_chamfered", target=body.edges(">Z"),
+                            distance=s.param("boss_chamfer", 0.5, 1.5, "chamfer_distance", 0.05),
+                            semantic_type="edge_chamfer")
+    return body
 
 
 @template("turned_manifold_cap", level=4, category="cap")
-def turned_manifold_cap(s: Sampler, part) -> None:
-    """A turned manifold cap: revolved flange/body/boss trimmed square (intersect) or D-flatted (split), with
+def turned_manifold_cap(s: Sampler, part: Any) -> None:
+    """A turned manifold cap: stacked flange/body/boss trimmed square (intersect) or D-flatted (split), with
     a cavity, corner bolt holes, a tapped top port and tapped side ports on milled flats."""
-    body_r = s.param("body_radius", 18, 35, "radius")
-    half_side = body_r + s.param("flange_overhang", 11, 22, "offset")
-    flange_r = half_side + s.param("corner_overhang", 3, 8, "offset", 0.05)
+    d = Dims(s)
+    body_r = s.param("body_radius", 18, 35, "body_radius")
+    half_side = d("flange_half_side", body_r + s.param("flange_overhang", 11, 22, "flange_overhang"), "flange_half_width")
+    flange_r = d("flange_radius", half_side + s.param("corner_overhang", 3, 8, "corner_overhang", 0.05), "flange_radius")
     tf = s.param("flange_thickness", 5, 12, "thickness")
-    bh = s.param("body_height", 14, 30, "height")
-    th = s.param("boss_height", 3, 8, "height")
-    boss_r = body_r - s.param("boss_inset", 4, 10, "offset")
-    c = s.param("body_chamfer", 0.5, 1.5, "offset", 0.05)
-    z_body = tf + bh
-    pts = [(0, 0), (flange_r, 0), (flange_r, tf), (body_r, tf), (body_r, z_body - c), (body_r - c, z_body),
-           (boss_r, z_body), (boss_r, z_body + th), (0, z_body + th)]
-    profile = part.sketch_polyline(plane="XZ", points=pts, label="irregular_profile").named("profile")
-    rev = part.revolve(sketch=profile, angle=360, axis="Z", label="turned_profile").named("cap_blank")
-    body = rev
-    if s.chance(0.5):
-        body = part.chamfer(target=rev, edges=rev.edges(">Z"), distance=s.param("boss_chamfer", 0.5, 1.5, "offset", 0.05),
-                            label="edge_chamfer").named("boss_chamfered")
-    wall = s.param("wall", 4, 8, "wall", 0.05)
-    fd = s.param("flat_depth", 1, 2.5, "depth", 0.05)
-    z0 = tf + bh * 0.1
+    bh = s.param("body_height", 14, 30, "body_height")
+    body = _cap_blank(s, d, part, body_r, flange_r, tf, bh)
+    wall = s.param("wall", 4, 8, "wall_thickness", 0.05)
+    fd = s.param("flat_depth", 1, 2.5, "flat_depth", 0.05)
+    side_d = s.param("side_port_diameter", 4, 8, "thread_major_diameter", 0.05)
+    port_z, band = d("side_port_height", tf + bh * 0.4, "port_height"), d("port_flat_length", bh * 0.6, "flat_length")
     ports = s.choice([["+X"], ["+X", "-X"], ["+X", "-X"], ["+X", "+Y"], ["+X", "-X", "+Y"]])
     for i, side in enumerate(ports):
-        body = cut_flat(part, body, body_r, fd, z0, bh * 0.6, side, f"port_flat_{i + 1}")
-    flats = body
+        flat = cut_flat(d, part, body, body_r, fd, port_z, band, side, f"port_flat_{i + 1}")
+        body = part.threaded_hole_on_face(name=f"side_port_{i + 1}", target=flat.faces(side), major_diameter=side_d,
+                                          pitch=d("side_port_pitch", side_d * 0.12, "thread_pitch"), depth=wall,
+                                          offset=side_position(d, "side_port", port_z), offset_mode="face", direction="inward",
+                                          semantic_type="side_port")
     if s.chance(0.55):
-        envelope = part.box(length=half_side * 2, width=half_side * 2, height=(z_body + th) * 2, origin=(0, 0, -(z_body + th) / 2),
-                            label="stock_block").named("square_envelope")
-        body = part.intersect_solid(target=body, tool=envelope, label="trimmed_envelope").named("square_flange")
+        envelope = part.box(name="square_envelope", length=d("flange_width", half_side * 2, "flange_width"),
+                            width=d("flange_width", half_side * 2, "flange_width"),
+                            height=d("envelope_height", (tf + bh) * 4, "tool_height"),
+                            semantic_type="square_envelope")
+        body = part.boolean_intersect(name="square_flange", target=body, tool=envelope, semantic_type="square_flange")
     else:
-        body = part.split(target=body, plane="YZ", offset=half_side, keep="negative", label="trimmed_body").named("flange_flat")
+        body = part.split(name="flange_flat", target=body, plane="YZ", offset=half_side, keep="negative", semantic_type="flange_flat")
         if s.chance(0.6):
-            body = part.split(target=body, plane="YZ", offset=-half_side, keep="positive", label="trimmed_body").named("flange_flats")
-    trimmed = body
+            body = part.split(name="flange_flats", target=body, plane="YZ", offset=-half_side, keep="positive", semantic_type="flange_flat")
     if s.chance(0.6):
-        body = part.chamfer(target=body, edges=trimmed.edges("<Z"), distance=s.param("base_chamfer", 0.5, 1.2, "offset", 0.05),
-                            label="edge_chamfer").named("base_chamfered")
-    cavity_d = (body_r - wall) * 2
+        body = part.chamfer(name="base_chamfered", target=body.edges("<Z"),
+                            distance=s.param("base_chamfer", 0.5, 1.2, "chamfer_distance", 0.05),
+                            semantic_type="edge_chamfer")
+    _cap_holes(s, d, part, body, body_r, half_side, flange_r, tf, bh, wall)
+
+
+def _cap_holes(s: Sampler, d: Dims, part: Any, body: Any, body_r: Any, half_side: Any, flange_r: Any, tf: Any, bh: Any, wall: Any) -> None:
+    """The cap's cavity, corner bolt holes, face seal groove, dowel holes and tapped top port."""
+    cavity_d = d("cavity_diameter", (body_r - wall) * 2, "cavity_diameter")
+    cavity_h = d("cavity_depth", tf + bh * 0.75, "cavity_depth")
     if s.chance(0.5):
-        body = part.hole(target=body, face=rev.bottom_face(), diameter=cavity_d, depth=tf + bh * 0.75, label="blind_hole").named("cavity")
+        body = part.hole(name="cavity", target=body.bottom_face(), diameter=cavity_d, depth=cavity_h, semantic_type="cavity")
     else:
-        body = part.counterbore(target=body, face=rev.bottom_face(), diameter=cavity_d * 0.7, cbore_diameter=cavity_d,
-                                cbore_depth=tf + bh * 0.75, depth=tf + bh * 0.75 + s.param("sump_depth", 1, 4, "depth", 0.05),
-                                label="counterbored_hole").named("cavity")
-    hd = s.param("bolt_diameter", 4, 6, "diameter", 0.05)
-    bc_r = flange_r - s.param("bolt_inset", 4.5, 8, "offset", 0.05)
+        body = part.counterbore(name="cavity", target=body.bottom_face(), diameter=d("sump_diameter", cavity_d * 0.7, "sump_diameter"),
+                                cbore_diameter=cavity_d, cbore_depth=cavity_h,
+                                depth=d("sump_depth_total", cavity_h + s.param("sump_depth", 1, 4, "sump_depth", 0.05), "cavity_depth"),
+                                semantic_type="stepped_cavity")
+    bc_r = d("bolt_circle_radius", flange_r - s.param("bolt_inset", 4.5, 8, "bolt_inset", 0.05), "bolt_circle_radius")
+    positions = ring_positions(d, "bolt_offset", bc_r, 4, 45)
     if s.chance(0.5):
-        body = part.bolt_circle(target=body, face=rev.bottom_face(), diameter=hd, count=4, radius=bc_r, start_angle=45,
-                                label="flange_bolt_holes").named("bolt_holes")
+        body = part.hole_pattern(name="bolt_holes", target=body.bottom_face(), radius=s.param("bolt_radius", 2, 3, "hole_radius", 0.05),
+                                 depth="through", positions=positions, semantic_type="flange_bolt_holes")
     else:
-        flange_top = rev.faces("+Z")  # the flange's annular top face (the largest upward face)
-        extra = s.param("cbore_extra", 1.5, 2.5, "diameter", 0.05)
-        cb_depth = tf * s.param("cbore_depth_ratio", 0.25, 0.5, "ratio", 0.005)
-        for i in range(4):
-            body = part.counterbore(target=body, face=flange_top, diameter=hd, cbore_diameter=hd + extra, cbore_depth=cb_depth,
-                                    position=polar(bc_r, 45 + 90 * i)).named(f"bolt_hole_{i + 1}")
+        hd = s.param("bolt_diameter", 4, 6, "hole_diameter", 0.05)
+        head_d = d("cbore_diameter", hd + s.param("cbore_extra", 1.5, 2.5, "head_clearance", 0.05), "counterbore_diameter")
+        cb_depth = d("cbore_depth", tf * s.param("cbore_depth_ratio", 0.25, 0.5, "depth_ratio", 0.005), "counterbore_depth")
+        body = counterbored_holes(d, part, body, positions, hd, head_d, cb_depth, "bolt_holes")
     if s.chance(0.5):
-        sk = part.sketch_rectangle(plane="XZ", width=s.param("seal_groove_width", 1.5, 3, "width", 0.05),
-                                   height=s.param("seal_groove_depth", 1, 2, "depth", 0.05) * 2, center=(body_r, 0),
-                                   label="rectangular_profile").named("seal_profile")
-        body = part.groove(target=body, sketch=sk, axis="Z", label="seal_groove").named("face_seal_groove")
+        sk = part.sketch_rectangle(name="seal_profile", plane="XZ", width=s.param("seal_groove_width", 1.5, 3, "groove_width", 0.05),
+                                   height=d("seal_groove_span", s.param("seal_groove_depth", 1, 2, "groove_depth", 0.05) * 2,
+                                            "groove_span"),
+                                   center=[body_r, 0], semantic_type="seal_groove_section")
+        body = part.groove(name="face_seal_groove", target=body, sketch=sk, semantic_type="face_seal_groove")
     if s.chance(0.5):
-        fe = half_side - body_r
-        body = part.hole_pattern(target=body, face=rev.bottom_face(), diameter=fe * 0.3, count=2, spacing=(body_r + fe / 2) * 2,
-                                 angle=90, depth=tf * s.param("dowel_depth_ratio", 0.4, 0.8, "ratio", 0.005),
-                                 label="hole_row").named("dowel_holes")
-    port_d = s.param("top_port_diameter", 6, 12, "diameter", 0.05)
-    body = part.threaded_hole(target=body, face=rev.top_face(), diameter=port_d, pitch=port_d * 0.12, depth=th + bh * 0.5).named("top_port")
-    side_d = s.param("side_port_diameter", 4, 8, "diameter", 0.05)
-    for i, side in enumerate(ports):
-        body = part.threaded_hole(target=body, face=flats.faces(side), diameter=side_d, pitch=side_d * 0.12,
-                                  depth=wall).named(f"side_port_{i + 1}")
+        fe = s.params["flange_overhang"]  # the flange's edge width: half_side - body_radius
+        y = d("dowel_offset", body_r + fe * 0.5, "dowel_offset")
+        body = part.hole_pattern(name="dowel_holes", target=body.bottom_face(), radius=d("dowel_radius", fe * 0.15, "hole_radius"),
+                                 depth=d("dowel_depth", tf * s.param("dowel_depth_ratio", 0.4, 0.8, "depth_ratio", 0.005), "hole_depth"),
+                                 positions=[[0, y], [0, -y]], semantic_type="dowel_holes")
+    port_d = s.param("top_port_diameter", 6, 12, "thread_major_diameter", 0.05)
+    top_depth = d("top_port_depth", bh * 0.5 + s.params["boss_height"], "thread_depth")
+    part.threaded_hole_on_face(name="top_port", target=body.top_face(), major_diameter=port_d,
+                               pitch=d("top_port_pitch", port_d * 0.12, "thread_pitch"), depth=top_depth, offset_mode="face",
+                               direction="inward", semantic_type="top_port")
 
 
 @template("flanged_spool", level=4, category="pipe_spool")
-def flanged_spool(s: Sampler, part) -> None:
-    """A flanged pipe spool: drilled weld-neck flanges positioned by rotate/translate, a pipe, a branch nozzle."""
-    r_in = s.param("bore_radius", 8, 30, "radius")
-    pw = s.param("pipe_wall", 2.5, 6, "wall", 0.05)
-    rp = r_in + pw
-    overhang = s.param("flange_overhang", 16, 32, "offset")
+def flanged_spool(s: Sampler, part: Any) -> None:
+    """A flanged pipe spool: half a pipe with a hubbed, drilled flange on its end, mirrored about XY,
+    with an optional flanged branch nozzle and a through bore."""
+    d = Dims(s)
+    r_in = s.param("bore_radius", 8, 30, "bore_radius")
+    pw = s.param("pipe_wall", 2.5, 6, "wall_thickness", 0.05)
+    rp = d("pipe_radius", r_in + pw, "pipe_radius")
+    overhang = s.param("flange_overhang", 16, 32, "flange_overhang")
     tf = s.param("flange_thickness", 6, 14, "thickness")
-    length = s.param("spool_length", 140, 260, "length")
-    flange = part.cylinder(radius=rp + overhang, height=tf, label="round_boss_body").named("flange")
-    fl = part.chamfer(target=flange, edges=flange.edges("%CIRCLE"), distance=s.param("flange_chamfer", 0.5, 1.5, "offset", 0.05),
-                      label="edge_chamfer").named("flange_chamfered")
+    half = d("half_length", s.param("pipe_length", 120, 220, "pipe_length") * 0.5, "half_length")
+    body = part.cylinder(name="pipe", radius=rp, height=half, semantic_type="pipe_body")
     if s.chance(0.6):
-        neck = part.cone(bottom_radius=rp + overhang * 0.15, top_radius=rp, height=s.param("neck_height", 4, 12, "height"),
-                         origin=(0, 0, tf * 0.5), label="conical_body").named("weld_neck")
-        fl = part.join(target=fl, tool=neck, label="merged_feature").named("neck_flange")
+        body = part.boss(name="flange_hub", target=body.top_face(), diameter=d("hub_diameter", (rp + overhang * 0.15) * 2, "hub_diameter"),
+                         height=s.param("neck_height", 4, 12, "hub_height"), semantic_type="flange_hub")
+    body = part.boss(name="flange", target=body.top_face(), diameter=d("flange_diameter", (rp + overhang) * 2, "flange_diameter"),
+                     height=tf,
+                     semantic_type="pipe_flange")
+    body = part.chamfer(name="flange_chamfered", target=body.edges(">Z"),
+                        distance=s.param("flange_chamfer", 0.5, 1.5, "chamfer_distance", 0.05), semantic_type="edge_chamfer")
     count = s.choice([6, 8, 8, 12])
-    fl = part.bolt_circle(target=fl, face=flange.bottom_face(), diameter=s.param("bolt_diameter", 4, 8, "diameter", 0.05), count=count,
-                          radius=rp + overhang / 2, depth=tf * 2, label="flange_bolt_holes").named("drilled_flange")
+    body = part.hole_pattern(name="drilled_flange", target=body.top_face(), radius=s.param("bolt_radius", 2, 4, "hole_radius", 0.05),
+                             depth="through", positions=ring_positions(d, "bolt_offset",
+                                                                       d("bolt_circle_radius", rp + overhang * 0.5, "bolt_circle_radius"),
+                                                                       count, first_clear_start(count, (180 / count, 15))),
+                             semantic_type="flange_bolt_holes")
     if s.chance(0.6):
-        fl = part.boss(target=fl, face=flange.bottom_face(), diameter=(rp + overhang * 0.15) * 2,
-                       height=s.param("raised_face_height", 1, 3, "height", 0.05), label="standoff_boss").named("raised_face")
-    flipped = part.rotate(target=fl, axis="X", angle=180, label="rotated_body").named("flange_flipped")
-    if s.chance(0.4):
-        flipped = part.rotate(target=flipped, axis="Z", angle=180 / count, label="rotated_body").named("flange_clocked")
-    far = part.translate(target=flipped, offset=(0, 0, length), label="positioned_body").named("far_flange")
-    pipe = part.cylinder(radius=rp, height=length - tf, origin=(0, 0, tf * 0.5), label="shaft_body").named("pipe")
-    body = part.join(target=pipe, tool=fl, label="joined_body").named("spool_1")
-    body = part.join(target=body, tool=far, label="joined_body").named("spool")
+        body = part.boss(name="raised_face", target=body.top_face(),
+                         diameter=d("raised_face_diameter", (rp + overhang * 0.15) * 2, "hub_diameter"),
+                         height=s.param("raised_face_height", 1, 3, "raised_face_height", 0.05), semantic_type="raised_face")
+    body = part.mirror(name="spool", target=body, axis="Z", plane=None, semantic_type="mirrored_spool")
     branch = s.chance(0.5)
     if branch:
-        nl = s.param("nozzle_length", 10, 40, "length")
-        nozzle = part.cylinder(radius=rp * 0.5, height=rp + nl, axis="X", origin=(0, 0, length / 2),
-                               label="shaft_body").named("nozzle")
-        if s.chance(0.5):
-            nft = s.param("nozzle_flange_thickness", 3, 8, "thickness", 0.05)
-            nfo = s.param("nozzle_flange_overhang", 5, 12, "offset", 0.05)
-            nflange = part.cylinder(radius=rp * 0.5 + nfo, height=nft, axis="X", origin=(rp + nl - nft, 0, length / 2),
-                                    label="round_boss_body").named("nozzle_flange")
-            nflange = part.bolt_circle(target=nflange, face=nflange.faces(">X"), diameter=nfo * 0.4, count=4,
-                                       radius=rp * 0.5 + nfo / 2, start_angle=45, depth=nft * 2,
-                                       label="bolt_circle").named("nozzle_flange_drilled")
-            nozzle = part.join(target=nozzle, tool=nflange, label="merged_feature").named("flanged_nozzle")
-        else:
-            nozzle = part.chamfer(target=nozzle, edges=nozzle.edges(">X"), distance=pw * 0.3,
-                                  label="edge_chamfer").named("nozzle_chamfered")
-        body = part.join(target=body, tool=nozzle, label="merged_feature").named("branched")
-    body = part.hole(target=body, face=body.bottom_face(), diameter=r_in * 2, label="bore").named("bore")
+        body = _nozzle(s, d, part, body, rp, pw)
+    body = part.hole(name="bore", target=body.bottom_face(), diameter=d("bore_diameter", r_in * 2, "bore_diameter"), semantic_type="bore")
     if branch:
-        body = part.hole(target=body, face=nozzle.faces(">X"), diameter=(rp * 0.5 - pw) * 2, depth=rp + nl,
-                         label="bore").named("nozzle_bore")
+        body = part.hole(name="nozzle_bore", target=body.faces(">X"),
+                         diameter=d("nozzle_bore_diameter", r_in - pw, "bore_diameter"),  # (pipe_radius / 2 - wall) * 2
+                         depth=d("nozzle_reach", rp + s.params["nozzle_length"], "bore_depth"), semantic_type="nozzle_bore")
     if s.chance(0.4):
-        part.rotate(target=body, axis="Y", angle=90, label="rotated_body").named("laid_along_x")
+        part.rotate(name="laid_along_x", target=body, angle=90, axis="Y", semantic_type="orientation")
+
+
+def _nozzle(s: Sampler, d: Dims, part: Any, body: Any, rp: Any, pw: Any) -> Any:
+    """A branch nozzle along +X from the spool's mid-plane: flanged and drilled, or chamfered."""
+    nl = s.param("nozzle_length", 10, 40, "nozzle_length")
+    nr = d("nozzle_radius", rp * 0.5, "nozzle_radius")
+    nozzle = part.cylinder(name="nozzle", radius=nr, height=d("nozzle_reach", rp + nl, "bore_depth"), axis="X",
+                           semantic_type="branch_nozzle")
+    if s.chance(0.5):
+        nft = s.param("nozzle_flange_thickness", 3, 8, "thickness", 0.05)
+        nfo = s.param("nozzle_flange_overhang", 5, 12, "flange_overhang", 0.05)
+        nozzle = part.boss(name="nozzle_flange", target=nozzle.faces(">X"),
+                           diameter=d("nozzle_flange_diameter", (nr + nfo) * 2, "flange_diameter"),
+                           height=nft, semantic_type="nozzle_flange")
+        nozzle = part.hole_pattern(name="nozzle_flange_drilled", target=nozzle.faces(">X"),
+                                   radius=d("nozzle_bolt_radius", nfo * 0.2, "hole_radius"),
+                                   depth=d("nozzle_bolt_depth", nft * 2, "hole_depth"),
+                                   positions=ring_positions(d, "nozzle_bolt_offset",
+                                                            d("nozzle_bolt_circle", nr + nfo * 0.5, "bolt_circle_radius"), 4, 45),
+                                   semantic_type="nozzle_bolt_holes")
+    else:
+        nozzle = part.chamfer(name="nozzle_chamfered", target=nozzle.edges(">X"),
+                              distance=d("nozzle_chamfer", pw * 0.3, "chamfer_distance"),
+                              semantic_type="edge_chamfer")
+    return part.boolean_join(name="branched", target=body, tool=nozzle, semantic_type="branched_spool")
