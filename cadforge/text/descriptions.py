@@ -39,6 +39,7 @@ from cadforge.text.phrases import (
     SELECTOR_WORDS,
     SKETCH_PHRASES,
     STEP_TEMPLATES,
+    step_template,
 )
 
 __all__ = ["FACTS_VERSION", "HOLE_OPS", "OP_PHRASES", "PATTERN_OPS", "PURPOSES", "SKETCH_PHRASES", "STEP_TEMPLATES",
@@ -182,8 +183,8 @@ def _fields(f: dict[str, Any], namer: _Namer, units: str) -> dict[str, Any]:
     if isinstance(opt.get("plane"), str):
         fields["plane"] = f"the {opt['plane']} plane"
     for name, values in f["lists"].items():
-        fields[name + "_txt"] = f"{len(values)} open {'face' if len(values) == 1 else 'faces'}" if values else "no face open"
-    fields["faces_txt"] = f"{fields['faces']} open" if "faces" in f["refs"] else fields.get("faces_to_remove_txt", "no face open")
+        fields[name + "_txt"] = f"{len(values)} open {'face' if len(values) == 1 else 'faces'}" if values else "every face closed"
+    fields["faces_txt"] = f"{fields['faces']} open" if "faces" in f["refs"] else fields.get("faces_to_remove_txt", "every face closed")
     _point_fields(f, fields, units)
     if "depth" in raw:
         fields["depth_txt"] = "through all" if raw["depth"] is None else f"{fields['depth']} deep"
@@ -207,6 +208,9 @@ def _fields(f: dict[str, Any], namer: _Namer, units: str) -> dict[str, Any]:
     profile = opt.get("profile")
     fields["face_profile"] = (f"a circle of diameter {fields.get('width')}" if profile == "circle"
                               else f"a {fields.get('width_n')} x {fields.get('height')} rectangle")
+    fields["a_noun"] = _a(f["phrase"])
+    sizes = [f"{words(d['arg'])} {fields[d['arg']]}" for d in f["dims"] if d["value"] is not None]
+    fields["dims_txt"] = f" with {_join(sizes)}" if sizes else ""
     plane = opt.get("plane")
     fields["mirror_plane"] = (f"the {plane} plane" if isinstance(plane, str)
                               else f"the plane normal to the {opt.get('axis', 'X')} axis")
@@ -215,7 +219,7 @@ def _fields(f: dict[str, Any], namer: _Namer, units: str) -> dict[str, Any]:
 
 def construction_step(f: dict[str, Any], facts: dict[str, Any], numbered: bool = True) -> str:
     """A feature fact's construction step, ``"2. Round the vertical edges of the plate ..."`` (unnumbered: a clause)."""
-    text = _articles(STEP_TEMPLATES[f["key"]].format_map(_fields(f, _Namer(facts), facts["units"])))
+    text = _articles(step_template(f["key"]).format_map(_fields(f, _Namer(facts), facts["units"])))
     return f"{f['step']}. {text}." if numbered else text[:1].lower() + text[1:]
 
 

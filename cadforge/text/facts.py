@@ -178,7 +178,7 @@ def _hole_count(op: str, value: dict[str, Any], points: dict[str, Any]) -> int:
 
 def _feature_facts(step: int, node: dict[str, Any], semantic: dict[str, str], values: dict[str, Any]) -> dict[str, Any]:
     spec = BY_METHOD[node["method"]]
-    key = phrase_key(node["op"], spec.ir_fixed.get("profile_type"))
+    key = phrase_key(node["op"], spec.method)
     dims: list[dict[str, Any]] = []
     options: dict[str, Any] = {}
     points: dict[str, Any] = {}
@@ -201,6 +201,8 @@ def _feature_facts(step: int, node: dict[str, Any], semantic: dict[str, str], va
             lists[arg.name] = list(data or [])
         elif isinstance(kind, (FeatureRef, FeatureList, PlaneRef, Selection)) and data is not None:
             refs[arg.name] = data
+        elif data is None or isinstance(data, (str, bool)):  # another kind of word (an outline name)
+            options[arg.name] = data
         if isinstance(kind, (PointList, FeatureList, IntList)):  # "through 3 points", "through 2 sections"
             dims.append({"arg": arg.name + "_count", "value": len(data or []), "unit": "count", "param": None,
                          "negated": False, "semantic_type": None})
@@ -208,7 +210,7 @@ def _feature_facts(step: int, node: dict[str, Any], semantic: dict[str, str], va
     target = refs.get("target")
     body = target["ref"] if isinstance(target, dict) and "ref" in target else None
     return {"step": step, "id": node["id"], "op": node["op"], "method": node["method"], "key": key,
-            "phrase": phrase(key), "label": node["label"], "semantic_type": node["semantic_type"],
+            "phrase": phrase(key, node["method"]), "label": node["label"], "semantic_type": node["semantic_type"],
             "role": node["role"], "name": display_name(node), "named": display_name(node) != words(node["semantic_type"]),
             "returns": spec.returns, "deps": list(node["deps"]), "body": body, "dims": dims, "options": options,
             "points": points, "lists": lists, "refs": refs, "holes": _hole_count(node["op"], value, points)}

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections import Counter
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -123,7 +124,8 @@ _FEATURE_RULES: tuple[tuple[str, str, tuple[str, ...], tuple[str, ...]], ...] = 
      ("OP_FILLET", "OP_SKETCH/rounded_rectangle"), ("fillet", "corner_round", "rounded")),
     ("chamfer", r"chamfer(?:s|ed|ing)?|bevel(?:s|ed|led|ing)?", CHAMFER_OPS, ("chamfer", "bevel", "edge_break")),
     ("slot", r"slots?|slotted", ("OP_SLOT_CUT", "OP_SKETCH/slot"), ("slot",)),
-    ("pocket", r"pockets?|pocketed|recess(?:es|ed)?", ("OP_RECTANGULAR_POCKET",), ("pocket", "recess")),
+    ("pocket", r"pockets?|pocketed|recess(?:es|ed)?", ("OP_RECTANGULAR_POCKET", "OP_ASYMMETRIC_TAB_PROFILE_FOOT"),
+     ("pocket", "recess")),
     ("boss", r"boss(?:es)?|standoffs?", ("OP_BOSS", "OP_BOSSED_PLATE", "OP_SENSOR_MOUNT_PLATE", "OP_STANDOFF_ARRAY_PLATE"),
      ("boss", "standoff")),
     ("rib", r"ribs?|ribbed|gussets?|webs?", ("OP_RIB", "OP_RIBBED_SUPPORT_PLATE"), ("rib", "gusset")),
@@ -219,6 +221,12 @@ class RecordIndex:
             hole_set |= {float(f["holes"]) for f in holes}
             for key in {f["op"] for f in holes} | {f.get("semantic_type") for f in holes}:
                 hole_set.add(float(sum(f["holes"] for f in holes if key in (f["op"], f.get("semantic_type")))))
+            sizes: Counter[tuple[Any, ...]] = Counter()  # holes of one kind and size (a caption merges them)
+            for f in holes:
+                size = tuple(d.get("value") for d in f.get("dims", [])
+                             if d["arg"] in ("diameter", "major_diameter", "radius", "hole_radius"))
+                sizes[(f["op"], size)] += f["holes"]
+            hole_set |= {float(n) for n in sizes.values()}
             hole_set |= {float(d["value"]) for f in holes for d in f.get("dims", [])
                          if d.get("unit") == "count" and d.get("value") is not None}
         patterns = {float(facts.get("pattern_count", 0))} | {float(ops[o]) for o in PATTERN_OPS if o in ops}

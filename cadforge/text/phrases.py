@@ -1,9 +1,10 @@
 """The words of the deterministic text: a noun and a construction-step sentence per operation.
 
 Phrases are keyed by the operation's *phrase key* (:func:`phrase_key`): its ``OP_*`` token, except
-for the sketches, which all write ``OP_SKETCH`` and are told apart by their ``profile_type``
-(``OP_SKETCH/polygon``, ``OP_SKETCH/circle``, ...). :data:`OP_PHRASES` has a noun for every token of
-the vocabulary (``OP_SKETCH`` included), :data:`SKETCH_PHRASES` one per profile type, and
+for the closed sketches, keyed by their profile type (``OP_SKETCH/polygon``, ``OP_SKETCH/circle``, ...):
+the real ones share ``OP_SKETCH`` (told apart by ``profile_type``), cadforge's own may write
+``OP_SKETCH_<TYPE>``. :data:`OP_PHRASES` has a noun for every token of the vocabulary (``OP_SKETCH``
+included), :data:`SKETCH_PHRASES` one per profile type, and
 :data:`STEP_TEMPLATES` a ``str.format`` sentence per phrase key. The fields of a sentence are the
 operation's argument names (the value with its unit; ``<arg>_n`` without it; ``<arg>_count`` for
 lists) and the computed clauses of :func:`cadforge.text.descriptions._fields` (``at``, ``along``,
@@ -13,8 +14,6 @@ No sentence names the generator (``template``, ``level``): the text describes th
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 SKETCH_TOKEN = "OP_SKETCH"
 
@@ -55,6 +54,8 @@ OP_RIBBED_SUPPORT_PLATE | ribbed support plate | Create a {width_n} x {height} p
 OP_MIRRORED_LUG_PLATE | mirrored lug plate | Create a {width_n} x {height} plate, {thickness} thick, with
     {hole_positions_count} holes of radius {hole_radius} and mirrored lugs {lug_length} long, {lug_width} wide and
     {lug_height} high, {lug_offset_x} from the centre along X
+OP_ASYMMETRIC_TAB_PROFILE_FOOT | tab foot | Create a foot plate {thickness} thick with one tab, {hole_positions_count} holes
+    of radius {hole_radius} and a {pocket_length_n} x {pocket_width} top pocket {pocket_height} deep
 OP_WORKPLANE | offset workplane | Set up a workplane on {plane}{off_txt}
 OP_WORKPLANE_ON_FACE | face workplane | Set up a workplane on {target}{off_txt}
 OP_SKETCH_ON_FACE | face sketch | Sketch {face_profile} on {target}{at}
@@ -106,17 +107,48 @@ OP_SHELL | shell | Shell {target} to a {thickness} wall, leaving {faces_txt}
 """
 _ROWS = [row.split(" | ") for row in _VOCABULARY.replace("\n    ", " ").strip().splitlines()]
 
-OP_PHRASES: dict[str, str] = {key: noun for key, noun, _ in _ROWS if "/" not in key}
-"""Human-readable noun of every ``OP_*`` token (``OP_SKETCH``: see :data:`SKETCH_PHRASES`)."""
-OP_PHRASES[SKETCH_TOKEN] = "sketch"
+_NOUNS: dict[str, str] = {key: noun for key, noun, _ in _ROWS}
 SKETCH_PHRASES: dict[str, str] = {key.split("/", 1)[1]: noun for key, noun, _ in _ROWS if "/" in key}
-"""Noun of every sketch ``profile_type``."""
+"""Noun of every sketch profile type (``sketch_<type>`` methods: ``polygon``, ``rounded_rectangle``, ...)."""
 STEP_TEMPLATES: dict[str, str] = {key: step for key, _, step in _ROWS}
 """Imperative construction-step sentence of every phrase key (``str.format`` fields)."""
 
+
+def sketch_type(method: str) -> str | None:
+    """The profile type of a closed-sketch method (``sketch_slot`` -> ``slot``); None for other methods."""
+    kind = method[len("sketch_"):] if method.startswith("sketch_") else None
+    return kind if kind in SKETCH_PHRASES else None
+
+
+def phrase_key(op: str, method: str) -> str:
+    """The key of :data:`STEP_TEMPLATES` for a feature: ``OP_SKETCH/<profile type>`` for a sketch (whether its
+    token is the real ``OP_SKETCH`` or one of cadforge's ``OP_SKETCH_<TYPE>``), its token otherwise."""
+    kind = sketch_type(method)
+    return f"{SKETCH_TOKEN}/{kind}" if kind else op
+
+
+GENERIC_STEP = "Add {a_noun}{dims_txt}"
+"""The step of an operation the table has no row for yet (its noun is its method's words)."""
+
+
+def _op_phrases() -> dict[str, str]:
+    from cadforge.cad.vocabulary import BY_METHOD
+
+    out: dict[str, str] = {}
+    for spec in BY_METHOD.values():
+        for token in spec.tokens:
+            key = phrase_key(token, spec.method)
+            out[token] = "sketch" if token == SKETCH_TOKEN else _NOUNS.get(key, spec.method.replace("_", " "))
+    return out
+
+
+OP_PHRASES: dict[str, str] = _op_phrases()
+"""Human-readable noun of every ``OP_*`` token of the vocabulary (``OP_SKETCH``: "sketch"; each sketch's own
+noun is in :data:`SKETCH_PHRASES`)."""
+
 HOLE_OPS = ("OP_HOLE", "OP_COUNTERBORE", "OP_COUNTERSINK", "OP_THREADED_HOLE", "OP_HOLE_PATTERN", "OP_HOLE_GRID",
             "OP_BOLT_CIRCLE", "OP_STANDOFF_ARRAY_PLATE", "OP_SENSOR_MOUNT_PLATE", "OP_BOSSED_PLATE",
-            "OP_SHELLED_COVER_PLATE", "OP_RIBBED_SUPPORT_PLATE", "OP_MIRRORED_LUG_PLATE")
+            "OP_SHELLED_COVER_PLATE", "OP_RIBBED_SUPPORT_PLATE", "OP_MIRRORED_LUG_PLATE", "OP_ASYMMETRIC_TAB_PROFILE_FOOT")
 """Tokens whose features drill holes (the composite plates carry theirs)."""
 PATTERN_OPS = ("OP_LINEAR_PATTERN", "OP_CIRCULAR_PATTERN", "OP_HOLE_PATTERN", "OP_HOLE_GRID", "OP_BOLT_CIRCLE",
                "OP_MIRROR")
@@ -141,13 +173,11 @@ RAW_SELECTOR_WORDS: dict[str, dict[str, str]] = {
 """Words of raw CadQuery selector strings (``x.edges('|Z')``); others read "the selected edges"."""
 
 
-def phrase_key(op: str, profile_type: Any = None) -> str:
-    """The key of :data:`STEP_TEMPLATES` for a feature: its token, ``OP_SKETCH/<profile_type>`` for sketches."""
-    return f"{SKETCH_TOKEN}/{profile_type}" if op == SKETCH_TOKEN else op
+def phrase(key: str, method: str) -> str:
+    """The noun of a phrase key (an operation without a row: the words of its method)."""
+    return _NOUNS.get(key, method.replace("_", " "))
 
 
-def phrase(key: str) -> str:
-    """The noun of a phrase key."""
-    if key.startswith(SKETCH_TOKEN + "/"):
-        return SKETCH_PHRASES[key.split("/", 1)[1]]
-    return OP_PHRASES[key]
+def step_template(key: str) -> str:
+    """The construction-step sentence of a phrase key (:data:`GENERIC_STEP` for an operation without a row)."""
+    return STEP_TEMPLATES.get(key, GENERIC_STEP)

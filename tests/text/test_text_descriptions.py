@@ -36,7 +36,7 @@ from cadforge.text.descriptions import (
 )
 from cadforge.text.facts import GENERATOR_WORDS, display_name, parameter_values
 from cadforge.text.faithfulness import RecordIndex, check_answer, check_text
-from cadforge.text.phrases import phrase_key
+from cadforge.text.phrases import phrase, phrase_key
 from tests.conftest import STARTERS as _STARTERS
 
 KEYS = ["caption", "short_caption", "summary", "description", "deterministic_caption", "construction_steps"]
@@ -115,10 +115,12 @@ def test_names_and_parameter_values_from_the_tree():
 
 def test_every_token_has_a_phrase_and_a_step():
     assert set(OP_PHRASES) == set(OPERATIONS)
-    assert set(SKETCH_PHRASES) == {spec.ir_fixed["profile_type"] for spec in BY_TOKEN["OP_SKETCH"]}
-    keys = {phrase_key(token, spec.ir_fixed.get("profile_type")) for spec in BY_METHOD.values() for token in spec.tokens}
+    assert {spec.ir_fixed["profile_type"] for spec in BY_TOKEN["OP_SKETCH"]} <= set(SKETCH_PHRASES)
+    assert set(SKETCH_PHRASES) == {m[len("sketch_"):] for m, s in BY_METHOD.items()
+                                   if s.returns == "sketch" and m.startswith("sketch_") and m != "sketch_on_face"}
+    keys = {phrase_key(token, spec.method) for spec in BY_METHOD.values() for token in spec.tokens}
     assert keys == set(STEP_TEMPLATES)
-    nouns = [n for t, n in OP_PHRASES.items() if t != "OP_SKETCH"] + list(SKETCH_PHRASES.values())
+    nouns = [phrase(key, "") for key in STEP_TEMPLATES]
     assert all(n.strip() and not n.startswith("OP_") for n in nouns) and len(set(nouns)) == len(nouns)
     assert not any(GENERATOR_WORDS.search(t) for t in list(STEP_TEMPLATES.values()) + nouns)
 
@@ -226,7 +228,9 @@ def test_hole_features_are_counted():
         assert holes and facts["hole_feature_count"] == len(holes)
         assert facts["hole_count"] == _expected_holes(tree) > 0
         caption = deterministic_descriptions(facts, tree)["caption"]
-        assert "hole" in caption and any(f"{fmt_mm(d)} mm" in caption for d in facts["hole_diameters"])
+        sizes = [v for f in facts["features"] if f["op"] in HOLE_OPS for d in f["dims"]
+                 if d["arg"] in ("diameter", "radius", "major_diameter") for v in [d["value"]]]
+        assert "hole" in caption and any(f"{fmt_mm(v)} mm" in caption for v in sizes), caption
 
 
 # descriptions --------------------------------------------------------------------------------

@@ -22,6 +22,7 @@ import pytest
 
 from cadforge.release.enrichment import JOURNAL_FILE, LLM_FILE, REPORT_KEY, enrich_command, enrich_release
 from cadforge.text.descriptions import template_paraphrases, text_numbers
+from cadforge.text.facts import GENERATOR_WORDS
 from cadforge.text.faithfulness import (
     MalformedAnswer,
     RecordIndex,
@@ -109,6 +110,7 @@ def test_deterministic_text_passes_the_checker(release):
         for seed in range(6):
             assert check_answer(template_paraphrases(rec.facts, rec.tree, seed), index) == [], (rec.sample_id, seed)
         assert check_answer(good_answer(record_of({"messages": _messages(rec)})), index) == []
+        assert not GENERATOR_WORDS.search(json.dumps(rec.descriptions)), rec.sample_id  # issue 14
         for text in (rec.descriptions["summary"], rec.descriptions["description"]):  # the same numbers as text_numbers
             norm = normalize_text(text)
             assert [n.value for n in scan_numbers(norm)] == text_numbers(norm)
@@ -144,6 +146,7 @@ def test_checker_catches_unfaithful_text(release):
     assert types("It has thirty-seven faces.", hi) == ["count"]
     assert types(f"It has {holed.facts['faces']} faces.", hi) == []
     assert types("Use an M97 screw.", hi) == ["number"]
+    assert types("A plate made from a template at a higher level.", hi) == ["generator_word"]  # issue 14
 
 
 def test_parse_answer_and_shapes():
@@ -197,6 +200,7 @@ def test_success_and_request_shape(release):
     sent = record_of(body)
     assert sent["sample_id"] == rec.sample_id and sent["caption"] == rec.descriptions["caption"]
     assert "MIN" not in sent["training_ir"] and "template_description" not in json.dumps(sent)
+    assert not GENERATOR_WORDS.search(json.dumps(sent))  # the record the LLM sees names the part, not the generator
 
 
 def test_transport_failures_are_retried(release):

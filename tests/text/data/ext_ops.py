@@ -41,5 +41,6 @@ rod = part.pipe(name='rod', path=arc, radius=params['radius'], semantic_type='pi
 swept = part.sweep(name='swept_rim', profile=ring, path=line, semantic_type='swept_body')
 rib = part.rib(name='web', target=tube, sketch=arch, thickness=params['wall'], semantic_type='stiffening_rib')
 groove = part.groove(name='ring_groove', target=rib, sketch=obround, semantic_type='turned_groove')
+foot = part.asymmetric_tab_profile_foot(name='foot', profile='tab_profile_18', thickness=params['wall'], hole_radius=params['radius'], hole_positions=[[params['inset'], 0], [-params['inset'], 0]], pocket_length=params['inset'], pocket_width=params['radius'], pocket_height=params['wall'], semantic_type='tab_foot')
 
 __all__ = ['part']
