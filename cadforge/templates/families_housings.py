@@ -257,7 +257,7 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
 
 @template("pillow_block", level=3, category="housing")
 def pillow_block(s: Sampler, part: Part) -> None:
-    """A pillow block: a slotted base carrying a bored pedestal (an arched profile extruded along the shaft)."""
+    """A pillow block: a slotted base carrying a bored pedestal (an arched profile extruded along the shaft, which runs along Y)."""
     base_len = s.param("base_length", 45, 90, "overall_length")
     ear = s.param("ear_width", 16, 26, "ear_width")
     radius = s.param("housing_radius", 12, 28, "housing_radius")
@@ -267,28 +267,28 @@ def pillow_block(s: Sampler, part: Part) -> None:
     housing_len = s.param("housing_length", 25, 42, "housing_length")
     wall = s.param("housing_wall", 3, 8, "wall_thickness")
     centre_z = s.derived("shaft_height", t / 2 + stand + radius, "shaft_height")  # above the base's mid-plane (a box is centred)
-    body = part.box(name="base", length=base_len, width=base_w, height=t, semantic_type="base_block")
+    body = part.box(name="base", length=base_w, width=base_len, height=t, semantic_type="base_block")
     edge = s.param("base_edge_break", 1.5, 5, "edge_break")
     if s.chance(0.7):
         body = part.chamfer(name="base_chamfer", target=body.edges("|Z"), distance=edge, semantic_type="corner_chamfer")
     else:
         body = part.fillet(name="base_round", target=body.edges("|Z"), radius=edge, semantic_type="corner_round")
     body = _pillow_slots(s, part, body, base_len, ear, radius)
-    # the pedestal: a rectangle up to the shaft axis capped by a half circle of the housing radius, in the YZ plane
-    outline = part.sketch_arc_profile(name="pedestal_profile", plane="YZ", width=s.derived("housing_width", radius * 2, "housing_width"),
+    # the pedestal: a rectangle up to the shaft axis capped by a half circle of the housing radius, in the XZ plane
+    outline = part.sketch_arc_profile(name="pedestal_profile", plane="XZ", width=s.derived("housing_width", radius * 2, "housing_width"),
                                       height=centre_z, arc_height=radius, semantic_type="pedestal_profile")
     pedestal = part.extrude(name="pedestal", profile=outline, height=housing_len, direction="both", semantic_type="housing_pedestal")
     bore_d = s.derived("bore_diameter", (radius - wall) * 2, "bore_diameter")
     if s.chance(0.5):  # the pedestal on the base, then a bore tool through it
         body = part.boolean_join(name="with_housing", target=body, tool=pedestal, semantic_type="joined_housing")
         tool = part.cylinder(name="bore_tool", radius=s.derived("bore_radius", radius - wall, "bore_radius"),
-                             height=s.derived("bore_length", housing_len * 1.2, "bore_length"), axis="X", semantic_type="bore_tool")
+                             height=s.derived("bore_length", housing_len * 1.2, "bore_length"), axis="Y", semantic_type="bore_tool")
         tool = part.translate(name="bore_tool_place", target=tool,
-                              offset=[-s.derived("bore_start_x", housing_len * 0.6, "tool_offset"), 0, centre_z],
+                              offset=[0, -s.derived("bore_start_y", housing_len * 0.6, "tool_offset"), centre_z],
                               semantic_type="tool_placement")
         part.boolean_cut(name="bore", target=body, tool=tool, semantic_type="bore")
         return
-    face = pedestal.right_face() if s.chance(0.5) else pedestal.left_face()
+    face = pedestal.back_face() if s.chance(0.5) else pedestal.front_face()
     spot: Point2 = [0, centre_z]
     if s.chance(0.5):
         pedestal = part.hole(name="bore", target=face, diameter=bore_d, position=spot, semantic_type="bore")
@@ -301,19 +301,14 @@ def pillow_block(s: Sampler, part: Part) -> None:
 
 
 def _pillow_slots(s: Sampler, part: Part, body: Handle, base_len: Name, ear: Name, radius: Name) -> Handle:
-    """Mounting slots in the base's ears: along X, or across them (two or four)."""
+    """Mounting slots across the base's ears (along X, either side of the pedestal): a diagonal pair, or one at each corner."""
     slot_w = s.param("slot_width", 5, 8, "slot_width")
-    y = s.derived("slot_offset_y", radius + ear / 2, "slot_offset")
-    if s.chance(0.5):
-        slot_len = s.param("slot_length", 6, 16, "slot_length")
-        spots, turned = [[0, -y], [0, y]], {}
-    else:
-        slot_len = s.derived("slot_length", ear - slot_w - 6, "slot_length")
-        x = s.derived("slot_offset_x", base_len / 4, "slot_offset")
-        spots = [[0, -y], [0, y]] if s.chance(0.5) else corner_points(x, y, [(-1, -1), (1, -1), (1, 1), (-1, 1)])
-        turned = {"angle": 90}
+    slot_len = s.derived("slot_length", ear - slot_w - 6, "slot_length")
+    x = s.derived("slot_offset_x", radius + ear / 2, "slot_offset")
+    y = s.derived("slot_offset_y", base_len / 4, "slot_offset")
+    spots = corner_points(x, y, [(-1, -1), (1, 1)] if s.chance(0.5) else [(-1, -1), (1, -1), (1, 1), (-1, 1)])
     for i, spot in enumerate(spots):
-        body = part.slot_cut(name=f"slot_{i + 1}", target=body.top_face(), length=slot_len, width=slot_w, position=spot, **turned,
+        body = part.slot_cut(name=f"slot_{i + 1}", target=body.top_face(), length=slot_len, width=slot_w, position=spot,
                              semantic_type="adjustment_slot")
     return body
 

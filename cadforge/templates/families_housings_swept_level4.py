@@ -39,11 +39,14 @@ def shelled_enclosure_bossed(s: Sampler, part: Part) -> None:
                         s.choice(["mounting_foot", "standoff_boss"]))
     body = part.boolean_join(name="with_feet", target=body, tool=feet, semantic_type="joined_feet")
     body = _standoff_row(s, part, body, length, width, height, wall, corner)
-    vent_d = s.param("vent_diameter", 2, 4, "vent_diameter")
-    vent_pitch = s.derived("vent_pitch", vent_d * 2, "vent_spacing")
-    body = part.hole_grid(name="vents", target=body.back_face() if s.chance(0.5) else body.front_face(), diameter=vent_d,
-                          columns=s.integer(3, 6), rows=s.integer(2, 3), column_spacing=vent_pitch, row_spacing=vent_pitch,
-                          depth=s.derived("vent_depth", wall * 2, "vent_depth"), semantic_type=s.choice(["vent_grid", "hole_grid"]))
+    vent_r = s.param("vent_radius", 1, 2, "vent_radius", 0.05)
+    vent_pitch = s.derived("vent_pitch", vent_r * 4, "vent_spacing")
+    columns, rows = s.choice([4, 6]), s.choice([2, 2, 3])  # even counts keep the vents off the centre lines (no literal 0)
+    xs = row_offsets(s, "vent_offset_x", vent_pitch, columns, "vent_offset")
+    zs = row_offsets(s, "vent_offset_z", vent_pitch, rows, "vent_offset")  # about the side face's mid-height (z = 0)
+    body = part.hole_pattern(name="vents", target=body.back_face() if s.chance(0.5) else body.front_face(), radius=vent_r,
+                             depth=s.derived("vent_depth", wall * 2, "vent_depth"), positions=[[x, z] for z in zs for x in xs],
+                             semantic_type=s.choice(["vent_hole", "vent_grid"]))
     port_face = body.right_face() if s.chance(0.5) else body.left_face()
     port_z = s.derived("port_height", wall + s.param("port_elevation", 8, 14, "port_elevation") - height / 2, "port_offset")
     if s.chance(0.5):
@@ -77,7 +80,10 @@ def _standoff_row(s: Sampler, part: Part, body: Handle, length, width, height, w
     post = part.translate(name="standoff_place", target=post,
                           offset=[-start_x, row_y, s.derived("standoff_root_z", wall / 2 - height / 2, "standoff_offset")],
                           semantic_type="standoff_placement")
-    posts = part.linear_pattern(name="standoffs", target=post, count=count, step=[pitch, 0, 0], semantic_type="standoff_array")
+    if count == 2:  # a pair: the post and its image across the YZ plane
+        posts = part.mirror(name="standoffs", target=post, axis="X", semantic_type="standoff_pair")
+    else:
+        posts = part.linear_pattern(name="standoffs", target=post, count=count, step=[pitch, 0, 0], semantic_type="standoff_array")
     body = part.boolean_join(name="with_standoffs", target=body, tool=posts, semantic_type="joined_standoffs")
     if s.chance(0.5):  # the bottom face's workplane y runs along -Y
         body = part.hole(name="standoff_bore", target=body.bottom_face(),
@@ -91,8 +97,8 @@ def _standoff_row(s: Sampler, part: Part, body: Handle, length, width, height, w
 def bearing_pillow_housing(s: Sampler, part: Part) -> None:
     """A bearing pillow housing: slotted base, ribbed cylindrical housing, bearing seats and a grease port.
 
-    The housing (cylinder, ribs, grease pad) is seated and ported on its own, then joined to the base,
-    whose ends reach farther out than the housing's.
+    The shaft runs along Y. The housing (cylinder, ribs, grease pad) is seated and ported on its own,
+    then joined to the base, whose ends reach farther out than the housing's.
     """
     base_len = s.param("base_length", 55, 95, "overall_length")
     ear = s.param("ear_width", 16, 26, "ear_width")
@@ -102,7 +108,7 @@ def bearing_pillow_housing(s: Sampler, part: Part) -> None:
     wall = s.param("housing_wall", 3.5, 6, "wall_thickness")
     base_w = s.derived("base_width", (radius + ear) * 2, "overall_width")
     centre_z = s.derived("shaft_height", t / 2 + radius, "shaft_height")
-    base = part.plate(name="base", width=base_len, height=base_w, thickness=t, semantic_type="base_plate")
+    base = part.plate(name="base", width=base_w, height=base_len, thickness=t, semantic_type="base_plate")
     if s.chance(0.6):
         base = part.fillet(name="rounded_base", target=base.edges("|Z"), radius=s.param("base_corner_radius", 2, 6, "corner_radius"),
                            semantic_type="corner_round")
@@ -112,10 +118,10 @@ def bearing_pillow_housing(s: Sampler, part: Part) -> None:
                             semantic_type="edge_chamfer")
     end_ribs = s.chance(0.5)
     base = _housing_slots(s, part, base, base_len, ear, radius, end_ribs)
-    housing = part.cylinder(name="housing", radius=radius, height=housing_len, axis="X",
+    housing = part.cylinder(name="housing", radius=radius, height=housing_len, axis="Y",
                             semantic_type=s.choice(["housing_boss", "bearing_housing"]))
     housing = part.translate(name="housing_place", target=housing,
-                             offset=[-s.derived("housing_start_x", housing_len / 2, "housing_offset"), 0, centre_z],
+                             offset=[0, -s.derived("housing_start_y", housing_len / 2, "housing_offset"), centre_z],
                              semantic_type="housing_placement")
     housing = _housing_ribs(s, part, housing, radius, t, housing_len, centre_z, end_ribs)
     pad_h = s.param("grease_pad_height", 2, 5, "pad_height")
@@ -129,15 +135,15 @@ def bearing_pillow_housing(s: Sampler, part: Part) -> None:
     housing = part.boolean_join(name="housing_with_pad", target=housing, tool=pad, semantic_type="joined_pad")
     seat_r = s.derived("seat_radius", radius - wall, "seat_radius")
     shoulder = s.param("seat_shoulder", 2, 4.5, "seat_shoulder")
-    seat_right = s.chance(0.5)
+    seat_back = s.chance(0.5)
     seat_depth = s.derived("seat_depth", housing_len * s.choice([0.3, 0.35, 0.4]), "counterbore_depth")
     seat_d = s.derived("seat_diameter", seat_r * 2, "counterbore_diameter")
     axis: Point2 = [0, centre_z]
-    housing = part.counterbore(name="bearing_seat", target=housing.right_face() if seat_right else housing.left_face(),
+    housing = part.counterbore(name="bearing_seat", target=housing.back_face() if seat_back else housing.front_face(),
                                diameter=s.derived("shaft_bore_diameter", (seat_r - shoulder) * 2, "bore_diameter"), cbore_diameter=seat_d,
                                cbore_depth=seat_depth, position=axis, semantic_type="bearing_seat")
     if s.chance(0.5):
-        housing = part.counterbore(name="second_seat", target=housing.left_face() if seat_right else housing.right_face(),
+        housing = part.counterbore(name="second_seat", target=housing.front_face() if seat_back else housing.back_face(),
                                    diameter=s.derived("second_bore_diameter", (seat_r - shoulder) * 1.8, "bore_diameter"),
                                    cbore_diameter=seat_d,
                                    cbore_depth=seat_depth, position=axis, semantic_type="bearing_seat")
@@ -150,17 +156,17 @@ def bearing_pillow_housing(s: Sampler, part: Part) -> None:
 
 
 def _housing_ribs(s: Sampler, part: Part, housing: Handle, radius, t, housing_len, centre_z, end_ribs: bool) -> Handle:
-    """Trapezoid webs in YZ planes (at both ends of the housing, or one in the middle) reaching down into the base."""
+    """Trapezoid webs in XZ planes (at both ends of the housing, or one in the middle) reaching down into the base."""
     rib_t = s.param("rib_thickness", 3, 7, "rib_thickness")
     foot = s.derived("rib_half_span", radius + s.param("rib_length", 6, 14, "rib_length"), "rib_half_span")
     shoulder = s.derived("rib_top_half_width", radius * 0.7, "rib_half_span")
     root = s.derived("rib_root_z", t / 2, "rib_height")
     web: list[Point2] = [[-foot, root], [foot, root], [shoulder, centre_z], [-shoulder, centre_z]]
-    planes: list = ["YZ"]
+    planes: list = ["XZ"]
     if end_ribs:
-        x = s.derived("rib_offset_x", housing_len / 2 - rib_t / 2, "rib_offset")
-        planes = [part.workplane(name=f"rib_plane_{i + 1}", plane="YZ", offset=signed(x, sx), semantic_type="rib_plane") for i,
-                  sx in enumerate((-1, 1))]
+        y = s.derived("rib_offset_y", housing_len / 2 - rib_t / 2, "rib_offset")
+        planes = [part.workplane(name=f"rib_plane_{i + 1}", plane="XZ", offset=signed(y, sy), semantic_type="rib_plane")
+                  for i, sy in enumerate((-1, 1))]
     for i, plane in enumerate(planes):
         sketch = part.sketch_polygon(name=f"rib_profile_{i + 1}", plane=plane, points=web, closed=True, semantic_type="rib_profile")
         housing = part.rib(name=f"rib_{i + 1}", target=housing, sketch=sketch, thickness=rib_t,
@@ -169,17 +175,17 @@ def _housing_ribs(s: Sampler, part: Part, housing: Handle, radius, t, housing_le
 
 
 def _housing_slots(s: Sampler, part: Part, base: Handle, base_len, ear, radius, end_ribs: bool) -> Handle:
-    """Slots across the base's ears: one on each side, or two (a diagonal pair or all four corners)."""
+    """Slots across the base's ears (along X): one on each side, or two (a diagonal pair or all four corners)."""
     slot_w = s.param("slot_width", 5, 8, "slot_width")
     slot_len = s.derived("slot_length", ear - slot_w - 6, "slot_length")
-    y = s.derived("slot_offset_y", radius + ear / 2, "slot_offset")
+    x = s.derived("slot_offset_x", radius + ear / 2, "slot_offset")
     if end_ribs:
-        spots: list[Point2] = [[0, -y], [0, y]]
+        spots: list[Point2] = [[-x, 0], [x, 0]]
     else:
-        x = s.derived("slot_offset_x", base_len * 0.3, "slot_offset")
-        spots = corner_points(x, y, [(1, -1), (-1, 1)] if s.chance(0.5) else [(1, -1), (-1, -1), (-1, 1), (1, 1)])
+        y = s.derived("slot_offset_y", base_len * 0.3, "slot_offset")
+        spots = corner_points(x, y, [(-1, 1), (1, -1)] if s.chance(0.5) else [(-1, 1), (-1, -1), (1, -1), (1, 1)])
     for i, spot in enumerate(spots):
-        base = part.slot_cut(name=f"slot_{i + 1}", target=base.top_face(), length=slot_len, width=slot_w, position=spot, angle=90,
+        base = part.slot_cut(name=f"slot_{i + 1}", target=base.top_face(), length=slot_len, width=slot_w, position=spot,
                              semantic_type="adjustment_slot")
     return base
 
