@@ -133,7 +133,7 @@ OPS: dict[str, OpSpec] = {
     "OP_THREADED_HOLE": _op("threaded_hole", _FF, "face", _THREAD),
     "OP_REVOLVED_BUSHING": _op("revolved_bushing", _PB, "none", "inner_radius outer_radius section_height"),
     "OP_CAPSULE": _op("capsule", _PB, "none", "height radius"), "OP_SPHERE": _op("sphere", _PB, "none", "radius"),
-    "OP_TORUS": _op("torus", _PB, "none", "major_radius minor_radius"), "OP_WEDGE": _op("wedge", _PB, "none", "ltx size"),
+    "OP_TORUS": _op("torus", _PB, "none", "major_radius minor_radius"), "OP_WEDGE": _op("wedge", _PB, "none", ""),
     "OP_CLIPPED_OFFSET_STOCK": _op("clipped_offset_stock", _PB, "none", "clip_size offset_distance sphere_radius"),
     "OP_STANDOFF_ARRAY_PLATE": _op("standoff_array_plate", _PB, "none",
                                    "height hole_radius positions standoff_height standoff_radius thickness width"),
@@ -480,6 +480,10 @@ def _check_shape(op: str, parts: dict[str, list[str]], refs: list[tuple[str, str
         return
     forms = _SHAPES[spec.shape]
     for keyword, wanted in (("DEP", spec.shape != "none"), ("TARGET", bool(forms)), ("PARAMS", not spec.no_params)):
+        if keyword in parts and not wanted and keyword == "PARAMS":
+            continue  # cadforge's extension keywords (a ruled loft) may give a PARAMS-less table op its PARAMS (chosen)
+        if keyword == "DEP" and keyword in parts and not wanted and op == "OP_SKETCH" and "plane=" in " ".join(parts.get("PARAMS", [])):
+            continue  # a sketch drawn on a workplane feature (cadforge's plane=) consumes it
         if keyword in parts and not wanted:
             st.add(line, "op-keywords", f"{op} carries no {keyword}")
         elif keyword not in parts and wanted and (keyword != "PARAMS" or spec.params):

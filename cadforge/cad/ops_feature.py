@@ -41,7 +41,7 @@ from typing import Any
 
 import cadquery as cq
 
-from cadforge.cad.handles import FaceSelection
+from cadforge.cad.handles import NAMED_SELECTORS, FaceSelection
 from cadforge.cad.kernel import (
     AXES,
     Profile,
@@ -76,14 +76,15 @@ from cadforge.cad.registry import (
     Count,
     FeatureRef,
     IntList,
-    Resolver,
+    Kind,
     Scope,
     Selection,
     Variant,
     operation,
 )
+from cadforge.cad.selectors import resolve_faces
 from cadforge.cad.targets import EdgesOn, FaceOn, FacesOn
-from cadforge.errors import BuildError, SelectorError
+from cadforge.errors import ArgumentTypeError, BuildError, SelectorError
 
 
 class EdgeTarget(Selection):
@@ -104,26 +105,28 @@ class EdgeTarget(Selection):
         return super().encode(value, where, part)
 
 
-class OptionalFaces(Selection):
-    """A face selection (every match) or None."""
+class FaceName(Kind):
+    """None, or the faces a named face selector picks on the operation's own target, written by name.
 
-    def __init__(self) -> None:
-        super().__init__("faces")
-        self.name = "faces|None"
-        self.python_type = "FaceSelection | None"
+    ``faces=body.top_face()`` is recorded as ``'top_face'`` (the IR writes ``faces=top_face``;
+    ``faces='top_face'`` says the same), and resolved on the target solid when the feature builds.
+    """
+
+    name = "face_name|None"
+    python_type = "FaceSelection | str | None"
 
     def encode(self, value: Any, where: str, part: Scope) -> Any:
-        return None if value is None else super().encode(value, where, part)
-
-    def resolve(self, data: Any, ctx: Resolver) -> Any:
-        return None if data is None else super().resolve(data, ctx)
-
-    def refs(self, data: Any) -> list[str]:
-        return [] if data is None else super().refs(data)
+        if value is None:
+            return None
+        name = value.selector if isinstance(value, FaceSelection) else value
+        if not isinstance(name, str) or NAMED_SELECTORS.get(name, ("", ""))[0] != "faces":
+            faces = ", ".join(n for n, (entity, _) in NAMED_SELECTORS.items() if entity == "faces")
+            raise ArgumentTypeError(f"{where}: expected a named face selection ({faces}), got {value!r}")
+        return name
 
 
 EDGE_TARGET = EdgeTarget()
-OPTIONAL_FACES = OptionalFaces()
+FACE_NAME = FaceName()
 
 
 def edges_of(target: EdgesOn | FacesOn) -> EdgesOn:
@@ -267,7 +270,7 @@ def bolt_circle(target: FaceOn, diameter: float, count: int, radius: float, star
            semantic="threaded_hole",
            args=[_TARGET_FACE, Arg("major_diameter", LENGTH, doc="nominal thread diameter"), Arg("pitch", LENGTH),
                  Arg("depth", LENGTH), _OFFSET, _OFFSET_MODE, Arg("direction", Choice("inward"), "inward")],
-           ir_fixed=THREAD_SETTINGS)
+           ir_fixed=THREAD_SETTINGS, ir_extra=lambda args: _face_defaults(args, ("offset", "offset_mode", "direction")))
 def threaded_hole_on_face(target: FaceOn, major_diameter: float, pitch: float, depth: float, offset: tuple[float, float],
                           offset_mode: str, direction: str) -> cq.Shape:
     """A tapped hole (cosmetic thread: the minor diameter is drilled to ``depth``)."""
@@ -319,7 +322,7 @@ def rectangular_pocket(target: FaceOn, length: float, width: float, depth: float
     return _face_cut(target, profile, depth, "inward", "rectangular_pocket")
 
 
-@operation("OP_SLOT_CUT", returns="solid", base="slot", variable="slot", role="functional_cut", semantic="slot",
+@operation("OP_SLOT_CUT", returns="solid", base="slot_cut", variable="slot", role="functional_cut", semantic="slot",
            args=[_TARGET_FACE, Arg("length", LENGTH, doc="distance between the end centres"), Arg("width", LENGTH),
                  _DEPTH, _POSITION, Arg("angle", SCALAR, 0)])
 def slot_cut(target: FaceOn, length: float, width: float, depth: float | None, position: tuple[float, float],
@@ -349,6 +352,17 @@ def _join(solid: cq.Shape, tool: cq.Shape, where: str) -> cq.Shape:
     return joined
 
 
+def _face_defaults(args: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
+    """The face-placement keywords the real IR always writes, at their defaults when the call left them out."""
+    defaults = {"offset": [0, 0], "offset_mode": "face", "direction": "inward"}
+    return {k: defaults[k] for k in keys if k not in args}
+
+
+def _extrude_on_face_extra(args: dict[str, Any]) -> dict[str, Any]:
+    """A cut that gives no depth goes through all: the IR says ``depth=THROUGH``."""
+    return {"depth": "through"} if args.get("operation") == "cut" and "depth" not in args and "height" not in args else {}
+
+
 def _extrude_on_face_token(args: dict[str, Any]) -> str:
     return "OP_FACE_EXTRUDE_CUT" if args.get("operation") == "cut" else "OP_FACE_EXTRUDE_ADD"
 
@@ -360,7 +374,7 @@ def _extrude_on_face_token(args: dict[str, Any]) -> str:
                  Arg("operation", Choice("join", "cut"))],
            variants={"OP_FACE_EXTRUDE_CUT": Variant(base="face_cut", role="functional_cut", variable="recess",
                                                     semantic="face_recess")},
-           token_for=_extrude_on_face_token)
+           token_for=_extrude_on_face_token, ir_extra=_extrude_on_face_extra)
 def extrude_on_face(target: FaceOn, sketch: Profile, height: float | None, depth: float | None,
                     operation: str) -> cq.Shape:
     """Extrude a sketch on a face: outward and joined (``'join'``) or inward and cut (``'cut'``)."""
@@ -380,7 +394,8 @@ def extrude_on_face(target: FaceOn, sketch: Profile, height: float | None, depth
            semantic="profile_cut",
            args=[_TARGET_FACE, Arg("profile", FeatureRef("sketch")), Arg("depth", LENGTH), _OFFSET, _OFFSET_MODE,
                  _DIRECTION],
-           ir_fixed={"extra_cut_length": EXTRA_CUT_LENGTH})
+           ir_fixed={"extra_cut_length": EXTRA_CUT_LENGTH},
+           ir_extra=lambda args: _face_defaults(args, ("offset", "offset_mode", "direction")))
 def profile_cut_on_face(target: FaceOn, profile: Profile, depth: float, offset: tuple[float, float], offset_mode: str,
                         direction: str) -> cq.Shape:
     """Cut a sketch ``depth`` into a face, shifted by ``offset`` in the face's workplane."""
@@ -469,15 +484,16 @@ def _matching_face(own: list[cq.Face], face: cq.Face) -> cq.Face:
 
 
 @operation("OP_SHELL", returns="solid", base="shell", variable="shell", role="secondary_feature",
-           semantic="shelled_body", ir_extra=lambda args: {} if "faces" in args else {"faces_to_remove": []},
+           semantic="shelled_body", ir_extra=lambda args: {} if "faces_to_remove" in args else {"faces_to_remove": []},
            args=[_TARGET_SOLID, Arg("thickness", LENGTH, doc="wall thickness (inward)"),
                  Arg("faces_to_remove", IntList(), [], "indices into the solid's Faces() list"),
-                 Arg("faces", OPTIONAL_FACES, None, "the faces to open, as a face selection (instead of indices)")])
-def shell(target: cq.Shape, thickness: float, faces_to_remove: list[int], faces: FacesOn | None) -> cq.Shape:
+                 Arg("faces", FACE_NAME, None, "the face to open, as a named face selection of the target (instead of indices)")])
+def shell(target: cq.Shape, thickness: float, faces_to_remove: list[int], faces: str | None) -> cq.Shape:
     """Hollow the target inward to a wall ``thickness``, opening the chosen faces (none: a closed hollow)."""
     _positive("shell", thickness=thickness)
     body = solid_body(target, "shell")
-    opened = _faces_of(require_solid(target, "shell"), faces_to_remove, faces)
+    solid = require_solid(target, "shell")
+    opened = _faces_of(solid, faces_to_remove, None if faces is None else FacesOn(solid, resolve_faces(solid, faces, None)))
     what = f"shell to a wall of {thickness:g}"
     try:  # arc joins cope with curved faces; intersection joins with some polyhedral corners arcs miss
         return _dress("shell", what, lambda: body.hollow(opened, -thickness, kind="arc"))

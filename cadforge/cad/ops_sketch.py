@@ -66,15 +66,29 @@ _CENTER = Arg("center", POINT2, (0, 0), "centre in plane coordinates")
 _ANGLE = Arg("angle", SCALAR, 0, "rotation in the plane, degrees")
 
 
+REAL_PROFILES = ("polygon", "rectangle", "circle")
+"""The profile types of the real ``OP_SKETCH``; cadforge's other sketches are its own ops in the same style."""
+
+
+def _circle_extra(args: dict[str, Any]) -> dict[str, Any]:
+    return {} if "segments" in args else {"segments": 64}
+
+
 def _sketch_op(profile_type: str, semantic: str, args: list[Arg]) -> Callable[[KernelFn], KernelFn]:
-    """The declaration every closed sketch shares: token OP_SKETCH, told apart by ``profile_type``."""
-    return operation("OP_SKETCH", returns="sketch", base="sketch", variable="sketch", role="profile_definition",
-                     semantic=semantic, ir_fixed={"profile_type": profile_type}, args=args)
+    """The declaration of a closed sketch: the real ``OP_SKETCH`` told apart by ``profile_type`` (polygon,
+    rectangle, circle), or, for cadforge's own profiles, ``OP_SKETCH_<TYPE>`` with the id base
+    ``sketch_<type>`` (the method name), as the dialect names ops it has no row for."""
+    if profile_type in REAL_PROFILES:
+        return operation("OP_SKETCH", returns="sketch", base="sketch", variable="sketch", role="profile_definition",
+                         semantic=semantic, ir_fixed={"profile_type": profile_type}, args=args,
+                         ir_extra=_circle_extra if profile_type == "circle" else None)
+    return operation(f"OP_SKETCH_{profile_type.upper()}", returns="sketch", base=f"sketch_{profile_type}", variable="sketch",
+                     role="profile_definition", semantic=semantic, args=args)
 
 
 def _path_op(token: str, semantic: str, args: list[Arg]) -> Callable[[KernelFn], KernelFn]:
-    return operation(token, returns="path", base="path", variable="path", role="profile_definition",
-                     semantic=semantic, args=args)
+    return operation(token, returns="path", base=token.removeprefix("OP_").lower(), variable="path",
+                     role="profile_definition", semantic=semantic, args=args)
 
 
 def _profile(plane: cq.Plane, face: cq.Face) -> Profile:
@@ -196,7 +210,7 @@ def workplane(plane: str, offset: float) -> cq.Plane:
     return offset_plane(cq.Plane.named(plane), offset)
 
 
-@operation("OP_WORKPLANE_ON_FACE", returns="plane", base="workplane", variable="workplane", role="profile_definition",
+@operation("OP_WORKPLANE_ON_FACE", returns="plane", base="workplane_on_face", variable="workplane", role="profile_definition",
            semantic="face_workplane",
            args=[Arg("target", FACE), Arg("offset", LENGTH, 0, "along the outward normal")])
 def workplane_on_face(target: FaceOn, offset: float) -> cq.Plane:

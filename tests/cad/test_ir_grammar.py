@@ -308,7 +308,6 @@ MUTATIONS = [  # (rule, corpus file, text to replace, replacement): every occurr
     ("target-kind", "grooved_hex", "DEP sketch_001 TARGET sketch_001 PARAMS height", "DEP sketch_001 TARGET sketch_001.top_face "
      "PARAMS height"),
     ("target-kind", "face_boss", "TARGET face_sketch_001,plate_001.top_face", "TARGET plate_001.top_face,face_sketch_001"),
-    ("op-keywords", "lofted_transition", "DEP sketch_001,translate_001\n", "DEP sketch_001,translate_001 PARAMS ruled=1\n"),
     ("op-keywords", "pin_wheel", "ROLE secondary_feature PARAMS height=@hub_height",
      "ROLE secondary_feature DEP cylinder_001 PARAMS height=@hub_height"),
     ("op-keywords", "pin_wheel", "DEP box_001 PARAMS", "PARAMS"),

@@ -17,7 +17,7 @@ from cadforge.cad.kernel import Profile
 from cadforge.cad.program import load_program
 from cadforge.cad.selectors import named_face, resolve_edges, resolve_faces
 from cadforge.cad.targets import EdgesOn, FaceOn, FacesOn
-from cadforge.errors import BuildError, SelectorError
+from cadforge.errors import BuildError
 
 PI = math.pi
 
@@ -213,7 +213,7 @@ def test_shell_by_face_index_by_selection_and_closed():
     top = box.Faces().index(next(f for f in box.Faces() if f.Center().z == pytest.approx(30)))
     opened = of.shell(box, 2.0, [top], None)
     assert opened.Volume() == pytest.approx(30**3 - 26 * 26 * 28, rel=1e-6)
-    same = of.shell(box, 2.0, [], FacesOn(box, resolve_faces(box, "top_face")))
+    same = of.shell(box, 2.0, [], "top_face")
     assert same.Volume() == pytest.approx(opened.Volume(), rel=1e-9)
     closed = of.shell(box, 2.0, [], None)
     assert closed.Volume() == pytest.approx(30**3 - 26**3, rel=1e-6)
@@ -222,10 +222,7 @@ def test_shell_by_face_index_by_selection_and_closed():
     with pytest.raises(BuildError, match=r"shell: faces_to_remove \[9\] out of range: the solid has 6 faces"):
         of.shell(box, 2.0, [9], None)
     with pytest.raises(BuildError, match="give faces_to_remove or faces, not both"):
-        of.shell(box, 2.0, [0], FacesOn(box, resolve_faces(box, "top_face")))
-    other = _box(5, 5, 5, at=(50, 0, 0))
-    with pytest.raises(SelectorError, match="not a face of the target solid"):
-        of.shell(box, 2.0, [], FacesOn(other, resolve_faces(other, "top_face")))
+        of.shell(box, 2.0, [0], "top_face")
 
 
 # through the runtime ----------------------------------------------------------------------------

@@ -30,12 +30,12 @@ SKETCHES = {  # method: (keywords in order, profile_type, semantic)
 }
 OTHERS = {  # method: (keywords, token, base, variable, returns, semantic)
     "workplane": (["plane", "offset"], "OP_WORKPLANE", "workplane", "workplane", "plane", "workplane"),
-    "workplane_on_face": (["target", "offset"], "OP_WORKPLANE_ON_FACE", "workplane", "workplane", "plane", "face_workplane"),
+    "workplane_on_face": (["target", "offset"], "OP_WORKPLANE_ON_FACE", "workplane_on_face", "workplane", "plane", "face_workplane"),
     "sketch_on_face": (["target", "profile", "width", "height", "center", "centered"], "OP_SKETCH_ON_FACE", "face_sketch",
                        "sketch", "sketch", "face_sketch"),
-    "path_polyline": (["plane", "points"], "OP_PATH_POLYLINE", "path", "path", "path", "sweep_path"),
-    "path_bend": (["plane", "length_a", "length_b", "bend_radius"], "OP_PATH_BEND", "path", "path", "path", "bent_path"),
-    "path_arc": (["plane", "radius", "angle"], "OP_PATH_ARC", "path", "path", "path", "arc_path"),
+    "path_polyline": (["plane", "points"], "OP_PATH_POLYLINE", "path_polyline", "path", "path", "sweep_path"),
+    "path_bend": (["plane", "length_a", "length_b", "bend_radius"], "OP_PATH_BEND", "path_bend", "path", "path", "bent_path"),
+    "path_arc": (["plane", "radius", "angle"], "OP_PATH_ARC", "path_arc", "path", "path", "arc_path"),
 }
 
 
@@ -44,9 +44,12 @@ def test_sketch_declaration_follows_the_contract(method):
     keywords, profile_type, semantic = SKETCHES[method]
     spec = BY_METHOD[method]
     assert [a.name for a in spec.args] == keywords
-    assert (spec.token, spec.base, spec.variable, spec.role, spec.returns) == (
-        "OP_SKETCH", "sketch", "sketch", "profile_definition", "sketch")
-    assert spec.ir_fixed == {"profile_type": profile_type}
+    if profile_type in ("polygon", "rectangle", "circle"):  # the real OP_SKETCH, told apart by profile_type
+        assert (spec.token, spec.base) == ("OP_SKETCH", "sketch")
+        assert spec.ir_fixed == {"profile_type": profile_type}
+    else:  # cadforge's own profiles: OP_<METHOD>, id base the method, as the dialect names ops it has no row for
+        assert (spec.token, spec.base, spec.ir_fixed) == (f"OP_{method.upper()}", method, {})
+    assert (spec.variable, spec.role, spec.returns) == ("sketch", "profile_definition", "sketch")
     assert spec.semantic == semantic
     assert spec.arg("plane").default == "XY"
 

@@ -18,8 +18,10 @@ import os
 
 import pytest
 
+from cadforge.cad.coverage import parametric_coverage
 from cadforge.cad.editability import probe_edits
 from cadforge.cad.feature_tree import tree_to_part
+from cadforge.cad.ir_grammar import check_ir
 from cadforge.cad.vocabulary import OPERATIONS
 from cadforge.errors import OperationError
 from cadforge.templates import LEVELS, TEMPLATES, all_templates, template
@@ -29,6 +31,7 @@ EDIT_SEEDS = range(int(os.environ.get("CADFORGE_LIBRARY_EDIT_SEEDS", "1")))
 COVERAGE_SEEDS = range(int(os.environ.get("CADFORGE_COVERAGE_SEEDS", "16")))
 MIN_FAMILIES = 53
 MIN_FEATURE_LABELS = 60
+"""The paper's 60 labels; ours are the CamelCase operation labels (one per method of the vocabulary)."""
 
 FAMILIES = all_templates()
 NAMES = [t.name for t in FAMILIES]
@@ -88,17 +91,34 @@ def test_template_rejects_a_bad_level_and_a_duplicate_name():
     assert "no_such_level" not in TEMPLATES and TEMPLATES[taken.name] is taken
 
 
-def test_recording_rejects_an_unknown_label_role_or_token():
+def test_recording_rejects_a_bad_semantic_type_role_or_token():
     part = FAMILIES[0].generate(0)
     size = part.params[part.params.independent()[0].name]
-    with pytest.raises(OperationError, match=r"label 'teapot' is not one of stock_block"):
-        part.box(length=size, width=size, height=size, label="teapot")
-    with pytest.raises(OperationError, match=r"role 'decoration' is not one of base_feature"):
-        part.box(length=size, width=size, height=size, role="decoration")
+    with pytest.raises(OperationError, match=r"semantic_type 'Tea Pot' must be a lowercase snake word"):
+        part.box(name="b", length=size, width=size, height=size, semantic_type="Tea Pot")
+    with pytest.raises(OperationError, match=r"unexpected keyword argument 'role'"):
+        part.box(name="b", length=size, width=size, height=size, role="decoration")
     tree = part.to_tree()
-    tree["features"][0]["op"] = "OP_TEAPOT"
-    with pytest.raises(OperationError, match=r"unknown operation 'OP_TEAPOT'"):
+    tree["features"][0]["method"] = "teapot"
+    with pytest.raises(OperationError, match=r"unknown operation method 'teapot'"):
         tree_to_part(tree)
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=NAMES)
+def test_family_speaks_the_dialect(family):
+    """Every seed's IR passes the strict grammar check, its program has no import line and no arithmetic
+    inside a modeling call, and the family's mean parametric coverage is at least 0.9."""
+    ratios = []
+    for seed in LIBRARY_SEEDS:
+        part = family.generate(seed)
+        ir = part.to_ir()
+        assert check_ir(ir) == [], f"seed {seed}: {check_ir(ir)[:3]}"
+        program = part.to_program()
+        assert "import" not in program and program.endswith("__all__ = ['part']\n")
+        calls = [line.split(" = part.", 1)[1] for line in program.splitlines() if " = part." in line]
+        assert not [c for c in calls if any(op in c.replace("-params[", "") for op in (" * ", " / ", " + ", " - "))], seed
+        ratios.append(parametric_coverage(program).ratio)
+    assert sum(ratios) / len(ratios) >= 0.9, f"mean parametric coverage {sum(ratios) / len(ratios):.3f} < 0.9"
 
 
 def test_library_size_and_levels():

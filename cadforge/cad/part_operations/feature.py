@@ -190,7 +190,7 @@ class FeatureOperations:
                  semantic_type: str | None = None) -> Handle:
         """An obround slot cut into a face (through all by default).
 
-        Token ``OP_SLOT_CUT``; id ``slot_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_SLOT_CUT``; id ``slot_cut_NNN``; role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -326,7 +326,7 @@ class FeatureOperations:
 
     @recorded("shell")
     def shell(self: Recorder, *, name: str | None = None, target: Handle, thickness: Expr | float,
-              faces_to_remove: Sequence[int] = [], faces: FaceSelection | None = None,
+              faces_to_remove: Sequence[int] = [], faces: FaceSelection | str | None = None,
               semantic_type: str | None = None) -> Handle:
         """Hollow the target inward to a wall ``thickness``, opening the chosen faces (none: a closed hollow).
 
@@ -337,7 +337,7 @@ class FeatureOperations:
             target (solid): the solid to modify
             thickness (length): wall thickness (inward)
             faces_to_remove (ints): indices into the solid's Faces() list
-            faces (faces|None): the faces to open, as a face selection (instead of indices)
+            faces (face_name|None): the face to open, as a named face selection of the target (instead of indices)
             semantic_type: what the feature is, a snake word (default ``shelled_body``).
         """
         raise AssertionError("replaced by @recorded")

@@ -36,7 +36,7 @@ class SketchOperations:
                           semantic_type: str | None = None) -> Handle:
         """The workplane of a planar face (CadQuery's ProjectedOrigin workplane), moved along its outward normal.
 
-        Token ``OP_WORKPLANE_ON_FACE``; id ``workplane_NNN``; role ``profile_definition``; returns a plane handle.
+        Token ``OP_WORKPLANE_ON_FACE``; id ``workplane_on_face_NNN``; role ``profile_definition``; returns a plane handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -127,7 +127,7 @@ class SketchOperations:
                                  semantic_type: str | None = None) -> Handle:
         """A rectangle with rounded corners.
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ROUNDED_RECTANGLE``; id ``sketch_rounded_rectangle_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -147,7 +147,7 @@ class SketchOperations:
                        semantic_type: str | None = None) -> Handle:
         """A ring between two concentric circles.
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ANNULUS``; id ``sketch_annulus_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -165,7 +165,7 @@ class SketchOperations:
                                angle: Expr | float = 0, semantic_type: str | None = None) -> Handle:
         """A regular polygon (one vertex on local +x before ``angle``).
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_REGULAR_POLYGON``; id ``sketch_regular_polygon_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -184,7 +184,7 @@ class SketchOperations:
                     semantic_type: str | None = None) -> Handle:
         """An obround slot along local x.
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_SLOT``; id ``sketch_slot_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -203,7 +203,7 @@ class SketchOperations:
                            semantic_type: str | None = None) -> Handle:
         """A tombstone profile: a rectangle whose top side is a circular arc (base centred on ``center``).
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ARC_PROFILE``; id ``sketch_arc_profile_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -221,7 +221,7 @@ class SketchOperations:
                       points: Sequence[Sequence[Expr | float]], semantic_type: str | None = None) -> Handle:
         """A closed periodic spline through the given points.
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_SPLINE``; id ``sketch_spline_NNN``; role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -236,7 +236,7 @@ class SketchOperations:
                       points: Sequence[Sequence[Expr | float]], semantic_type: str | None = None) -> Handle:
         """An open polyline path in a plane.
 
-        Token ``OP_PATH_POLYLINE``; id ``path_NNN``; role ``profile_definition``; returns a path handle.
+        Token ``OP_PATH_POLYLINE``; id ``path_polyline_NNN``; role ``profile_definition``; returns a path handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -251,7 +251,7 @@ class SketchOperations:
                   length_b: Expr | float, bend_radius: Expr | float, semantic_type: str | None = None) -> Handle:
         """An L-shaped path with a circular bend, starting at the plane origin along local +y.
 
-        Token ``OP_PATH_BEND``; id ``path_NNN``; role ``profile_definition``; returns a path handle.
+        Token ``OP_PATH_BEND``; id ``path_bend_NNN``; role ``profile_definition``; returns a path handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -268,7 +268,7 @@ class SketchOperations:
                  angle: Expr | float = 90, semantic_type: str | None = None) -> Handle:
         """A circular arc starting at the plane origin along local +y, turning toward +x.
 
-        Token ``OP_PATH_ARC``; id ``path_NNN``; role ``profile_definition``; returns a path handle.
+        Token ``OP_PATH_ARC``; id ``path_arc_NNN``; role ``profile_definition``; returns a path handle.
 
         Args:
             name: the feature's name (default: its id).
