@@ -37,7 +37,7 @@ def _imports(specs: list[OpSpec]) -> str:
     if "Expr" in used:
         lines.append("from cadforge.cad.expressions import Expr")
     lines += [f"from cadforge.cad.handles import {', '.join(handles)}", "from cadforge.cad.registry import Recorder, recorded",
-              "", ""]
+              "", "", ""]
     return "\n".join(lines)
 
 
@@ -60,9 +60,10 @@ def _parameter(arg: Arg) -> str:
 
 def _docstring(spec: OpSpec) -> list[str]:
     tokens = " / ".join(f"``{t}``" for t in spec.tokens)
-    lines = [f'"""{spec.doc}', "", f"Token {tokens}; id ``{spec.base}_NNN``; role ``{spec.role}``"
-             + (" (``primary_body`` when it makes the first solid, else ``secondary_feature``)" if spec.first_solid_rule else "")
-             + f"; returns a {spec.returns} handle.", "", "Args:", "    name: the feature's name (default: its id)."]
+    role = ("role ``primary_body`` when it makes the first solid, else ``secondary_feature``" if spec.first_solid_rule
+            else f"role ``{spec.role}``")
+    lines = [f'"""{spec.doc}', "", f"Token {tokens}; id ``{spec.base}_NNN``;", f"{role}; returns a {spec.returns} handle.",
+             "", "Args:", "    name: the feature's name (default: its id)."]
     lines += [f"    {a.name} ({a.kind.name}): {a.doc}".rstrip() for a in spec.args]
     lines += [f"    semantic_type: what the feature is, a snake word (default ``{spec.semantic}``).", '"""']
     text = "\n".join(lines)

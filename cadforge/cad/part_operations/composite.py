@@ -13,6 +13,7 @@ from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import Handle
 from cadforge.cad.registry import Recorder, recorded
 
+
 class CompositeOperations:
     """The ``ops_composite`` methods of :class:`cadforge.cad.part.Part`."""
 
@@ -23,7 +24,8 @@ class CompositeOperations:
                              standoff_height: Expr | float, semantic_type: str | None = None) -> Handle:
         """A plate with a drilled round standoff at every position.
 
-        Token ``OP_STANDOFF_ARRAY_PLATE``; id ``standoff_array_plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_STANDOFF_ARRAY_PLATE``; id ``standoff_array_plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -46,7 +48,8 @@ class CompositeOperations:
                            boss_center: Sequence[Expr | float], semantic_type: str | None = None) -> Handle:
         """A drilled plate with a round sensor boss; the top outline and the boss rim are chamfered.
 
-        Token ``OP_SENSOR_MOUNT_PLATE``; id ``sensor_mount_plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_SENSOR_MOUNT_PLATE``; id ``sensor_mount_plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -70,7 +73,8 @@ class CompositeOperations:
                      boss_center: Sequence[Expr | float], semantic_type: str | None = None) -> Handle:
         """A drilled plate with a round boss on its top face.
 
-        Token ``OP_BOSSED_PLATE``; id ``bossed_plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_BOSSED_PLATE``; id ``bossed_plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -93,7 +97,8 @@ class CompositeOperations:
                             shell_faces_to_remove: Sequence[int] = [], semantic_type: str | None = None) -> Handle:
         """A plate hollowed inward (open at the listed faces), then drilled.
 
-        Token ``OP_SHELLED_COVER_PLATE``; id ``shelled_cover_plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_SHELLED_COVER_PLATE``; id ``shelled_cover_plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -116,7 +121,8 @@ class CompositeOperations:
                              semantic_type: str | None = None) -> Handle:
         """A drilled plate with two ribs along X on its top face, at y = +/- rib_offset_y.
 
-        Token ``OP_RIBBED_SUPPORT_PLATE``; id ``ribbed_support_plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_RIBBED_SUPPORT_PLATE``; id ``ribbed_support_plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -141,7 +147,8 @@ class CompositeOperations:
                            semantic_type: str | None = None) -> Handle:
         """A drilled plate with a lug block at x = lug_offset_x and its mirror image at -lug_offset_x.
 
-        Token ``OP_MIRRORED_LUG_PLATE``; id ``mirrored_lug_plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_MIRRORED_LUG_PLATE``; id ``mirrored_lug_plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -165,7 +172,8 @@ class CompositeOperations:
                                     pocket_height: Expr | float, semantic_type: str | None = None) -> Handle:
         """A foot plate with one tab on its +X end, a centred top pocket and through holes.
 
-        Token ``OP_ASYMMETRIC_TAB_PROFILE_FOOT``; id ``asymmetric_tab_profile_foot_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_ASYMMETRIC_TAB_PROFILE_FOOT``; id ``asymmetric_tab_profile_foot_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -186,7 +194,8 @@ class CompositeOperations:
                    profile_segments: int | Expr, semantic_type: str | None = None) -> Handle:
         """A round rod along a jogged polyline from the origin (see the module docstring).
 
-        Token ``OP_SWEEP_TUBE``; id ``sweep_tube_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_SWEEP_TUBE``; id ``sweep_tube_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -205,7 +214,8 @@ class CompositeOperations:
                      height: Expr | float, segments: int | Expr, semantic_type: str | None = None) -> Handle:
         """A round reducer: the loft between two circles (an exact truncated cone).
 
-        Token ``OP_LOFT_ADAPTER``; id ``loft_adapter_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_LOFT_ADAPTER``; id ``loft_adapter_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -223,7 +233,8 @@ class CompositeOperations:
                          semantic_type: str | None = None) -> Handle:
         """A sleeve: a rectangular section revolved about Z, standing on z = 0.
 
-        Token ``OP_REVOLVED_BUSHING``; id ``revolved_bushing_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_REVOLVED_BUSHING``; id ``revolved_bushing_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -240,7 +251,8 @@ class CompositeOperations:
                              semantic_type: str | None = None) -> Handle:
         """A sphere clipped by a centred cube, grown outward by ``offset_distance``.
 
-        Token ``OP_CLIPPED_OFFSET_STOCK``; id ``clipped_offset_stock_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_CLIPPED_OFFSET_STOCK``; id ``clipped_offset_stock_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).

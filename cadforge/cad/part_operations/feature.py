@@ -13,6 +13,7 @@ from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import EdgeSelection, FaceSelection, Handle
 from cadforge.cad.registry import Recorder, recorded
 
+
 class FeatureOperations:
     """The ``ops_feature`` methods of :class:`cadforge.cad.part.Part`."""
 
@@ -22,7 +23,8 @@ class FeatureOperations:
                      semantic_type: str | None = None) -> Handle:
         """Equal round holes at the given positions of a face.
 
-        Token ``OP_HOLE_PATTERN``; id ``hole_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_HOLE_PATTERN``; id ``hole_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -40,7 +42,8 @@ class FeatureOperations:
              semantic_type: str | None = None) -> Handle:
         """One drilled hole normal to a face.
 
-        Token ``OP_HOLE``; id ``hole_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_HOLE``; id ``hole_NNN``;
+        role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -59,7 +62,8 @@ class FeatureOperations:
                     semantic_type: str | None = None) -> Handle:
         """A hole with a flat-bottomed counterbore.
 
-        Token ``OP_COUNTERBORE``; id ``counterbore_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_COUNTERBORE``; id ``counterbore_NNN``;
+        role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -80,7 +84,8 @@ class FeatureOperations:
                     semantic_type: str | None = None) -> Handle:
         """A hole with a conical countersink.
 
-        Token ``OP_COUNTERSINK``; id ``countersink_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_COUNTERSINK``; id ``countersink_NNN``;
+        role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -101,7 +106,8 @@ class FeatureOperations:
                   semantic_type: str | None = None) -> Handle:
         """A rectangular grid of equal holes centred on ``position`` (columns along the workplane x).
 
-        Token ``OP_HOLE_GRID``; id ``hole_grid_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_HOLE_GRID``; id ``hole_grid_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -124,7 +130,8 @@ class FeatureOperations:
                     semantic_type: str | None = None) -> Handle:
         """Equal holes evenly spaced on a circle around ``position``.
 
-        Token ``OP_BOLT_CIRCLE``; id ``bolt_circle_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_BOLT_CIRCLE``; id ``bolt_circle_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -146,7 +153,8 @@ class FeatureOperations:
                               direction: str = 'inward', semantic_type: str | None = None) -> Handle:
         """A tapped hole (cosmetic thread: the minor diameter is drilled to ``depth``).
 
-        Token ``OP_THREADED_HOLE``; id ``threaded_hole_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_THREADED_HOLE``; id ``threaded_hole_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -168,7 +176,8 @@ class FeatureOperations:
                            semantic_type: str | None = None) -> Handle:
         """A blind rectangular pocket (optionally with rounded corners) sunk into a face.
 
-        Token ``OP_RECTANGULAR_POCKET``; id ``pocket_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_RECTANGULAR_POCKET``; id ``pocket_NNN``;
+        role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -190,7 +199,8 @@ class FeatureOperations:
                  semantic_type: str | None = None) -> Handle:
         """An obround slot cut into a face (through all by default).
 
-        Token ``OP_SLOT_CUT``; id ``slot_cut_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_SLOT_CUT``; id ``slot_cut_NNN``;
+        role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -210,7 +220,8 @@ class FeatureOperations:
              semantic_type: str | None = None) -> Handle:
         """A cylindrical boss standing on a face.
 
-        Token ``OP_BOSS``; id ``boss_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_BOSS``; id ``boss_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -228,7 +239,8 @@ class FeatureOperations:
                         semantic_type: str | None = None) -> Handle:
         """Extrude a sketch on a face: outward and joined (``'join'``) or inward and cut (``'cut'``).
 
-        Token ``OP_FACE_EXTRUDE_ADD`` / ``OP_FACE_EXTRUDE_CUT``; id ``face_add_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_FACE_EXTRUDE_ADD`` / ``OP_FACE_EXTRUDE_CUT``; id ``face_add_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -247,7 +259,8 @@ class FeatureOperations:
                             direction: str = 'inward', semantic_type: str | None = None) -> Handle:
         """Cut a sketch ``depth`` into a face, shifted by ``offset`` in the face's workplane.
 
-        Token ``OP_PROFILE_CUT``; id ``profile_cut_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_PROFILE_CUT``; id ``profile_cut_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -266,7 +279,8 @@ class FeatureOperations:
             semantic_type: str | None = None) -> Handle:
         """A web of ``thickness`` centred on a sketch plane, joined to the target.
 
-        Token ``OP_RIB``; id ``rib_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_RIB``; id ``rib_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -282,7 +296,8 @@ class FeatureOperations:
                angle: Expr | float = 360, semantic_type: str | None = None) -> Handle:
         """Revolve a sketch about a global axis through the origin and cut it from the target.
 
-        Token ``OP_GROOVE``; id ``groove_NNN``; role ``functional_cut``; returns a solid handle.
+        Token ``OP_GROOVE``; id ``groove_NNN``;
+        role ``functional_cut``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -299,7 +314,8 @@ class FeatureOperations:
                semantic_type: str | None = None) -> Handle:
         """Round the selected edges.
 
-        Token ``OP_FILLET``; id ``fillet_NNN``; role ``finishing_feature``; returns a solid handle.
+        Token ``OP_FILLET``; id ``fillet_NNN``;
+        role ``finishing_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -314,7 +330,8 @@ class FeatureOperations:
                 distance: Expr | float, semantic_type: str | None = None) -> Handle:
         """Bevel the selected edges (equal distances).
 
-        Token ``OP_CHAMFER``; id ``chamfer_NNN``; role ``finishing_feature``; returns a solid handle.
+        Token ``OP_CHAMFER``; id ``chamfer_NNN``;
+        role ``finishing_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -330,7 +347,8 @@ class FeatureOperations:
               semantic_type: str | None = None) -> Handle:
         """Hollow the target inward to a wall ``thickness``, opening the chosen faces (none: a closed hollow).
 
-        Token ``OP_SHELL``; id ``shell_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_SHELL``; id ``shell_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).

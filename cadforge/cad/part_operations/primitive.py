@@ -13,6 +13,7 @@ from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import Handle
 from cadforge.cad.registry import Recorder, recorded
 
+
 class PrimitiveOperations:
     """The ``ops_primitive`` methods of :class:`cadforge.cad.part.Part`."""
 
@@ -22,7 +23,8 @@ class PrimitiveOperations:
               semantic_type: str | None = None) -> Handle:
         """A flat rectangular plate, centred in X/Y, its bottom on z = 0.
 
-        Token ``OP_PLATE``; id ``plate_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_PLATE``; id ``plate_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -39,7 +41,8 @@ class PrimitiveOperations:
             origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
         """A rectangular block centred on the origin (in Z too: see the module docstring).
 
-        Token ``OP_BOX``; id ``box_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+        Token ``OP_BOX``; id ``box_NNN``;
+        role ``primary_body`` when it makes the first solid, else ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -57,7 +60,8 @@ class PrimitiveOperations:
                  semantic_type: str | None = None) -> Handle:
         """A solid cylinder standing on its bottom disc.
 
-        Token ``OP_CYLINDER``; id ``cylinder_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+        Token ``OP_CYLINDER``; id ``cylinder_NNN``;
+        role ``primary_body`` when it makes the first solid, else ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -74,7 +78,8 @@ class PrimitiveOperations:
                origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
         """A full sphere centred on the origin.
 
-        Token ``OP_SPHERE``; id ``sphere_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_SPHERE``; id ``sphere_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -89,7 +94,8 @@ class PrimitiveOperations:
               origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
         """A ring torus about the Z axis, centred on the origin.
 
-        Token ``OP_TORUS``; id ``torus_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_TORUS``; id ``torus_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -107,7 +113,8 @@ class PrimitiveOperations:
               semantic_type: str | None = None) -> Handle:
         """A wedge: a block whose top face is ``ltx`` long in X, flush with the base's -X end.
 
-        Token ``OP_WEDGE``; id ``wedge_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_WEDGE``; id ``wedge_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -126,7 +133,8 @@ class PrimitiveOperations:
                 origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
         """A cylinder with hemispherical caps, ``height`` long overall along Z, centred on the origin.
 
-        Token ``OP_CAPSULE``; id ``capsule_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_CAPSULE``; id ``capsule_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -142,7 +150,8 @@ class PrimitiveOperations:
                   origin: Sequence[Expr | float] = (0, 0, 0), semantic_type: str | None = None) -> Handle:
         """An ellipsoid centred on the origin (a unit sphere scaled by the radii).
 
-        Token ``OP_ELLIPSOID``; id ``ellipsoid_NNN``; role ``primary_body``; returns a solid handle.
+        Token ``OP_ELLIPSOID``; id ``ellipsoid_NNN``;
+        role ``primary_body``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -158,7 +167,8 @@ class PrimitiveOperations:
              semantic_type: str | None = None) -> Handle:
         """A cone or truncated cone standing on its bottom disc (``top_radius`` may be 0).
 
-        Token ``OP_CONE``; id ``cone_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+        Token ``OP_CONE``; id ``cone_NNN``;
+        role ``primary_body`` when it makes the first solid, else ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -177,7 +187,8 @@ class PrimitiveOperations:
              semantic_type: str | None = None) -> Handle:
         """A hollow cylinder standing on its bottom ring.
 
-        Token ``OP_TUBE``; id ``tube_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+        Token ``OP_TUBE``; id ``tube_NNN``;
+        role ``primary_body`` when it makes the first solid, else ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -196,7 +207,8 @@ class PrimitiveOperations:
               radius: Expr | float | None = None, semantic_type: str | None = None) -> Handle:
         """A regular polygonal prism standing on its bottom polygon (one vertex on +X).
 
-        Token ``OP_PRISM``; id ``prism_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+        Token ``OP_PRISM``; id ``prism_NNN``;
+        role ``primary_body`` when it makes the first solid, else ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).

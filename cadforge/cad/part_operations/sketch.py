@@ -13,6 +13,7 @@ from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import FaceSelection, Handle
 from cadforge.cad.registry import Recorder, recorded
 
+
 class SketchOperations:
     """The ``ops_sketch`` methods of :class:`cadforge.cad.part.Part`."""
 
@@ -21,7 +22,8 @@ class SketchOperations:
                   semantic_type: str | None = None) -> Handle:
         """A base plane moved along its normal.
 
-        Token ``OP_WORKPLANE``; id ``workplane_NNN``; role ``profile_definition``; returns a plane handle.
+        Token ``OP_WORKPLANE``; id ``workplane_NNN``;
+        role ``profile_definition``; returns a plane handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -36,7 +38,8 @@ class SketchOperations:
                           semantic_type: str | None = None) -> Handle:
         """The workplane of a planar face (CadQuery's ProjectedOrigin workplane), moved along its outward normal.
 
-        Token ``OP_WORKPLANE_ON_FACE``; id ``workplane_on_face_NNN``; role ``profile_definition``; returns a plane handle.
+        Token ``OP_WORKPLANE_ON_FACE``; id ``workplane_on_face_NNN``;
+        role ``profile_definition``; returns a plane handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -52,7 +55,8 @@ class SketchOperations:
                        centered: bool = True, semantic_type: str | None = None) -> Handle:
         """A rectangle (or a circle of diameter ``width``) on a planar face of a solid.
 
-        Token ``OP_SKETCH_ON_FACE``; id ``face_sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ON_FACE``; id ``face_sketch_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -72,7 +76,8 @@ class SketchOperations:
                        semantic_type: str | None = None) -> Handle:
         """A polygon through the given points (see the module docstring for the cleaning).
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -89,7 +94,8 @@ class SketchOperations:
                          semantic_type: str | None = None) -> Handle:
         """A rectangle centred on ``center``.
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -108,7 +114,8 @@ class SketchOperations:
                       semantic_type: str | None = None) -> Handle:
         """An exact circle (``segments`` is recorded only).
 
-        Token ``OP_SKETCH``; id ``sketch_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH``; id ``sketch_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -127,7 +134,8 @@ class SketchOperations:
                                  semantic_type: str | None = None) -> Handle:
         """A rectangle with rounded corners.
 
-        Token ``OP_SKETCH_ROUNDED_RECTANGLE``; id ``sketch_rounded_rectangle_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ROUNDED_RECTANGLE``; id ``sketch_rounded_rectangle_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -147,7 +155,8 @@ class SketchOperations:
                        semantic_type: str | None = None) -> Handle:
         """A ring between two concentric circles.
 
-        Token ``OP_SKETCH_ANNULUS``; id ``sketch_annulus_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ANNULUS``; id ``sketch_annulus_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -165,7 +174,8 @@ class SketchOperations:
                                angle: Expr | float = 0, semantic_type: str | None = None) -> Handle:
         """A regular polygon (one vertex on local +x before ``angle``).
 
-        Token ``OP_SKETCH_REGULAR_POLYGON``; id ``sketch_regular_polygon_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_REGULAR_POLYGON``; id ``sketch_regular_polygon_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -184,7 +194,8 @@ class SketchOperations:
                     semantic_type: str | None = None) -> Handle:
         """An obround slot along local x.
 
-        Token ``OP_SKETCH_SLOT``; id ``sketch_slot_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_SLOT``; id ``sketch_slot_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -203,7 +214,8 @@ class SketchOperations:
                            semantic_type: str | None = None) -> Handle:
         """A tombstone profile: a rectangle whose top side is a circular arc (base centred on ``center``).
 
-        Token ``OP_SKETCH_ARC_PROFILE``; id ``sketch_arc_profile_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_ARC_PROFILE``; id ``sketch_arc_profile_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -221,7 +233,8 @@ class SketchOperations:
                       points: Sequence[Sequence[Expr | float]], semantic_type: str | None = None) -> Handle:
         """A closed periodic spline through the given points.
 
-        Token ``OP_SKETCH_SPLINE``; id ``sketch_spline_NNN``; role ``profile_definition``; returns a sketch handle.
+        Token ``OP_SKETCH_SPLINE``; id ``sketch_spline_NNN``;
+        role ``profile_definition``; returns a sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -236,7 +249,8 @@ class SketchOperations:
                       points: Sequence[Sequence[Expr | float]], semantic_type: str | None = None) -> Handle:
         """An open polyline path in a plane.
 
-        Token ``OP_PATH_POLYLINE``; id ``path_polyline_NNN``; role ``profile_definition``; returns a path handle.
+        Token ``OP_PATH_POLYLINE``; id ``path_polyline_NNN``;
+        role ``profile_definition``; returns a path handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -251,7 +265,8 @@ class SketchOperations:
                   length_b: Expr | float, bend_radius: Expr | float, semantic_type: str | None = None) -> Handle:
         """An L-shaped path with a circular bend, starting at the plane origin along local +y.
 
-        Token ``OP_PATH_BEND``; id ``path_bend_NNN``; role ``profile_definition``; returns a path handle.
+        Token ``OP_PATH_BEND``; id ``path_bend_NNN``;
+        role ``profile_definition``; returns a path handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -268,7 +283,8 @@ class SketchOperations:
                  angle: Expr | float = 90, semantic_type: str | None = None) -> Handle:
         """A circular arc starting at the plane origin along local +y, turning toward +x.
 
-        Token ``OP_PATH_ARC``; id ``path_arc_NNN``; role ``profile_definition``; returns a path handle.
+        Token ``OP_PATH_ARC``; id ``path_arc_NNN``;
+        role ``profile_definition``; returns a path handle.
 
         Args:
             name: the feature's name (default: its id).

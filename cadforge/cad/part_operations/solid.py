@@ -13,6 +13,7 @@ from cadforge.cad.expressions import Expr
 from cadforge.cad.handles import Handle
 from cadforge.cad.registry import Recorder, recorded
 
+
 class SolidOperations:
     """The ``ops_solid`` methods of :class:`cadforge.cad.part.Part`."""
 
@@ -21,7 +22,8 @@ class SolidOperations:
                 direction: str = 'normal', taper: Expr | float = 0, semantic_type: str | None = None) -> Handle:
         """Extrude a sketch along its plane normal.
 
-        Token ``OP_EXTRUDE``; id ``extrude_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_EXTRUDE``; id ``extrude_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -38,7 +40,8 @@ class SolidOperations:
                 semantic_type: str | None = None) -> Handle:
         """Revolve a sketch (x = radius, y = height) about the global Z axis (see the module docstring).
 
-        Token ``OP_REVOLVE``; id ``revolve_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_REVOLVE``; id ``revolve_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -54,7 +57,8 @@ class SolidOperations:
              semantic_type: str | None = None) -> Handle:
         """A solid through two or more section sketches.
 
-        Token ``OP_LOFT``; id ``loft_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_LOFT``; id ``loft_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -69,7 +73,8 @@ class SolidOperations:
               semantic_type: str | None = None) -> Handle:
         """Sweep a sketch (placed at the path's start) along a path.
 
-        Token ``OP_SWEEP``; id ``sweep_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_SWEEP``; id ``sweep_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -85,7 +90,8 @@ class SolidOperations:
              inner_radius: Expr | float | None = None, semantic_type: str | None = None) -> Handle:
         """A round tube (or rod) along a path, mitred where a polyline path turns.
 
-        Token ``OP_PIPE``; id ``pipe_NNN``; role ``primary_body`` (``primary_body`` when it makes the first solid, else ``secondary_feature``); returns a solid handle.
+        Token ``OP_PIPE``; id ``pipe_NNN``;
+        role ``primary_body`` when it makes the first solid, else ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -101,7 +107,8 @@ class SolidOperations:
                      semantic_type: str | None = None) -> Handle:
         """Boolean union.
 
-        Token ``OP_BOOLEAN_JOIN``; id ``join_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_BOOLEAN_JOIN``; id ``join_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -116,7 +123,8 @@ class SolidOperations:
                     semantic_type: str | None = None) -> Handle:
         """Boolean difference (target minus tool).
 
-        Token ``OP_BOOLEAN_CUT``; id ``cut_NNN``; role ``functional_feature``; returns a solid handle.
+        Token ``OP_BOOLEAN_CUT``; id ``cut_NNN``;
+        role ``functional_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -131,7 +139,8 @@ class SolidOperations:
                           semantic_type: str | None = None) -> Handle:
         """Boolean intersection.
 
-        Token ``OP_BOOLEAN_INTERSECT``; id ``intersect_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_BOOLEAN_INTERSECT``; id ``intersect_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -146,7 +155,8 @@ class SolidOperations:
                   semantic_type: str | None = None) -> Handle:
         """Move a solid, or a sketch with its plane.
 
-        Token ``OP_TRANSLATE``; id ``translate_NNN``; role ``secondary_feature``; returns a solid|sketch handle.
+        Token ``OP_TRANSLATE``; id ``translate_NNN``;
+        role ``secondary_feature``; returns a solid|sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -161,7 +171,8 @@ class SolidOperations:
                semantic_type: str | None = None) -> Handle:
         """Turn a solid or a sketch about a global axis through the origin.
 
-        Token ``OP_ROTATE``; id ``rotate_NNN``; role ``secondary_feature``; returns a solid|sketch handle.
+        Token ``OP_ROTATE``; id ``rotate_NNN``;
+        role ``secondary_feature``; returns a solid|sketch handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -177,7 +188,8 @@ class SolidOperations:
                        step: Sequence[Expr | float], semantic_type: str | None = None) -> Handle:
         """The union of ``count`` copies of a solid, copy i moved by i * step.
 
-        Token ``OP_LINEAR_PATTERN``; id ``linear_pattern_NNN``; role ``pattern_feature``; returns a solid handle.
+        Token ``OP_LINEAR_PATTERN``; id ``linear_pattern_NNN``;
+        role ``pattern_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -193,7 +205,8 @@ class SolidOperations:
                          angle: Expr | float = 360, axis: str = 'Z', semantic_type: str | None = None) -> Handle:
         """The union of ``count`` copies of a solid turned about a global axis (evenly over 360, else spanning ``angle``).
 
-        Token ``OP_CIRCULAR_PATTERN``; id ``circular_pattern_NNN``; role ``pattern_feature``; returns a solid handle.
+        Token ``OP_CIRCULAR_PATTERN``; id ``circular_pattern_NNN``;
+        role ``pattern_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -210,7 +223,8 @@ class SolidOperations:
                semantic_type: str | None = None) -> Handle:
         """Join a solid with its mirror image.
 
-        Token ``OP_MIRROR``; id ``mirror_NNN``; role ``pattern_feature``; returns a solid handle.
+        Token ``OP_MIRROR``; id ``mirror_NNN``;
+        role ``pattern_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
@@ -226,7 +240,8 @@ class SolidOperations:
               keep: str = 'positive', semantic_type: str | None = None) -> Handle:
         """Keep the part of a solid on one side of a plane parallel to a base plane.
 
-        Token ``OP_SPLIT``; id ``split_NNN``; role ``secondary_feature``; returns a solid handle.
+        Token ``OP_SPLIT``; id ``split_NNN``;
+        role ``secondary_feature``; returns a solid handle.
 
         Args:
             name: the feature's name (default: its id).
