@@ -216,7 +216,7 @@ class Part(PartOperations):
         kind = spec.returns
         if "|" in kind:  # a move returns what it moves
             kind = next((self.nodes[self._index[d]].kind for d in deps), kind.split("|")[0])
-        taken = {n.variable for n in self.nodes} | set(self.params) | {"part", "params", "Part", "Parameters"}
+        taken = {n.variable for n in self.nodes} | {p.name for p in self.params} | {"part", "params", "Part", "Parameters"}
         variable = fixed.get("variable") or self._counter(variant.variable, taken, first_bare=True)
         self.nodes.append(Feature(node_id, token, spec.method, name, semantic, role, variable, args, deps, target, kind))
         self._index[node_id] = len(self.nodes) - 1

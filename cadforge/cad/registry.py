@@ -383,8 +383,8 @@ class Selection(Kind):
         self.python_type = "FaceSelection" if entity == "faces" else "EdgeSelection"
 
     def encode(self, value: Any, where: str, part: Scope) -> Any:
-        expected: tuple[type, ...] = (FaceSelection,) if self.entity == "faces" else (EdgeSelection, FaceSelection)
-        if not isinstance(value, expected) or value.handle.part is not part:
+        ok = isinstance(value, FaceSelection) or (self.entity == "edges" and isinstance(value, EdgeSelection))
+        if not ok or not isinstance(value, (FaceSelection, EdgeSelection)) or value.handle.part is not part:
             hint = "x.top_face()" if self.entity == "faces" else "x.top_outer_edges()"
             raise ArgumentTypeError(f"{where}: expected a {self.entity[:-1]} selection such as {hint}, got {value!r}")
         if value.selector in NAMED_SELECTORS:
