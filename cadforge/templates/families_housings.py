@@ -17,7 +17,7 @@ from cadforge.cad.expressions import Name
 from cadforge.cad.handles import Handle
 from cadforge.cad.part import Part
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import Coord, Point2, corner_points, row_offsets, signed
+from cadforge.templates.placement import Coord, Point2, corner_points, given, row_offsets, signed
 from cadforge.templates.threads import thread_param
 
 
@@ -28,7 +28,7 @@ def block_stock(s: Sampler, part: Part) -> None:
     kind = s.choice(["chamfered", "rounded", "prism"])
     if kind == "prism":
         axis = s.choice(["Z", "X", "Y"])
-        turned = {"axis": axis} if axis != "Z" else {}
+        turned = given(axis=axis if axis != "Z" else None)
         bar = part.prism(name="bar", sides=s.choice([5, 6, 6, 8]), diameter=s.param("across_corners", 16, 90, "across_corners"),
                          height=s.param("length", 20, 160, "overall_length"), **turned,
                          semantic_type=s.choice(["polygonal_prism", "hex_bar"]))
@@ -66,14 +66,15 @@ def drilled_block(s: Sampler, part: Part) -> None:
     depth: Coord | str = "through" if through else s.param("hole_depth", 6, 13, "hole_depth")
     label = s.choice(["through_hole" if through else "blind_hole", "mounting_hole"])
     if count == 1:
-        blind = {} if through else {"depth": depth}
+        blind = given(depth=None if through else depth)
         body = part.hole(name="hole", target=body.top_face(), diameter=s.param("hole_diameter", 4, 9, "hole_diameter"), **blind,
                          semantic_type=label)
     else:
         margin = s.param("edge_margin", 8, 12, "edge_margin")
         dx = s.derived("hole_offset_x", length / 2 - margin, "hole_offset")
         dy = s.derived("hole_offset_y", width / 2 - margin, "hole_offset") if count > 2 else 0
-        spots: list[Point2] = {2: [[-dx, 0], [dx, 0]], 3: [[-dx, -dy], [dx, -dy], [0, dy]]}.get(count) or corner_points(dx, dy)
+        layouts: dict[int, list[Point2]] = {2: [[-dx, 0], [dx, 0]], 3: [[-dx, -dy], [dx, -dy], [0, dy]], 4: corner_points(dx, dy)}
+        spots = layouts[count]
         body = part.hole_pattern(name="holes", target=body.top_face(), radius=s.param("hole_radius", 2, 4.5, "hole_radius", 0.1),
                                  depth=depth, positions=spots, semantic_type=label)
     if count in (2, 4) and s.chance(0.5):
@@ -106,9 +107,9 @@ def spacer_block(s: Sampler, part: Part) -> None:
                      "hole_offset")
     ys = row_offsets(s, "hole_offset_y", s.derived("hole_pitch_y", (width - margin * 2) / (rows - 1), "hole_spacing"), rows, "hole_offset")
     top = s.chance(0.6)
-    blind = {"depth": s.derived("hole_depth", height * 0.6, "hole_depth")} if s.chance(0.3) else {"depth": "through"}
+    depth: Coord | str = s.derived("hole_depth", height * 0.6, "hole_depth") if s.chance(0.3) else "through"
     body = part.hole_pattern(name="holes", target=body.top_face() if top else body.bottom_face(),
-                             radius=s.param("hole_radius", 1.5, 3.25, "hole_radius", 0.05), **blind,
+                             radius=s.param("hole_radius", 1.5, 3.25, "hole_radius", 0.05), depth=depth,
                              positions=[[x, y] for y in ys for x in xs], semantic_type=s.choice(["clearance_hole", "mounting_hole"]))
     if corner == "none" and s.chance(0.6):
         part.chamfer(name="top_chamfer", target=body.edges(">Z"), distance=s.param("edge_chamfer", 0.3, 1.0, "chamfer_distance", 0.1),
@@ -126,7 +127,7 @@ def pocketed_block(s: Sampler, part: Part) -> None:
                        semantic_type=s.choice(["corner_round", "edge_fillet"]))
     wall = s.param("pocket_wall", 5, 12, "wall_thickness")
     depth = s.param("pocket_depth", 4, 12, "pocket_depth")
-    corner = {"corner_radius": s.param("pocket_corner_radius", 1, 5, "corner_radius")} if s.chance(0.6) else {}
+    corner = given(corner_radius=s.param("pocket_corner_radius", 1, 5, "corner_radius") if s.chance(0.6) else None)
     body = part.rectangular_pocket(name="pocket", target=body.top_face(),
                                    length=s.derived("pocket_length", length - wall * 2, "pocket_length"),
                                    width=s.derived("pocket_width", width - wall * 2, "pocket_width"), depth=depth, **corner,
@@ -229,7 +230,7 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
         cb_d = s.param("cbore_diameter", 8, 11, "counterbore_diameter")
         hole_d = s.derived("hole_diameter", hole_r * 2, "hole_diameter")
         cb_depth = s.derived("cbore_depth", height * 0.25, "counterbore_depth")
-        spots = [[-hole_x, 0], [hole_x, 0]] if s.chance(0.5) else corner_points(hole_x, row_y)
+        spots: list[Point2] = [[-hole_x, 0], [hole_x, 0]] if s.chance(0.5) else corner_points(hole_x, row_y)
         for i, spot in enumerate(spots):
             body = part.counterbore(name=f"mount_cbore_{i + 1}", target=body.top_face(), diameter=hole_d, cbore_diameter=cb_d,
                                     cbore_depth=cb_depth, position=spot, semantic_type="counterbored_hole")

@@ -16,7 +16,7 @@ from __future__ import annotations
 from cadforge.cad.handles import Handle
 from cadforge.cad.part import Part
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import Coord, Point2, at, corner_points, signed
+from cadforge.templates.placement import Coord, Point2, at, corner_points, given, signed
 from cadforge.templates.threads import thread_param
 
 
@@ -58,9 +58,9 @@ def lofted_transition_bracket(s: Sampler, part: Part) -> None:
                                                 semantic_type="neck_base_profile")
     shift: Coord = s.derived("outlet_shift", (a / 2 - r_top) * 0.5, "outlet_offset") if s.chance(0.4) else 0
     centre: Point2 = [shift, 0]
-    outlet = part.sketch_circle(name="neck_top", plane=high, radius=r_top, **({"center": centre} if shift else {}),
+    outlet = part.sketch_circle(name="neck_top", plane=high, radius=r_top, **given(center=centre if shift else None),
                                 semantic_type="outlet_profile")
-    neck = part.loft(name="neck", profiles=[section, outlet], **({"ruled": True} if s.chance(0.4) else {}),
+    neck = part.loft(name="neck", profiles=[section, outlet], **given(ruled=True if s.chance(0.4) else None),
                      semantic_type="lofted_transition")
     body = part.boolean_join(name="bracket", target=body, tool=neck, semantic_type="joined_neck")
     if s.chance(0.5):
@@ -200,7 +200,7 @@ def swept_handle(s: Sampler, part: Part) -> None:
         profile = part.sketch_slot(name="grip_profile", length=s.param("grip_length", 4, 10, "grip_length"),
                                    width=s.param("grip_width", 6, 9, "grip_width"), semantic_type="grip_profile")
     transition = s.choice(["round", "right", "transformed"]) if arched else "right"
-    grip = part.sweep(name="grip", profile=profile, path=path, **({} if transition == "round" else {"transition": transition}),
+    grip = part.sweep(name="grip", profile=profile, path=path, **given(transition=None if transition == "round" else transition),
                       semantic_type="swept_grip")
     half = part.boolean_join(name="half_handle", target=grip, tool=_handle_foot(s, part), semantic_type="grip_with_foot")
     half = part.translate(name="half_place", target=half, offset=[-crown_x, 0, 0], semantic_type="half_placement")

@@ -12,7 +12,7 @@ from cadforge.cad.handles import Handle
 from cadforge.cad.part import Part
 from cadforge.templates import Sampler, template
 from cadforge.templates.families_housings_swept import corner_posts
-from cadforge.templates.placement import Point2, corner_points, row_offsets, signed
+from cadforge.templates.placement import Point2, corner_points, given, row_offsets, signed
 from cadforge.templates.threads import thread_param
 
 
@@ -285,7 +285,7 @@ def lofted_duct_adapter(s: Sampler, part: Part) -> None:
     else:
         inlet = part.sketch_rectangle(name="inlet_section", width=a, height=b, semantic_type="inlet_profile")
     outlet = part.sketch_circle(name="outlet_section", plane=high, radius=r, semantic_type="outlet_profile")
-    ruled = {"ruled": True} if s.chance(0.3) else {}
+    ruled = given(ruled=True if s.chance(0.3) else None)
     duct = part.loft(name="envelope", profiles=[inlet, outlet], **ruled, semantic_type=s.choice(["lofted_transition", "duct_envelope"]))
     if thin:
         inner_in = part.sketch_rectangle(name="passage_inlet", width=s.derived("passage_length", a - wall * 2, "passage_length"),
@@ -342,4 +342,4 @@ def _outlet_flange(s: Sampler, part: Part, high: Handle, r, wall) -> Handle:
     return part.bolt_circle(name="outlet_holes", target=flange.top_face(),
                             diameter=s.param("outlet_hole_diameter", 3.5, 5.5, "hole_diameter"),
                             count=s.integer(4, 8), radius=s.derived("outlet_bolt_radius", r + f2 / 2, "bolt_circle_radius"),
-                            **({"start_angle": start} if start else {}), semantic_type="flange_bolt_holes")
+                            **given(start_angle=start or None), semantic_type="flange_bolt_holes")

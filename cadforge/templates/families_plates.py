@@ -14,9 +14,11 @@ Where a feature must sit on a face other than the body's top face after a raised
 
 from __future__ import annotations
 
+from typing import Any
+
 from cadforge.cad.part import Part
 from cadforge.templates import Sampler, template
-from cadforge.templates.placement import Coord, Point2, at, corner_points, polar, ring_points, row_offsets, signed
+from cadforge.templates.placement import Coord, Point2, at, corner_points, given, polar, ring_points, row_offsets, signed
 
 
 # level 1 ---------------------------------------------------------------------------------------
@@ -53,7 +55,7 @@ def slotted_plate(s: Sampler, part: Part) -> None:
     width = s.param("width", 45, 110, "overall_width")
     t = s.param("thickness", 3, 12, "thickness")
     row = s.chance(0.55)  # a row of slots across the plate (the plate's length then runs along Y), or four corner slots
-    size = {"width": width, "height": length} if row else {"width": length, "height": width}
+    size: dict[str, Any] = {"width": width, "height": length} if row else {"width": length, "height": width}
     body = part.plate(name="plate", **size, thickness=t, semantic_type=s.choice(["base_plate", "mounting_plate"]))
     if s.chance(0.6):
         body = part.fillet(name="rounded", target=body.edges("|Z"), radius=s.param("corner_radius", 2, 8, "corner_radius"),
@@ -348,7 +350,7 @@ def irregular_profile_part(s: Sampler, part: Part) -> None:
                             semantic_type="corner_chamfer")
     shape = s.choice(["circle", "rect", "polygon", "slot"])
     angle = s.choice({"circle": [0], "rect": [0, 30, 45], "polygon": [0, 15, 30], "slot": [0, 45, 90]}[shape])
-    turned = {"angle": angle} if angle else {}
+    turned = given(angle=angle or None)
     if shape == "circle":
         cut = part.sketch_circle(name="cutout_profile", radius=s.param("cutout_radius", 6, 14, "cutout_radius"),
                                  semantic_type="circle_profile")
@@ -411,7 +413,7 @@ def ribbed_heatsink_mount(s: Sampler, part: Part) -> None:
                                            semantic_type=s.choice(["clearance_cut", "clip_groove"]))
     if s.chance(0.7):
         pm = s.param("recess_margin", 3, 6, "recess_margin")
-        corner = {"corner_radius": s.param("recess_corner_radius", 1, 4, "corner_radius", 0.1)} if s.chance(0.5) else {}
+        corner = given(corner_radius=s.param("recess_corner_radius", 1, 4, "corner_radius", 0.1) if s.chance(0.5) else None)
         body = part.rectangular_pocket(name="thermal_recess", target=body.bottom_face(),
                                        length=s.derived("recess_length", fin_len - pm * 2, "pocket_length"),
                                        width=s.derived("recess_width", width - pm * 2, "pocket_width"),
@@ -500,7 +502,7 @@ def adapter_plate(s: Sampler, part: Part) -> None:
                          height=s.param("spigot_height", 2, 5, "spigot_height", 0.1),
                          semantic_type=s.choice(["locating_spigot", "round_boss"]))
     count = s.integer(3, 8)
-    corner = {"corner_radius": s.param("pocket_corner_radius", 1, 8, "corner_radius")} if s.chance(0.7) else {}
+    corner = given(corner_radius=s.param("pocket_corner_radius", 1, 8, "corner_radius") if s.chance(0.7) else None)
     start = s.choice([0, 180 / count, 90 / count])
     turn = {"start_angle": round(start, 4)} if start else {}
     corner_x = s.derived("corner_hole_offset_x", length / 2 - margin, "hole_offset")

@@ -12,7 +12,7 @@ parameter is declared for them.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Union
+from typing import TYPE_CHECKING, Any, Union
 
 from cadforge.cad.expressions import Expr, Name
 
@@ -108,6 +108,14 @@ def ring_points(s: Sampler, prefix: str, radius: Expr, count: int, start_deg: fl
     return points
 
 
-def at(point: Point2) -> dict[str, Point2]:
+def at(point: Point2) -> dict[str, Any]:
     """``{'position': point}``, or nothing for the origin (the face-feature default), to pass as ``**at(point)``."""
     return {} if all(isinstance(c, (int, float)) and c == 0 for c in point) else {"position": point}
+
+
+def given(**pairs: Any) -> dict[str, Any]:
+    """The keyword arguments whose value is not None: optional keywords passed as ``**given(angle=...)``.
+
+    A call then leaves an extension keyword out at its default (no literal 0 in the program).
+    """
+    return {k: v for k, v in pairs.items() if v is not None}
