@@ -12,7 +12,8 @@
 * ``arg_accuracy``: of the calls the LCS matches, the share whose arguments all agree;
   ``arg_value_accuracy``: of the keyword arguments of matched calls (union of both sides), the
   share with equal values. Values compare structurally: numbers numerically (``10 == 10.0``),
-  ``params['x']`` by name, a variable bound to an earlier call by that call's LCS partner.
+  ``params['x']`` by name, a variable bound to an earlier call by that call's LCS partner. The
+  feature's free-text ``name=`` is not compared (a label, like the variable; the IR has none).
 * ``param_accuracy``: of the declared parameters (``params.add(name, value, ...)``, union of
   both sides), the share declared on both sides with the same value, range and expression.
 * ``parametric_coverage``: the share of numbers in modeling calls written as ``params[...]``
@@ -263,9 +264,14 @@ def _dump(node: ast.AST) -> str:
         return f"<deep {type(node).__name__}>"
 
 
+LABEL_KEYWORDS = ("name",)
+"""Keywords the argument metrics leave out: a feature's free-text ``name=`` is a label, like the variable it is
+bound to (and the training IR does not carry it)."""
+
+
 def _call_args(call: ast.Call, bindings: dict[str, int], mapping: dict[int, int] | None) -> Any:
     positional = tuple(_canon(a, bindings, mapping) for a in call.args)
-    keywords = {(k.arg or "**"): _canon(k.value, bindings, mapping) for k in call.keywords}
+    keywords = {(k.arg or "**"): _canon(k.value, bindings, mapping) for k in call.keywords if k.arg not in LABEL_KEYWORDS}
     return positional, keywords
 
 

@@ -46,7 +46,8 @@ DEFINITIONS = {
     "op_lcs": "longest common subsequence of the call-name sequences / reference length, mean over all samples",
     "arg_accuracy": "over all samples: LCS-matched calls whose positional and keyword arguments all agree / matched "
                     "calls (pooled); numbers compare numerically, params['x'] by name, variables through the matching",
-    "arg_value_accuracy": "keyword arguments of matched calls with equal values / keywords on either side (pooled)",
+    "arg_value_accuracy": "keyword arguments of matched calls with equal values / keywords on either side (pooled); "
+                          "name= (a free-text label, absent from the IR) is not compared",
     "param_accuracy": "parameters declared with the same value, range and expression on both sides / parameters on "
                       "either side (pooled)",
     "parametric_coverage": "per prediction, params[...] references / (references + numeric literals) in its "

@@ -152,7 +152,9 @@ def test_argument_and_parameter_accuracy_by_hand():
     changed = ref.replace("[[0, 0],", "[[1, 0],").replace("'a', 10,", "'a', 12,")
     m = compare(parse_program(changed), parse_program(ref))
     assert (m["op_f1"], m["arg_accuracy"], m["param_accuracy"]) == (1.0, 1 / 2, 1 / 2)
-    assert m["arg_keywords"] == 11 and m["arg_keywords_agree"] == 10  # 5 + 6 keywords, one differs
+    assert m["arg_keywords"] == 9 and m["arg_keywords_agree"] == 8  # 4 + 5 keywords (name= is a label), one differs
+    m = compare(parse_program(ref.replace("name='h'", "name='holes'")), parse_program(ref))
+    assert (m["arg_accuracy"], m["arg_value_accuracy"]) == (1.0, 1.0)
     m = compare(parse_program(ref.replace("'a / 2'", "'a * 0.5'")), parse_program(ref))
     assert m["param_accuracy"] == 1 / 2  # the expression is part of a declaration
     # coverage: 5 params[...] references, 3 literals (0, 0 and 0) in the modeling calls; header and params.add not
@@ -343,8 +345,10 @@ def test_perturbed_predictions_move_exactly_the_expected_gates(refs, server, tmp
     def similarity(pred):
         return difflib.SequenceMatcher(None, pred, text).ratio()
 
-    # a parameter changed (+10%, within its range)
-    pline = next(i for i, line in enumerate(lines) if line.startswith("params.add("))
+    # a parameter a call reads changed (+10%, within its range; derived values load as written, so not one of those)
+    used = "\n".join(lines[i] for i in calls)
+    pline = next(i for i, line in enumerate(lines) if line.startswith("params.add(") and "expression=" not in line
+                 and f"params[{line.split(chr(39))[1]!r}]" in used)
     m = re.match(r"params\.add\('(\w+)', ([0-9.]+), min=([0-9.]+), max=([0-9.]+)", lines[pline])
     new_value = round(float(m.group(2)) * 1.1, 3)
     assert new_value <= float(m.group(4))
@@ -404,10 +408,12 @@ def test_broken_predictions_fail_exactly_the_expected_gate(refs, server):
     assert row["failure_class"] == "bad_keyword" and row["op_f1"] == 1.0
     assert (row["arg_matched"], row["arg_agree"]) == (n, n - 1)
 
-    # an argument value changed (an integer literal): builds; op F1 blind, argument accuracy not
-    at = next(i for i in calls if re.search(r"\b\w+=\d+(?=[,)])", lines[i]))
-    lit = re.search(r"\b(\w+)=(\d+)(?=[,)])", lines[at])
-    pred = _replace_line(lines, at, lines[at].replace(lit.group(0), f"{lit.group(1)}={int(lit.group(2)) + 1}", 1))
+    # an argument value changed (the base body's first parameter reference written as a larger literal): builds;
+    # op F1 blind, argument accuracy not
+    at = calls[0]
+    ref_arg = re.search(r"\b(\w+)=params\['(\w+)'\]", lines[at])
+    value = float(re.search(rf"^params\.add\('{ref_arg.group(2)}', ([0-9.]+),", text, re.M).group(1))
+    pred = _replace_line(lines, at, lines[at].replace(ref_arg.group(0), f"{ref_arg.group(1)}={value * 1.1:.3f}", 1))
     row = _run(ref, server, pred)
     _gates_up_to(row, None)
     assert row["op_f1"] == 1.0 and (row["arg_matched"], row["arg_agree"]) == (n, n - 1)
