@@ -43,9 +43,27 @@ def test_ops_lists_the_vocabulary(cli):
     res = cli("ops", "--json")
     assert res.returncode == 0
     ops = json.loads(res.stdout)
-    assert len(ops) >= 44 and {"token", "method", "args"} <= set(ops[0])
-    hole = next(o for o in ops if o["token"] == "OP_HOLE")
-    assert [a["name"] for a in hole["args"]] == ["target", "face", "diameter", "depth", "position"]
+    assert len(ops) >= 44 and {"token", "method", "args", "id_base", "role"} <= set(ops[0])
+    holes = next(o for o in ops if o["method"] == "hole_pattern")
+    assert (holes["token"], holes["id_base"], holes["role"]) == ("OP_HOLE_PATTERN", "hole", "functional_feature")
+    assert [a["name"] for a in holes["args"]] == ["target", "radius", "depth", "positions"]
+
+
+def test_ir_tree_and_replay_of_a_real_dialect_program(tmp_path, cli):
+    """A program with no import line, as the real dataset writes them: ir, tree and replay accept it."""
+    from pathlib import Path
+
+    corpus = Path(__file__).parent / "data" / "dialect"
+    program = corpus / "demo_plate.py"
+    res = cli("ir", program, "--trust")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout == (corpus / "demo_plate.ir").read_text()
+    res = cli("tree", corpus / "demo_plate.ir")
+    assert res.returncode == 0 and [f["op"] for f in json.loads(res.stdout)["features"]] == [
+        "OP_PLATE", "OP_HOLE_PATTERN", "OP_CHAMFER"]
+    res = cli("replay", corpus / "demo_plate.ir", "--out", tmp_path / "r")
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in (tmp_path / "r").iterdir()) == ["model.step", "point_cloud.npz"]
 
 
 def test_malformed_json_gives_line_and_exit_2(tmp_path, cli):

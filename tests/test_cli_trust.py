@@ -69,4 +69,4 @@ def test_readme_example_runs_with_trust(tmp_path, cli):
 
     res = cli("tree", ROOT / "examples" / "mounting_plate.py", "--trust")
     assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout)["features"][-1]["op"] == "OP_HOLE_GRID"
+    assert [f["op"] for f in json.loads(res.stdout)["features"]] == ["OP_PLATE", "OP_FILLET", "OP_HOLE_PATTERN", "OP_CHAMFER"]
