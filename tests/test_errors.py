@@ -27,16 +27,16 @@ def _plate():
     params.add("size", 40.0, min=20.0, max=80.0, semantic_type="length")
     params.add("t", 5.0, min=2.0, max=10.0, semantic_type="thickness")
     params.add("d", 4.0, min=2.0, max=8.0, semantic_type="diameter")
-    part = Part("err", params=params)
-    base = part.plate(length=params["size"], width=params["size"], thickness=params["t"]).named("base")
+    part = Part("err", parameters=params)
+    base = part.plate(name="base", width=params["size"], height=params["size"], thickness=params["t"])
     return part, params, base
 
 
 def test_parameter_out_of_range_names_it():
     params = Parameters()
-    with pytest.raises(ParameterError, match="'width' = 120.0 is above its max 100"):
-        params.add("width", 120.0, min=10.0, max=100.0, semantic_type="width")
     params.add("width", 50.0, min=10.0, max=100.0, semantic_type="width")
+    with pytest.raises(ParameterError, match="'width' = 120.0 is above its max 100"):
+        params.set("width", 120.0)
     with pytest.raises(ParameterError, match="'width' = 5.0 is below its min 10"):
         params.set("width", 5.0)
     with pytest.raises(ParameterError, match="'width' is declared twice"):
@@ -60,46 +60,44 @@ def test_unknown_operation():
     with pytest.raises(AttributeError, match="drill_everything"):
         part.drill_everything(diameter=3)
     tree = part.to_tree()
-    tree["features"][0]["op"] = "OP_TELEPORT"
-    with pytest.raises(OperationError, match=r"features\[0\] \(base\): unknown operation 'OP_TELEPORT'"):
+    tree["features"][0]["method"] = "teleport"
+    with pytest.raises(OperationError, match=r"features\[0\] \(plate_001\): unknown operation method 'teleport'"):
         tree_to_part(tree)
 
 
 def test_wrong_argument_type_names_feature_and_argument():
     part, params, base = _plate()
-    with pytest.raises(ArgumentTypeError, match=r"hole_1 \(OP_HOLE\) argument 'diameter': literal 4.0 is not allowed"):
-        part.hole(target=base, face=base.top_face(), diameter=4.0)
-    with pytest.raises(ArgumentTypeError, match=r"argument 'face': expected a face selector"):
-        part.hole(target=base, face=base, diameter=params["d"])
+    with pytest.raises(ArgumentTypeError, match=r"part.hole\(name='h'\) argument 'target': expected a face selection"):
+        part.hole(name="h", target=base, diameter=params["d"])
     with pytest.raises(ArgumentTypeError, match=r"argument 'count': expected an int count"):
-        part.bolt_circle(target=base, face=base.top_face(), diameter=params["d"], count=2.5, radius=params["size"] / 4)
-    with pytest.raises(OperationError, match=r"unexpected keyword argument 'radius'"):
-        part.hole(target=base, face=base.top_face(), diameter=params["d"], radius=params["d"])
+        part.bolt_circle(name="b", target=base.top_face(), diameter=params["d"], count=2.5, radius=params["size"] / 4)
+    with pytest.raises(OperationError, match=r"part.hole\(name='h'\): unexpected keyword argument 'radius'"):
+        part.hole(name="h", target=base.top_face(), diameter=params["d"], radius=params["d"])
     with pytest.raises(OperationError, match=r"missing required argument 'diameter'"):
-        part.hole(target=base, face=base.top_face())
-    sketch = part.sketch_circle(radius=params["d"])
-    with pytest.raises(ArgumentTypeError, match=r"expected a solid feature, sketch_circle_1 is a sketch"):
-        part.fillet(target=sketch, edges=base.edges("|Z"), radius=params["d"])
+        part.hole(name="h", target=base.top_face())
+    sketch = part.sketch_circle(name="c", radius=params["d"])
+    with pytest.raises(ArgumentTypeError, match=r"expected a solid feature, sketch_001 is a sketch"):
+        part.boolean_join(name="j", target=sketch, tool=base)
 
 
 def test_missing_dependency_in_tree():
     part, params, base = _plate()
-    part.hole(target=base, face=base.top_face(), diameter=params["d"])
+    part.hole(name="h", target=base.top_face(), diameter=params["d"])
     tree = part.to_tree()
     bad = copy.deepcopy(tree)
-    bad["features"][1]["args"]["target"] = {"ref": "ghost"}
-    with pytest.raises(DependencyError, match=r"features\[1\] \(hole_1\) argument 'target' refers to 'ghost'"):
+    bad["features"][1]["args"]["target"] = {"ref": "ghost", "select": "top_face"}
+    with pytest.raises(DependencyError, match=r"features\[1\] \(hole_001\) argument 'target' refers to 'ghost'"):
         tree_to_part(bad)
     bad = copy.deepcopy(tree)
     bad["features"][1]["deps"] = []
-    with pytest.raises(DependencyError, match=r"hole_1.*deps \[\] do not match"):
+    with pytest.raises(DependencyError, match=r"hole_001.*deps \[\] do not match"):
         tree_to_part(bad)
 
 
 def test_unresolved_selector_names_feature_and_selector():
     part, params, base = _plate()
-    part.fillet(target=base, edges=base.edges("%CIRCLE"), radius=params["d"] / 4)
-    with pytest.raises(SelectorError, match=r"fillet_1 \(OP_FILLET\): selector base.edges\('%CIRCLE'\) resolved to no edges"):
+    part.fillet(name="f", target=base.circular_edges(), radius=params["d"] / 4)
+    with pytest.raises(SelectorError, match=r"fillet_001 \(OP_FILLET, name='f'\).*circular_edges"):
         part.build()
     assert part.validate() is False
     assert part.last_validation["reason"] == "build_error"
@@ -113,8 +111,8 @@ def test_bad_selector_string():
 
 def test_kernel_failure_is_a_build_error_naming_the_feature():
     part, params, base = _plate()
-    part.fillet(target=base, edges=base.edges("|Z"), radius=params["size"])
-    with pytest.raises(BuildError, match=r"fillet_1 \(OP_FILLET\)"):
+    part.fillet(name="f", target=base.vertical_edges(), radius=params["size"])
+    with pytest.raises(BuildError, match=r"fillet_001 \(OP_FILLET, name='f'\)"):
         part.build()
 
 
@@ -132,10 +130,10 @@ def test_schema_violation_names_the_field():
 def test_malformed_ir_names_the_line():
     ir = generate("drilled_plate", 0).to_ir()
     lines = ir.splitlines()
-    with pytest.raises(FormatError, match="line 1: first line must be"):
+    with pytest.raises(FormatError, match="line 1: the first line must be"):
         ir_to_tree("PART x\n" + "\n".join(lines[1:]))
     broken = list(lines)
-    broken[-2] = broken[-2].replace("ARGS", "ARGZ")
+    broken[-2] = broken[-2].replace("ROLE", "ROLEX")
     with pytest.raises(FormatError, match=f"line {len(lines) - 1}:"):
         ir_to_tree("\n".join(broken))
     with pytest.raises(FormatError, match="missing END"):
