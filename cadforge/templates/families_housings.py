@@ -240,8 +240,8 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
                                        width=s.derived("relief_width", width * 0.3, "pocket_width"),
                                        depth=s.derived("relief_depth", height * 0.12, "pocket_depth"),
                                        semantic_type=s.choice(["relief_pocket", "recess"]))
-    tap_d, pitch = thread_param(s, "tap", 4, 7)
     if not cross:
+        tap_d, pitch = thread_param(s, "tap", 4, 7)
         depth = s.derived("top_tap_depth", height * 0.4, "thread_depth")
         x = s.derived("top_tap_offset_x", hole_x * 0.4, "thread_offset")
         y = s.derived("top_tap_offset_y", row_y * 0.5, "thread_offset")
@@ -249,6 +249,7 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
             body = part.threaded_hole_on_face(name=f"top_tap_{i + 1}", target=body.top_face(), major_diameter=tap_d, pitch=pitch,
                                               depth=depth, offset=[signed(x, sign), signed(y, sign)], semantic_type="threaded_hole")
     elif kind == "crowned" and s.chance(0.7):
+        tap_d, pitch = thread_param(s, "tap", 4, 7)
         depth = s.derived("end_tap_depth", s.params["end_margin"] * 0.6, "thread_depth")
         for i, side in enumerate(s.choice([["right"], ["left"], ["right", "left"]])):
             face = body.right_face() if side == "right" else body.left_face()
