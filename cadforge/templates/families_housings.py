@@ -13,7 +13,7 @@ mid-height of a block sits at the default position ``[0, 0]``; a ``plate`` stand
 
 from __future__ import annotations
 
-from cadforge.cad.expressions import Name
+from cadforge.cad.expressions import Expr, Name
 from cadforge.cad.handles import Handle
 from cadforge.cad.part import Part
 from cadforge.templates import Sampler, template
@@ -139,8 +139,9 @@ def pocketed_block(s: Sampler, part: Part) -> None:
 
 # level 3 --------------------------------------------------------------------------------------
 def _trim_envelope(s: Sampler, part: Part, kind: str, length: Name, width: Name, height: Name,
-                   hole_r: Name) -> tuple[Handle, Name, Name]:
-    """The solid a mounting block is intersected with, and the hole offsets (x, y) it leaves."""
+                   hole_r: Name) -> tuple[Handle, Name, Expr]:
+    """The solid a mounting block is intersected with, the hole offset x it leaves and the row offset y (an expression,
+    declared as ``hole_offset_y`` by the layouts that use it)."""
     if kind == "rounded_ends":
         trim = s.param("end_trim", 2, 9, "end_trim")
         # a disc extruded both ways from the block's mid-plane (a box is centred on z = 0)
@@ -150,7 +151,7 @@ def _trim_envelope(s: Sampler, part: Part, kind: str, length: Name, width: Name,
                                 direction="both", semantic_type="trim_tool")
         end_wall = s.param("end_wall", 3, 7, "wall_thickness")
         hole_x = s.derived("hole_offset_x", length / 2 - trim - hole_r * 2 - end_wall - width * 0.1, "hole_offset")
-        return envelope, hole_x, s.derived("hole_offset_y", width * 0.2, "hole_offset")
+        return envelope, hole_x, width * 0.2
     if kind == "crowned":
         crown_r = s.param("crown_radius", 50, 90, "crown_radius")
         lift = s.param("crown_flat", 0.2, 1.0, "crown_offset", 0.05)
@@ -161,8 +162,7 @@ def _trim_envelope(s: Sampler, part: Part, kind: str, length: Name, width: Name,
                                           s.derived("crown_axis_z", height / 2 + lift - crown_r, "tool_offset")],
                                           semantic_type="tool_placement")
         end_margin = s.param("end_margin", 8, 14, "edge_margin")
-        return envelope, s.derived("hole_offset_x", length / 2 - end_margin - hole_r, "hole_offset"), s.derived(
-            "hole_offset_y", width * 0.225, "hole_offset")
+        return envelope, s.derived("hole_offset_x", length / 2 - end_margin - hole_r, "hole_offset"), width * 0.225
     draft = s.param("draft_inset", 2.5, 6, "draft_inset")
     reach = s.derived("envelope_reach", height * 0.6, "plane_offset")  # the block is centred on z = 0
     base_plane = part.workplane(name="envelope_base_plane", plane="XY", offset=-reach, semantic_type="envelope_plane")
@@ -181,7 +181,7 @@ def _trim_envelope(s: Sampler, part: Part, kind: str, length: Name, width: Name,
     envelope = part.loft(name="envelope", profiles=[base, top], ruled=True, semantic_type="trim_tool")
     end_wall = s.param("end_wall", 3, 7, "wall_thickness")
     hole_x = s.derived("hole_offset_x", length / 2 - draft - hole_r * 2 - end_wall, "hole_offset")
-    return envelope, hole_x, s.derived("hole_offset_y", (width / 2 - draft) * 0.5, "hole_offset")
+    return envelope, hole_x, (width / 2 - draft) * 0.5
 
 
 def _cross_bore(s: Sampler, part: Part, stock: Handle) -> Handle:
@@ -193,6 +193,11 @@ def _cross_bore(s: Sampler, part: Part, stock: Handle) -> Handle:
     seat_d = s.derived("cross_bore_seat_diameter", bore_d + 2.5, "counterbore_diameter")
     return part.counterbore(name="cross_bore", target=face, diameter=bore_d, cbore_diameter=seat_d,
                             cbore_depth=s.param("bore_seat_depth", 1.5, 4, "counterbore_depth"), semantic_type="counterbored_bore")
+
+
+def _row(s: Sampler, row_expr: Expr) -> Name:
+    """The mounting holes' row offset ``hole_offset_y``, declared on first use."""
+    return s.params["hole_offset_y"] if "hole_offset_y" in s.params else s.derived("hole_offset_y", row_expr, "hole_offset")
 
 
 @template("intersected_mounting_block", level=3, category="block")
@@ -210,7 +215,7 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
         stock = part.chamfer(name="broken_block", target=stock.edges(s.choice(["<Z", "|X"])),
                              distance=s.param("edge_chamfer", 0.8, 2.5, "chamfer_distance", 0.1), semantic_type="edge_chamfer")
     hole_r = s.param("hole_radius", 2, 3.5, "hole_radius", 0.1)
-    envelope, hole_x, row_y = _trim_envelope(s, part, kind, length, width, height, hole_r)
+    envelope, hole_x, row_expr = _trim_envelope(s, part, kind, length, width, height, hole_r)
     cross = kind == "crowned" or s.chance(0.5)
     if cross:  # drilled before the trim: the lofted envelope slopes the block's sides
         stock = _cross_bore(s, part, stock)
@@ -225,12 +230,13 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
         columns = 2 if cross else s.choice([2, 3])
         xs: list[Coord] = [-hole_x, hole_x] if columns == 2 else [-hole_x, 0, hole_x]
         body = part.hole_pattern(name="mount_holes", target=body.bottom_face(), radius=hole_r, depth="through",
-                                 positions=[[x, y] for y in (-row_y, row_y) for x in xs], semantic_type="mounting_hole")
+                                 positions=[[x, y] for y in (-_row(s, row_expr), _row(s, row_expr)) for x in xs],
+                                 semantic_type="mounting_hole")
     else:
         cb_d = s.param("cbore_diameter", 8, 11, "counterbore_diameter")
         hole_d = s.derived("hole_diameter", hole_r * 2, "hole_diameter")
         cb_depth = s.derived("cbore_depth", height * 0.25, "counterbore_depth")
-        spots: list[Point2] = [[-hole_x, 0], [hole_x, 0]] if s.chance(0.5) else corner_points(hole_x, row_y)
+        spots: list[Point2] = [[-hole_x, 0], [hole_x, 0]] if s.chance(0.5) else corner_points(hole_x, _row(s, row_expr))
         for i, spot in enumerate(spots):
             body = part.counterbore(name=f"mount_cbore_{i + 1}", target=body.top_face(), diameter=hole_d, cbore_diameter=cb_d,
                                     cbore_depth=cb_depth, position=spot, semantic_type="counterbored_hole")
@@ -244,7 +250,7 @@ def intersected_mounting_block(s: Sampler, part: Part) -> None:
         tap_d, pitch = thread_param(s, "tap", 4, 7)
         depth = s.derived("top_tap_depth", height * 0.4, "thread_depth")
         x = s.derived("top_tap_offset_x", hole_x * 0.4, "thread_offset")
-        y = s.derived("top_tap_offset_y", row_y * 0.5, "thread_offset")
+        y = s.derived("top_tap_offset_y", row_expr * 0.5, "thread_offset")
         for i, sign in enumerate((-1, 1)):  # a diagonal pair
             body = part.threaded_hole_on_face(name=f"top_tap_{i + 1}", target=body.top_face(), major_diameter=tap_d, pitch=pitch,
                                               depth=depth, offset=[signed(x, sign), signed(y, sign)], semantic_type="threaded_hole")
@@ -280,7 +286,6 @@ def pillow_block(s: Sampler, part: Part) -> None:
     outline = part.sketch_arc_profile(name="pedestal_profile", plane="XZ", width=s.derived("housing_width", radius * 2, "housing_width"),
                                       height=centre_z, arc_height=radius, semantic_type="pedestal_profile")
     pedestal = part.extrude(name="pedestal", profile=outline, height=housing_len, direction="both", semantic_type="housing_pedestal")
-    bore_d = s.derived("bore_diameter", (radius - wall) * 2, "bore_diameter")
     if s.chance(0.5):  # the pedestal on the base, then a bore tool through it
         body = part.boolean_join(name="with_housing", target=body, tool=pedestal, semantic_type="joined_housing")
         tool = part.cylinder(name="bore_tool", radius=s.derived("bore_radius", radius - wall, "bore_radius"),
@@ -292,6 +297,7 @@ def pillow_block(s: Sampler, part: Part) -> None:
         return
     face = pedestal.back_face() if s.chance(0.5) else pedestal.front_face()
     spot: Point2 = [0, centre_z]
+    bore_d = s.derived("bore_diameter", (radius - wall) * 2, "bore_diameter")
     if s.chance(0.5):
         pedestal = part.hole(name="bore", target=face, diameter=bore_d, position=spot, semantic_type="bore")
     else:

@@ -38,8 +38,8 @@ def lofted_transition_bracket(s: Sampler, part: Part) -> None:
         body = part.fillet(name="rounded_flange", target=body.edges("|Z"), radius=s.param("corner_radius", 2, 8, "corner_radius"),
                            semantic_type="corner_round")
     hole_x = s.derived("hole_offset_x", (a + ear) / 2, "hole_offset")
-    hole_y = s.derived("hole_offset_y", (b + ear) / 2, "hole_offset")
     if s.choice([2, 2, 3]) == 2:  # drilled before the neck stands on the flange
+        hole_y = s.derived("hole_offset_y", (b + ear) / 2, "hole_offset")
         body = part.hole_pattern(name="flange_holes", target=body.top_face(), radius=s.param("hole_radius", 2, 3.25, "hole_radius", 0.05),
                                  depth="through", positions=corner_points(hole_x, hole_y), semantic_type="bolt_hole")
     else:
@@ -155,7 +155,6 @@ def _pipe_bracket_mounts(s: Sampler, part: Part, body: Handle, length, width, t)
     """Four corner holes or counterbores, or two slots across the plate ends."""
     margin = s.param("edge_margin", 8, 12, "edge_margin")
     hole_d = s.param("hole_diameter", 4, 7, "hole_diameter")
-    x = s.derived("hole_offset_x", length / 2 - margin, "hole_offset")
     mount = s.choice(["grid", "counterbore", "slots"])
     y = s.derived("hole_offset_y", width / 2 - margin, "hole_offset")
     if mount == "slots":  # four adjustment slots along X at the corners
@@ -165,7 +164,7 @@ def _pipe_bracket_mounts(s: Sampler, part: Part, body: Handle, length, width, t)
             body = part.slot_cut(name=f"slot_{i + 1}", target=body.top_face(), length=slot_len, width=hole_d, position=spot,
                                  semantic_type="adjustment_slot")
         return body
-    spots = corner_points(x, y, [(-1, -1), (1, -1), (1, 1), (-1, 1)])
+    spots = corner_points(s.derived("hole_offset_x", length / 2 - margin, "hole_offset"), y, [(-1, -1), (1, -1), (1, 1), (-1, 1)])
     if mount == "grid":
         return part.hole_pattern(name="mount_holes", target=body.top_face(), radius=s.derived("hole_radius", hole_d / 2, "hole_radius"),
                                  depth="through", positions=spots, semantic_type="mounting_hole")
@@ -320,8 +319,8 @@ def service_cover_box(s: Sampler, part: Part) -> None:
                                  positions=corner_points(inset_x, inset_y, [(sx, -sy) for sx, sy in CORNER_SETS[0 if four else 1]]),
                                  semantic_type="mounting_hole")
     flange_x = s.derived("flange_hole_offset_x", (length + flange_w) / 2, "hole_offset")
-    flange_y = s.derived("flange_hole_offset_y", (width + flange_w) / 2, "hole_offset")
     if s.chance(0.5):
+        flange_y = s.derived("flange_hole_offset_y", (width + flange_w) / 2, "hole_offset")
         part.hole_pattern(name="flange_holes", target=body.top_face(), radius=s.param("flange_hole_radius", 1.75, 3, "hole_radius", 0.05),
                           depth="through", positions=corner_points(flange_x, flange_y), semantic_type="bolt_hole")
     else:

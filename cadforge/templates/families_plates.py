@@ -284,15 +284,17 @@ def face_feature_cover(s: Sampler, part: Part) -> None:
         body = part.chamfer(name="pad_bevel", target=body.edges(">Z"), distance=s.param("pad_chamfer", 0.3, 1, "chamfer_distance", 0.05),
                             semantic_type="edge_chamfer")
     window = s.choice(["rect", "rounded", "circle", "slot"])
-    window_len = s.derived("window_length", pad_len - frame * 2, "window_length")
-    window_w = s.derived("window_width", pad_w - frame * 2, "window_width")
     if window == "rect":
+        window_len = s.derived("window_length", pad_len - frame * 2, "window_length")
+        window_w = s.derived("window_width", pad_w - frame * 2, "window_width")
         sk = part.sketch_on_face(name="window_profile", target=body.top_face(), profile="rectangle", width=window_len, height=window_w,
                                  semantic_type="window_sketch")
     else:
         plane = part.workplane_on_face(name="pad_plane", target=body.top_face(), semantic_type="pad_workplane")
         if window == "rounded":
-            sk = part.sketch_rounded_rectangle(name="window_profile", plane=plane, width=window_len, height=window_w,
+            sk = part.sketch_rounded_rectangle(name="window_profile", plane=plane,
+                                               width=s.derived("window_length", pad_len - frame * 2, "window_length"),
+                                               height=s.derived("window_width", pad_w - frame * 2, "window_width"),
                                                corner_radius=s.param("window_corner_radius", 1, 4, "corner_radius", 0.1),
                                                semantic_type="window_profile")
         elif window == "circle":
@@ -300,7 +302,9 @@ def face_feature_cover(s: Sampler, part: Part) -> None:
             sk = part.sketch_circle(name="window_profile", plane=plane, radius=window_r, semantic_type="window_profile")
         else:
             slot_len = s.derived("window_slot_length", pad_len - pad_w, "window_length")
-            sk = part.sketch_slot(name="window_profile", plane=plane, length=slot_len, width=window_w, semantic_type="window_profile")
+            sk = part.sketch_slot(name="window_profile", plane=plane, length=slot_len,
+                                  width=s.derived("window_width", pad_w - frame * 2, "window_width"),
+                                  semantic_type="window_profile")
     if s.chance(0.7):
         body = part.extrude_on_face(name="window", target=body.top_face(), sketch=sk, operation="cut", semantic_type="window_cutout")
     else:
