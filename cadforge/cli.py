@@ -39,26 +39,40 @@ def _read(path: Path) -> str:
         fail(f"{path}: cannot read ({exc})")
 
 
-def refuse_untrusted_program(path: Path, trust: bool) -> None:
-    """Exit 2 unless ``trust``: a ``.py`` is code, and these commands would run it on the host."""
-    if path.suffix == ".py" and not trust:
-        fail(f"{path} is a Python program and running it executes arbitrary code on this machine with no "
-             f"sandbox; pass --trust if you wrote it or trust its author, or score untrusted programs with "
-             f"`cadforge evaluate` (which runs them in its sandbox)")
+def _sandboxed_program_part(path: Path, text: str) -> Part:
+    """A Part from the feature tree the program makes in the evaluation sandbox (exit 2 when it cannot run there)."""
+    from cadforge.cad.feature_tree import tree_to_part
+    from cadforge.evaluation.sandbox_os import SandboxUnavailable
+    from cadforge.evaluation.untrusted_program import tree_of_untrusted_program
+
+    try:
+        tree = tree_of_untrusted_program(text)
+    except SandboxUnavailable as exc:
+        fail(f"{path} is a Python program, not trusted (no --trust), and the sandbox that would run it is "
+             f"unavailable ({exc}); pass --trust if you wrote it or trust its author, or score untrusted programs "
+             f"with `cadforge evaluate`")
+    except CadforgeError as exc:
+        fail(f"{path}: {exc} (run in the sandbox; pass --trust to run it on this machine)")
+    try:
+        return tree_to_part(tree)
+    except CadforgeError as exc:
+        fail(f"{path}: the tree the program made in the sandbox does not check: {exc}")
 
 
 def load_part_file(path: Path, *, trust: bool = False) -> Part:
     """Load a feature tree (.json), training IR (.txt/.ir) or program (.py) into a Part.
 
-    A program is executed, so it is refused (exit 2) unless ``trust``; trees and IR are data and
-    always load. Exits with code 2 and a message naming the line or field on bad input.
+    A program is code: without ``trust`` it runs in the evaluation sandbox, which answers only its
+    feature tree (exit 2 when the sandbox is unavailable); with ``trust`` it runs here. Trees and IR
+    are data and always load. Exits with code 2 and a message naming the line or field on bad input.
     """
     from cadforge.cad.feature_tree import loads_tree, tree_to_part
     from cadforge.cad.program import load_program
     from cadforge.cad.training_ir import ir_to_tree
 
-    refuse_untrusted_program(path, trust)
     text = _read(path)
+    if path.suffix == ".py" and not trust:
+        return _sandboxed_program_part(path, text)
     try:
         if path.suffix == ".py":
             return load_program(text, filename=str(path))

@@ -414,6 +414,15 @@ def _load(req: dict[str, Any], result: dict[str, Any]) -> Part | None:
     return part
 
 
+def tree_request(req: dict[str, Any]) -> dict[str, Any]:
+    """Run one untrusted program and answer its feature tree (``{"ok": True, "tree": ...}``) or its failure.
+
+    What ``cadforge ir|tree|to-program|replay PROGRAM.py`` asks the sandboxed server for when the
+    program is not trusted: the same confined child the ``load`` gate runs a prediction in.
+    """
+    return run_untrusted(str(req["text"]), float(req.get("exec_budget_s", 10.0)), bool(req.get("seccomp", True)))
+
+
 def evaluate_request(req: dict[str, Any]) -> dict[str, Any]:
     """Gates ``load`` to ``point_cloud`` for one prediction (runs in a forked child).
 

@@ -200,7 +200,7 @@ def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, An
     rid: Any = req.get("id")
     if kind == "ping":
         return {"id": rid, "status": "ok", "value": {"pid": os.getpid()}}
-    fn = {"predict": gates.evaluate_request, "edits": editability_eval.probe_request}.get(kind)
+    fn = {"predict": gates.evaluate_request, "edits": editability_eval.probe_request, "tree": gates.tree_request}.get(kind)
     if fn is None:
         return {"id": rid, "status": "error", "error_type": "BadRequest", "message": f"unknown kind {kind!r}"}
     timeout = float(req.get("timeout_s", 60.0))
