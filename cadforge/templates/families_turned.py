@@ -380,13 +380,16 @@ def v_pulley(s: Sampler, part: Any) -> None:
     body = _pulley_grooves(d, part, body, n, outer_r, gd, gw, pitch)
     if not bored:
         body = part.hole(name="bore", target=body.bottom_face(), diameter=d("bore_diameter", rb * 2, "bore_diameter"), semantic_type="bore")
-    reach = d("tool_reach", rim_w + hub_ext, "tool_offset")
+
+    def reach() -> Coord:  # declared where a tool uses it
+        return d("tool_reach", rim_w + hub_ext, "tool_offset")
+
     if webbed and s.chance(0.65):
         count = s.integer(3, 6)
         window = part.cylinder(name="web_window", radius=d("window_radius", span * 0.3, "window_radius"),
-                               height=d("window_length", reach * 3, "tool_length"),
+                               height=d("window_length", reach() * 3, "tool_length"),
                                origin=[*polar_point(d, "window", d("window_offset", hub_r + span * 0.5, "window_offset"), 180 / count),
-                                       -reach],
+                                       -reach()],
                                semantic_type="window_cutter")
         windows = part.circular_pattern(name="window_ring", target=window, count=count, semantic_type="window_array")
         body = part.boolean_cut(name="web_windows", target=body, tool=windows, semantic_type="lightening_windows")
@@ -397,7 +400,7 @@ def v_pulley(s: Sampler, part: Any) -> None:
         kd = s.param("key_depth", 1.2, 2.5, "key_depth", 0.05)
         kw = s.param("key_width", 2.5, 5, "key_width", 0.05)
         if one_sided:
-            keyway_box(d, part, body, kw, rb + kd, d("keyway_center", hub_ext * 0.5, "keyway_center_height"), reach * 2)
+            keyway_box(d, part, body, kw, rb + kd, d("keyway_center", hub_ext * 0.5, "keyway_center_height"), reach() * 2)
         else:
             keyway_box(d, part, body, kw, rb + kd, z1, z1 * 6)
 
@@ -415,13 +418,16 @@ def shaft_coupling(s: Sampler, part: Any) -> None:
         body = part.chamfer(name="chamfered", target=body.edges("%CIRCLE"),
                             distance=s.param("edge_chamfer", 0.3, 1.0, "chamfer_distance", 0.05), semantic_type="edge_chamfer")
     step = None
-    half = d("half_length", length * 0.5, "half_length")
+
+    def half() -> Coord:  # declared where a feature uses it
+        return d("half_length", length * 0.5, "half_length")
+
     if s.chance(0.4):
         step = s.param("bore_step", 1.6, 3, "bore_step", 0.05)
         body = part.hole(name="stepped_bore", target=body.top_face(), diameter=d("step_bore_diameter", (rb + step) * 2, "bore_diameter"),
-                         depth=half, semantic_type="stepped_bore")
+                         depth=half(), semantic_type="stepped_bore")
     if s.chance(0.5):
-        body = ring_groove(d, part, body, rb, s.param("relief_depth", 0.5, 1.2, "groove_depth", 0.05), half,
+        body = ring_groove(d, part, body, rb, s.param("relief_depth", 0.5, 1.2, "groove_depth", 0.05), half(),
                            s.param("relief_width", 2, 5, "groove_width", 0.05), "bore_relief",
                            s.choice(["turned_groove", "seal_groove"]))
     ss = s.param("set_screw_diameter", 2.5, 5, "thread_major_diameter", 0.05)
@@ -438,14 +444,15 @@ def shaft_coupling(s: Sampler, part: Any) -> None:
             body = part.threaded_hole_on_face(name=f"set_screw_{n}", target=body.faces(side), major_diameter=ss,
                                               pitch=pitch, depth=depth, offset=side_position(d, "set_screw", z), offset_mode="face",
                                               direction="inward", semantic_type="set_screw_hole")
-    tool_len = d("tool_length", length * 2, "tool_length")
     if s.chance(0.6):
         kd = s.param("key_depth", 1.2, 2.5, "key_depth", 0.05)
         reach = rb + kd if step is None else rb + step + kd
-        body = keyway_box(d, part, body, s.param("key_width", 2, 4, "key_width", 0.05), reach, half, tool_len, side="-Y")
+        body = keyway_box(d, part, body, s.param("key_width", 2, 4, "key_width", 0.05), reach, half(),
+                          d("tool_length", length * 2, "tool_length"), side="-Y")
     if s.chance(0.3):
-        slit = part.box(name="slit_tool", length=outer, width=s.param("slit_width", 0.8, 2, "slit_width", 0.05), height=tool_len,
-                        origin=[-d("slit_offset", (outer + rb) * 0.5, "slit_offset"), 0, half], semantic_type="slit_cutter")
+        slit = part.box(name="slit_tool", length=outer, width=s.param("slit_width", 0.8, 2, "slit_width", 0.05),
+                        height=d("tool_length", length * 2, "tool_length"),
+                        origin=[-d("slit_offset", (outer + rb) * 0.5, "slit_offset"), 0, half()], semantic_type="slit_cutter")
         part.boolean_cut(name="clamp_slit", target=body, tool=slit, semantic_type="clamp_slit")
 
 

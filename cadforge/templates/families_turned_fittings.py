@@ -193,9 +193,9 @@ def cable_gland(s: Sampler, part: Any) -> None:
     hh = s.param("hex_height", 6, 14, "hex_height")
     nl = s.param("neck_length", 9, 20, "neck_length")
     nw = s.param("neck_wall", 2, 4, "wall_thickness", 0.05)
-    corner = d("across_corners", af * HEX_CORNER, "across_corners")
     if s.chance(0.5):
-        body = part.prism(name="hex", sides=6, diameter=corner, height=hh, semantic_type="hex_body")
+        body = part.prism(name="hex", sides=6, diameter=d("across_corners", af * HEX_CORNER, "across_corners"), height=hh,
+                          semantic_type="hex_body")
     else:
         corners = ring_positions(d, "corner_offset", d("corner_radius", af * (HEX_CORNER * 0.5), "corner_radius"), 6, s.choice([15, 45]))
         sk = part.sketch_polygon(name="hex_profile", points=corners, closed=True, semantic_type="hex_profile")
