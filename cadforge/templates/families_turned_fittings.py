@@ -250,29 +250,38 @@ def cable_gland(s: Sampler, part: Any) -> None:
 
 # L4 -------------------------------------------------------------------------------------------
 def _spokes(s: Sampler, d: Dims, part: Any, rb: Any, hub_r: Any, inner_r: Any, rim_t: Any, width: Any) -> Any:
-    """The spoke array: a box or round spoke from the hub to the rim, maybe clocked, patterned about Z."""
+    """The spoke array, patterned about Z: tapered spokes extruded flush with the wheel's bottom face,
+    box spokes on the rim's mid-plane, or round spokes (maybe clocked half a pitch)."""
     sw = s.param("spoke_width", 4, 12, "spoke_width")
     x_in = d("spoke_root", (rb + hub_r) * 0.5, "spoke_root_radius")
     x_out = d("spoke_tip", inner_r + rim_t * 0.5, "spoke_tip_radius")
-    span = d("spoke_span", x_out - x_in, "spoke_length")
-    mid = d("rim_mid_height", width * 0.5, "spoke_height")
-    if s.chance(0.65):
-        st = s.param("spoke_thickness", 4, 12, "spoke_thickness")
-        spoke = part.box(name="spoke", length=span, width=sw, height=st,
-                         origin=[d("spoke_center", (x_in + x_out) * 0.5, "spoke_center_radius"), 0, mid],
+    count = s.choice([4, 5, 6])
+    kind = s.choice(["tapered", "tapered", "tapered", "box", "round", "round"])
+    if kind == "tapered":
+        root_w = d("spoke_half_width", sw * 0.5, "spoke_half_width")
+        tip_w = d("spoke_tip_half_width", sw * 0.35, "spoke_half_width")
+        outline = part.sketch_polygon(name="spoke_outline", points=[[x_in, -root_w], [x_out, -tip_w], [x_out, tip_w], [x_in, root_w]],
+                                      closed=True, semantic_type="spoke_profile")
+        spoke = part.extrude(name="spoke", profile=outline, height=s.param("spoke_thickness", 4, 12, "spoke_thickness"),
+                             semantic_type="tapered_spoke")
+    elif kind == "box":
+        spoke = part.box(name="spoke", length=d("spoke_span", x_out - x_in, "spoke_length"), width=sw,
+                         height=s.param("spoke_thickness", 4, 12, "spoke_thickness"),
+                         origin=[d("spoke_center", (x_in + x_out) * 0.5, "spoke_center_radius"), 0,
+                                 d("rim_mid_height", width * 0.5, "spoke_height")],
                          semantic_type="box_spoke")
     else:
-        spoke = part.cylinder(name="spoke", radius=d("spoke_radius", sw * 0.5, "spoke_radius"), height=span, axis="X",
-                              origin=[x_in, 0, mid], semantic_type="round_spoke")
-    count = s.choice([4, 5, 6])
-    if s.chance(0.4):
-        spoke = part.rotate(name="spoke_clocked", target=spoke, angle=180 / count, semantic_type="spoke_clocking")
+        spoke = part.cylinder(name="spoke", radius=d("spoke_radius", sw * 0.5, "spoke_radius"),
+                              height=d("spoke_span", x_out - x_in, "spoke_length"),
+                              axis="X", origin=[x_in, 0, d("rim_mid_height", width * 0.5, "spoke_height")], semantic_type="round_spoke")
+        if s.chance(0.4):
+            spoke = part.rotate(name="spoke_clocked", target=spoke, angle=180 / count, semantic_type="spoke_clocking")
     return part.circular_pattern(name="spoke_ring", target=spoke, count=count, semantic_type="spoke_array")
 
 
 @template("pulley_spoked", level=4, category="pulley")
 def pulley_spoked(s: Sampler, part: Any) -> None:
-    """A spoked pulley: chamfered rim and hub joined by patterned box or round spokes, bore, keyway, belt groove."""
+    """A spoked pulley: chamfered rim and hub joined by patterned tapered, box or round spokes, bore, keyway, belt groove."""
     d = Dims(s)
     rb = s.param("bore_radius", 5, 12, "bore_radius")
     hw = s.param("hub_wall", 5, 12, "wall_thickness")
