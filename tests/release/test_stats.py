@@ -172,6 +172,25 @@ def test_operation_prevalence(stats, files):
     assert shares == sorted(shares, reverse=True)
 
 
+def test_operation_tokens_and_parametric_coverage(stats, files):
+    """Op-token instance shares (beside the paper's), the share in the real vocabulary, mean coverage."""
+    from cadforge.cad.ir_grammar import OPS
+
+    metas, _ = files
+    ops = stats["operation_tokens"]
+    total = sum(sum(m["op_counts"].values()) for m in metas)
+    assert ops["instances"] == total
+    for token, share in ops["instance_share_pct"].items():
+        assert share == pytest.approx(100 * sum(m["op_counts"].get(token, 0) for m in metas) / total), token
+    real = sum(c for m in metas for tok, c in m["op_counts"].items() if tok in OPS)
+    assert ops["real_vocabulary_instance_share_pct"] == pytest.approx(100 * real / total)
+    assert set(ops["real_vocabulary_tokens_in_use"]) | set(ops["own_tokens_in_use"]) == set(ops["instance_share_pct"])
+    ratios = [m["parametric_coverage"]["ratio"] for m in metas]
+    assert stats["parametric_coverage"]["mean"] == pytest.approx(sum(ratios) / len(ratios))
+    assert stats["parametric_coverage"]["mean"] >= 0.9
+    assert stats["reference"]["operation_tokens"]["instance_share_pct"] == {"OP_HOLE_PATTERN": 17.8}
+
+
 def test_reference_figures(stats):
     ref = stats["reference"]
     assert ref == REFERENCE

@@ -136,8 +136,9 @@ def test_checker_catches_unfaithful_text(release):
     assert types(f"It carries {n + 3} mounting holes.", hi) == ["count"]  # an invented hole count
     assert types("It has no holes.", hi) == ["count"]
     assert types("It has four tapped holes.", pi) == ["count", "invented_feature"]  # holes on a part without
-    assert types("It has no holes and no chamfers.", pi) == []  # negated mentions are fine
-    assert types("Edges are chamfered.", pi) == ["invented_feature"]
+    chamfers = "chamfer" in pi.present
+    assert types("It has no holes and no chamfers.", pi) == (["count"] if chamfers else [])  # negations are read
+    assert types("Edges are chamfered.", pi) == ([] if chamfers else ["invented_feature"])
     assert types(f"The part is {length / 10:g} cm long.", hi) == ["unit"]
     assert types("Sizes are given in inches.", hi) == ["unit"]
     assert types(f"Its volume is about {vol} mm².", pi) == ["unit"]  # the volume with an area's unit
