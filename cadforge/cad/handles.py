@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
 NAMED_SELECTORS: dict[str, tuple[str, str | None]] = {
     "top_face": ("faces", ">Z"), "bottom_face": ("faces", "<Z"), "right_face": ("faces", ">X"),
     "left_face": ("faces", "<X"), "back_face": ("faces", ">Y"), "front_face": ("faces", "<Y"),
+    "top_step_face": ("faces", ">Z[-2]"), "bottom_step_face": ("faces", "<Z[1]"),
     "top_outer_edges": ("edges", None), "pocket_edges": ("edges", None),
     "top_edges": ("edges", ">Z"), "bottom_edges": ("edges", "<Z"), "vertical_edges": ("edges", "|Z"),
     "x_edges": ("edges", "|X"), "y_edges": ("edges", "|Y"), "circular_edges": ("edges", "%CIRCLE"),
@@ -122,6 +123,14 @@ class Handle:
     def front_face(self) -> FaceSelection:
         """The planar face farthest along -Y."""
         return self.faces("<Y")
+
+    def top_step_face(self) -> FaceSelection:
+        """The faces of the second-highest level facing along Z (a plate's top beside a raised pad)."""
+        return self.faces(">Z[-2]")
+
+    def bottom_step_face(self) -> FaceSelection:
+        """The faces of the second-lowest level facing along Z (a hollow box's inside floor)."""
+        return self.faces("<Z[1]")
 
     def top_edges(self) -> EdgeSelection:
         """Edges farthest along +Z."""

@@ -81,7 +81,8 @@ ROLES = ("primary_body", "secondary_feature", "functional_feature", "functional_
          "pattern_feature", "profile_definition")
 SELECTORS = ("top_face", "top_outer_edges", "pocket_edges",
              # cadforge's further named selectors (its extension, like its extra ops; cadforge.cad.handles.NAMED_SELECTORS)
-             "bottom_face", "right_face", "left_face", "back_face", "front_face", "top_edges", "bottom_edges",
+             "bottom_face", "right_face", "left_face", "back_face", "front_face", "top_step_face", "bottom_step_face",
+             "top_edges", "bottom_edges",
              "vertical_edges", "x_edges", "y_edges", "circular_edges", "right_edges", "left_edges", "back_edges", "front_edges")
 FIRST_SOLID = "primary_body|secondary_feature"  # box / cylinder: primary_body if first solid, else secondary
 

@@ -233,6 +233,10 @@ class Part(PartOperations):
                 continue
             data = args[arg.name]
             if arg.kind.place == "target":
+                if isinstance(data, dict) and ("faces" in data or "edges" in data):
+                    raise OperationError(f"{spec.method}: argument {arg.name!r} selects with the CadQuery string "
+                                         f"{data.get('faces', data.get('edges'))!r}, which the training IR cannot write; "
+                                         "use a named selector (x.top_face(), x.vertical_edges(), ...: cadforge ops)")
                 refs = [target_ref(data)]
                 is_sketch = not isinstance(arg.kind, Selection) and getattr(arg.kind, "kinds", ()) == ("sketch",)
                 (sketches if is_sketch else others).extend(refs)
