@@ -69,9 +69,16 @@ class Feature:
 
 
 def target_ref(data: dict[str, Any]) -> str:
-    """The IR text of a reference: ``plate_001`` or ``plate_001.top_face``."""
+    """The IR text of a reference: ``plate_001`` or ``plate_001.top_face``.
+
+    A raw CadQuery selector is kept as ``plate_001.faces('>Z[-2]')`` in the tree; the training IR
+    cannot write it (:func:`cadforge.cad.render.feature_line` refuses it, naming the selector).
+    """
     if "select" in data:
         return f"{data['ref']}.{data['select']}"
+    for entity in ("faces", "edges"):
+        if entity in data:
+            return f"{data['ref']}.{entity}({data[entity]!r})"
     return str(data["ref"])
 
 
@@ -233,10 +240,6 @@ class Part(PartOperations):
                 continue
             data = args[arg.name]
             if arg.kind.place == "target":
-                if isinstance(data, dict) and ("faces" in data or "edges" in data):
-                    raise OperationError(f"{spec.method}: argument {arg.name!r} selects with the CadQuery string "
-                                         f"{data.get('faces', data.get('edges'))!r}, which the training IR cannot write; "
-                                         "use a named selector (x.top_face(), x.vertical_edges(), ...: cadforge ops)")
                 refs = [target_ref(data)]
                 is_sketch = not isinstance(arg.kind, Selection) and getattr(arg.kind, "kinds", ()) == ("sketch",)
                 (sketches if is_sketch else others).extend(refs)

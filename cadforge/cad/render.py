@@ -176,6 +176,10 @@ def feature_line(node: dict[str, Any], symbols: Callable[[float], str | None]) -
     if node["deps"]:
         fields += ["DEP", ",".join(node["deps"])]
     if node["target"]:
+        raw = [t for t in node["target"] if "(" in t]
+        if raw:
+            raise FormatError(f"{node['id']}: the training IR cannot write the CadQuery selector {raw[0]}; "
+                              "use a named selector (x.top_face(), x.vertical_edges(), ...: cadforge ops)")
         fields += ["TARGET", ",".join(node["target"])]
     params = ir_params(spec, node["args"])
     if params:
