@@ -162,7 +162,7 @@ def dowel_pin(s: Sampler, part: Any) -> None:
         part.threaded_hole_on_face(name="extraction_thread", target=body.top_face(),
                                    major_diameter=d("tap_diameter", r * 0.9, "thread_major_diameter"),
                                    pitch=d("tap_pitch", r * 0.15, "thread_pitch"),
-                                   depth=s.param("tap_depth", 3, 10, "thread_depth", 0.05), offset_mode="face", direction="inward",
+                                   depth=s.param("tap_depth", 3, 10, "thread_depth", 0.05),
                                    semantic_type="extraction_thread")
 
 
@@ -195,15 +195,15 @@ def round_standoff(s: Sampler, part: Any) -> None:
     ending = s.choice(["female", "female", "male", "through"])
     if ending == "through":
         part.threaded_hole_on_face(name="through_thread", target=body.top_face(), major_diameter=dia, pitch=pitch,
-                                   depth=d("through_depth", length * 1.2, "thread_depth"), offset_mode="face", direction="inward",
+                                   depth=d("through_depth", length * 1.2, "thread_depth"),
                                    semantic_type="through_thread")
         return
     depth = s.param("thread_depth", 3, 8, "thread_depth", 0.05)
     body = part.threaded_hole_on_face(name="top_thread", target=body.top_face(), major_diameter=dia, pitch=pitch, depth=depth,
-                                      offset_mode="face", direction="inward", semantic_type="female_thread")
+                                      semantic_type="female_thread")
     if ending == "female":
         part.threaded_hole_on_face(name="bottom_thread", target=body.bottom_face(), major_diameter=dia, pitch=pitch, depth=depth,
-                                   offset_mode="face", direction="inward", semantic_type="female_thread")
+                                   semantic_type="female_thread")
     else:
         stud = part.boss(name="stud", target=body.bottom_face(), diameter=dia,
                          height=s.param("stud_length", 4, 12, "stud_length", 0.05), semantic_type="male_stud")
@@ -442,8 +442,8 @@ def shaft_coupling(s: Sampler, part: Any) -> None:
             n = 2 * k + i + 1
             body = cut_flat(d, part, body, outer, fd, z, flat_h, side, f"screw_flat_{n}")
             body = part.threaded_hole_on_face(name=f"set_screw_{n}", target=body.faces(side), major_diameter=ss,
-                                              pitch=pitch, depth=depth, offset=side_position(d, "set_screw", z), offset_mode="face",
-                                              direction="inward", semantic_type="set_screw_hole")
+                                              pitch=pitch, depth=depth, offset=side_position(d, "set_screw", z),
+                                              semantic_type="set_screw_hole")
     if s.chance(0.6):
         kd = s.param("key_depth", 1.2, 2.5, "key_depth", 0.05)
         reach = rb + kd if step is None else rb + step + kd
@@ -573,7 +573,7 @@ def _cylinder_knob(s: Sampler, d: Dims, part: Any) -> None:
         part.hole(name="shaft_bore", target=body.bottom_face(), diameter=bd, depth=depth, semantic_type="blind_bore")
     else:
         part.threaded_hole_on_face(name="insert_thread", target=body.bottom_face(), major_diameter=bd,
-                                   pitch=d("thread_pitch", bd * 0.15, "thread_pitch"), depth=depth, offset_mode="face", direction="inward",
+                                   pitch=d("thread_pitch", bd * 0.15, "thread_pitch"), depth=depth,
                                    semantic_type="threaded_insert_hole")
 
 
@@ -605,7 +605,7 @@ def _ball_knob(s: Sampler, d: Dims, part: Any) -> None:
         body = part.boolean_cut(name="fluted", target=body, tool=flutes, semantic_type="fluted_ball")
     part.threaded_hole_on_face(name="stem_thread", target=body.bottom_face(), major_diameter=rn,
                                pitch=d("thread_pitch", rn * 0.15, "thread_pitch"), depth=d("stem_depth", nh * 0.8, "thread_depth"),
-                               offset_mode="face", direction="inward", semantic_type="stem_thread")
+                               semantic_type="stem_thread")
 
 
 @template("knob", level=3, category="knob")

@@ -106,7 +106,7 @@ def keyed_shaft(s: Sampler, part: Any) -> None:
     if s.chance(0.4):
         part.threaded_hole_on_face(name="end_thread", target=body.top_face(), major_diameter=r_last,
                                    pitch=d("end_thread_pitch", r_last * 0.15, "thread_pitch"),
-                                   depth=d("end_thread_depth", r_last * 1.5, "thread_depth"), offset_mode="face", direction="inward",
+                                   depth=d("end_thread_depth", r_last * 1.5, "thread_depth"),
                                    semantic_type="end_thread")
 
 
@@ -323,7 +323,7 @@ def pulley_spoked(s: Sampler, part: Any) -> None:
         for i, pos in enumerate(ring_positions(d, "bush_offset", d("bush_circle_radius", rb + hw * 0.5, "bolt_circle_radius"), k, 45)):
             body = part.threaded_hole_on_face(name=f"bush_thread_{i + 1}", target=body.top_face(), major_diameter=td,
                                               pitch=d("bush_thread_pitch", td * 0.15, "thread_pitch"), depth=tdepth, offset=pos,
-                                              offset_mode="face", direction="inward", semantic_type="taper_bush_thread")
+                                              semantic_type="taper_bush_thread")
     if s.chance(0.85):
         kd = s.param("key_depth", 1.5, 3, "key_depth", 0.05)
         keyway_box(d, part, body, s.param("key_width", 3, 6, "key_width", 0.05), rb + kd,
@@ -375,11 +375,11 @@ def _housing_ports(s: Sampler, d: Dims, part: Any, body: Any, body_r: Any, tf: A
     pitch = d("port_pitch", gd * 0.15, "thread_pitch")
     flat = cut_flat(d, part, body, body_r, fd, port_z, band, "+X", "port_flat")
     body = part.threaded_hole_on_face(name="grease_port", target=flat.faces("+X"), major_diameter=gd, pitch=pitch, depth=wall,
-                                      offset=port, offset_mode="face", direction="inward", semantic_type="grease_port")
+                                      offset=port, semantic_type="grease_port")
     if s.chance(0.4):
         flat2 = cut_flat(d, part, body, body_r, fd, port_z, band, "-X", "drain_flat")
         body = part.threaded_hole_on_face(name="drain_port", target=flat2.faces("-X"), major_diameter=gd, pitch=pitch, depth=wall,
-                                          offset=port, offset_mode="face", direction="inward", semantic_type="drain_port")
+                                          offset=port, semantic_type="drain_port")
     return body
 
 
@@ -482,7 +482,7 @@ def turned_manifold_cap(s: Sampler, part: Any) -> None:
         flat = cut_flat(d, part, body, body_r, fd, port_z, band, side, f"port_flat_{i + 1}")
         body = part.threaded_hole_on_face(name=f"side_port_{i + 1}", target=flat.faces(side), major_diameter=side_d,
                                           pitch=d("side_port_pitch", side_d * 0.12, "thread_pitch"), depth=wall,
-                                          offset=side_position(d, "side_port", port_z), offset_mode="face", direction="inward",
+                                          offset=side_position(d, "side_port", port_z),
                                           semantic_type="side_port")
     if s.chance(0.55):
         envelope = part.box(name="square_envelope", length=d("flange_width", half_side * 2, "flange_width"),
@@ -537,8 +537,8 @@ def _cap_holes(s: Sampler, d: Dims, part: Any, body: Any, body_r: Any, half_side
     port_d = s.param("top_port_diameter", 6, 12, "thread_major_diameter", 0.05)
     top_depth = d("top_port_depth", bh * 0.5 + s.params["boss_height"], "thread_depth")
     part.threaded_hole_on_face(name="top_port", target=body.top_face(), major_diameter=port_d,
-                               pitch=d("top_port_pitch", port_d * 0.12, "thread_pitch"), depth=top_depth, offset_mode="face",
-                               direction="inward", semantic_type="top_port")
+                               pitch=d("top_port_pitch", port_d * 0.12, "thread_pitch"), depth=top_depth,
+                               semantic_type="top_port")
 
 
 @template("flanged_spool", level=4, category="pipe_spool")

@@ -165,7 +165,7 @@ def set_screw_flat(s: Any, d: Dims, part: Any, body: Any, radius: Expr, rb: Expr
     return part.threaded_hole_on_face(name="set_screw", target=flat.faces("+X"), major_diameter=ss,
                                       pitch=d("set_screw_pitch", ss * 0.15, "thread_pitch"),
                                       depth=d("set_screw_depth", radius - fd - rb * 0.5, "thread_depth"),
-                                      offset=side_position(d, "set_screw", z_screw), offset_mode="face", direction="inward",
+                                      offset=side_position(d, "set_screw", z_screw),
                                       semantic_type="set_screw_hole")
 
 

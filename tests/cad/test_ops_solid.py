@@ -31,11 +31,11 @@ TABLE = {
                           "intersected_body"),
     "translate": (["target", "offset"], "OP_TRANSLATE", "translate", "moved", "secondary_feature", False, "placement"),
     "rotate": (["target", "angle", "axis"], "OP_ROTATE", "rotate", "rotated", "secondary_feature", False, "rotation"),
-    "linear_pattern": (["target", "count", "step"], "OP_LINEAR_PATTERN", "linear_pattern", "pattern", "pattern_feature", False,
+    "linear_pattern": (["target", "count", "step"], "OP_LINEAR_PATTERN", "linear_pattern", "linear_pattern", "pattern_feature", False,
                        "linear_array"),
-    "circular_pattern": (["target", "count", "angle", "axis"], "OP_CIRCULAR_PATTERN", "circular_pattern", "pattern",
+    "circular_pattern": (["target", "count", "angle", "axis"], "OP_CIRCULAR_PATTERN", "circular_pattern", "circular_pattern",
                          "pattern_feature", False, "circular_array"),
-    "mirror": (["target", "axis", "plane"], "OP_MIRROR", "mirror", "mirrored", "pattern_feature", False, "mirrored_body"),
+    "mirror": (["target", "axis", "plane"], "OP_MIRROR", "mirror", "mirror", "pattern_feature", False, "mirrored_body"),
     "split": (["target", "plane", "offset", "keep"], "OP_SPLIT", "split", "split", "secondary_feature", False, "split_body"),
 }
 
