@@ -233,6 +233,7 @@ def cable_gland(s: Sampler, part: Any) -> None:
     tm = s.param("seal_section", 0.8, 1.8, "seal_radius", 0.05)
     relief = s.chance(0.8)
     gw = s.param("relief_width", 1, 2.5, "groove_width", 0.05) if relief else None
+    zc: Coord | None
     if s.chance(0.5):
         groove_r = d("seal_groove_radius", rn + tm + s.param("seal_gap", 0.5, 1.5, "seal_gap", 0.05), "seal_ring_radius")
         ring = part.torus(name="seal_tool", major_radius=groove_r,
@@ -244,7 +245,7 @@ def cable_gland(s: Sampler, part: Any) -> None:
                           semantic_type="o_ring")
         body = part.boolean_join(name="sealed", target=body, tool=ring, semantic_type="sealed_gland")
         zc = -d("relief_height", tm * 2 + gw, "groove_height") if gw is not None else None
-    if relief:
+    if relief and zc is not None and gw is not None:  # relief declares gw, gw places zc
         ring_groove(d, part, body, rn, s.param("relief_depth", 0.4, 1.2, "groove_depth", 0.05), zc, gw, "thread_relief", "thread_relief")
 
 

@@ -63,7 +63,7 @@ class Dims:
         self._by_text[text] = ref
         return ref
 
-    def scaled(self, prefix: str, value: Expr, k: float, semantic_type: str) -> Coord:
+    def scaled(self, prefix: str, value: Coord, k: float, semantic_type: str) -> Coord:
         """``value * k`` as a tidy coordinate: 0, +-value, or +- a derived ``<prefix>_<n>``."""
         k = round(k, 6)
         if abs(k) < 1e-9:
@@ -78,7 +78,7 @@ class Dims:
         return magnitude if k > 0 else -magnitude
 
 
-def ring_positions(d: Dims, prefix: str, radius: Expr, count: int, start: float) -> list[list[Coord]]:
+def ring_positions(d: Dims, prefix: str, radius: Coord, count: int, start: float) -> list[list[Coord]]:
     """``count`` points evenly spaced on a circle of ``radius`` from ``start`` degrees (face X/Y).
 
     Components are derived parameters ``<prefix>_<n>`` (one per distinct magnitude), so a
@@ -116,7 +116,7 @@ def first_clear_start(count: int, options: tuple[float, ...]) -> float:
     return options[0]
 
 
-def counterbored_holes(d: Dims, part: Any, body: Any, positions: list[list[Coord]], diameter: Expr, head_diameter: Coord,
+def counterbored_holes(d: Dims, part: Any, body: Any, positions: list[list[Coord]], diameter: Coord, head_diameter: Coord,
                        head_depth: Coord, name: str) -> Any:
     """Counterbored bolt holes from the body's bottom face as two hole patterns (the real dialect's way):
     the through holes, then the heads' blind recesses at the same positions."""
@@ -127,7 +127,7 @@ def counterbored_holes(d: Dims, part: Any, body: Any, positions: list[list[Coord
                              positions=positions, semantic_type="counterbore_pattern")
 
 
-def cut_flat(d: Dims, part: Any, body: Any, radius: Expr, depth: Expr, center: Coord, height: Coord, side: str,
+def cut_flat(d: Dims, part: Any, body: Any, radius: Coord, depth: Coord, center: Coord, height: Coord, side: str,
              name: str) -> Any:
     """Mill a D-flat ``depth`` deep into a round body of ``radius`` over a band ``height`` tall around z = ``center``.
 
@@ -151,7 +151,7 @@ def cut_flat(d: Dims, part: Any, body: Any, radius: Expr, depth: Expr, center: C
     return part.boolean_cut(name=name, target=body, tool=tool, semantic_type="milled_flat")
 
 
-def set_screw_flat(s: Any, d: Dims, part: Any, body: Any, radius: Expr, rb: Expr, center: Coord, height: Coord,
+def set_screw_flat(s: Any, d: Dims, part: Any, body: Any, radius: Coord, rb: Coord, center: Coord, height: Coord,
                    z_screw: Coord) -> Any:
     """A D-flat on +X of a hub of ``radius`` (``height`` tall around ``center``) with a tapped set screw at
     height ``z_screw``, drilled toward the bore of radius ``rb``.
@@ -169,7 +169,7 @@ def set_screw_flat(s: Any, d: Dims, part: Any, body: Any, radius: Expr, rb: Expr
                                       semantic_type="set_screw_hole")
 
 
-def keyway_box(d: Dims, part: Any, body: Any, width: Expr, reach: Coord, center: Coord, height: Coord,
+def keyway_box(d: Dims, part: Any, body: Any, width: Coord, reach: Coord, center: Coord, height: Coord,
                name: str = "keyway", side: str = "+Y") -> Any:
     """Cut a rectangular keyway from the axis out to ``reach`` (bore radius + key depth) on ``side``,
     ``height`` long around z = ``center`` (a box centred there; make it overhang the part).
@@ -187,7 +187,7 @@ def keyway_box(d: Dims, part: Any, body: Any, width: Expr, reach: Coord, center:
     return part.boolean_cut(name=name, target=body, tool=tool, semantic_type="keyway")
 
 
-def groove_rect(d: Dims, part: Any, radius: Coord, depth: Expr, z: Coord, width: Coord, name: str) -> Any:
+def groove_rect(d: Dims, part: Any, radius: Coord, depth: Coord, z: Coord, width: Coord, name: str) -> Any:
     """A rectangle on ``'XZ'`` straddling ``radius`` (``depth`` inward and outward) at height ``z``."""
     across = d(f"{name}_span", depth * 2, "groove_tool_width")
     zc = d(f"{name}_z", z, "groove_height")
@@ -195,14 +195,14 @@ def groove_rect(d: Dims, part: Any, radius: Coord, depth: Expr, z: Coord, width:
                                  semantic_type="groove_section")
 
 
-def ring_groove(d: Dims, part: Any, body: Any, radius: Coord, depth: Expr, z: Coord, width: Coord, name: str,
+def ring_groove(d: Dims, part: Any, body: Any, radius: Coord, depth: Coord, z: Coord, width: Coord, name: str,
                 semantic_type: str = "turned_groove") -> Any:
     """A rectangular groove turned into ``body`` (``groove_rect`` revolved about Z and cut)."""
     sk = groove_rect(d, part, radius, depth, z, width, f"{name}_profile")
     return part.groove(name=name, target=body, sketch=sk, semantic_type=semantic_type)
 
 
-def v_groove(d: Dims, part: Any, body: Any, radius: Expr, depth: Expr, top_width: Coord, z: Coord, name: str) -> Any:
+def v_groove(d: Dims, part: Any, body: Any, radius: Coord, depth: Coord, top_width: Coord, z: Coord, name: str) -> Any:
     """Cut a V belt groove (flanks at about 17 degrees) of ``top_width`` at ``radius`` around height ``z``.
 
     The section (x = radius, y = height; its corners derived parameters of the groove's inputs) is
@@ -226,7 +226,7 @@ def v_groove(d: Dims, part: Any, body: Any, radius: Expr, depth: Expr, top_width
     return part.boolean_cut(name=name, target=body, tool=ring, semantic_type="belt_groove")
 
 
-def polar_point(d: Dims, prefix: str, radius: Expr, angle_deg: float) -> list[Coord]:
+def polar_point(d: Dims, prefix: str, radius: Coord, angle_deg: float) -> list[Coord]:
     """The point ``radius`` from the axis at ``angle_deg`` (off the axes), as ``[<prefix>_x, <prefix>_y]``.
 
     Round tools that a circular pattern copies are placed at half a pitch off the X axis this
