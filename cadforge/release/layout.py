@@ -37,8 +37,29 @@ MODALITIES: dict[str, tuple[str, ...]] = {
 }
 """The sample files by modality (every file of ``SAMPLE_FILES`` plus ``metadata.json``)."""
 
-SPLITS = ("train", "val", "test")
-"""The splits of a release, in order (``splits/<split>.txt``, ``parquet/<split>.parquet``)."""
+SPLITS = ("train", "validation", "test")
+"""The split names of a release, in order (Parquet ``split`` column, manifest keys, Croissant, API, loader)."""
+
+_SPLIT_FILE_STEMS = {"train": "train", "validation": "val", "test": "test"}
+"""The file stem of each split: the real FllumaOne layout's names (``splits/val.txt``), so its loader reads ours."""
+
+
+def split_file_stem(split: str) -> str:
+    """``val`` for ``validation``; ``train``/``test`` as named. Raises ``ValueError`` for a name not in ``SPLITS``."""
+    try:
+        return _SPLIT_FILE_STEMS[split]
+    except KeyError:
+        raise ValueError(f"unknown split {split!r} (expected one of {', '.join(SPLITS)})") from None
+
+
+def split_list_path(split: str) -> str:
+    """``splits/val.txt`` for ``validation``: the split's sample list, relative to the release root."""
+    return f"splits/{split_file_stem(split)}.txt"
+
+
+def split_table_path(split: str) -> str:
+    """``parquet/val.parquet`` for ``validation``: the split's Parquet table, relative to the release root."""
+    return f"parquet/{split_file_stem(split)}.parquet"
 
 
 def sample_id(index: int) -> str:
