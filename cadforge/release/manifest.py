@@ -15,7 +15,7 @@ from typing import Any
 
 from cadforge.crashpoint import crash_point
 from cadforge.fsio import atomic_write
-from cadforge.release.layout import MANIFEST_FILE, SAMPLE_FILES, SPLITS
+from cadforge.release.layout import MANIFEST_FILE, SAMPLE_FILES, SPLITS, split_list_path, split_table_path
 from cadforge.release.package_files import dump_json
 from cadforge.release.package_rows import PackagedSample
 from cadforge.release.scan import MANIFEST_HASHES
@@ -52,8 +52,8 @@ def build_manifest(spec: ReleaseSpec, versions: Any, rows: Sequence[PackagedSamp
             "per_template": dict(sorted(Counter(r.template for r in rows).items())),
             "per_category": dict(sorted(Counter(r.category for r in rows).items())),
         },
-        "layout": {"sample_files": ["metadata.json", *SAMPLE_FILES], "splits": {s: f"splits/{s}.txt" for s in SPLITS},
-                   "parquet": {s: f"parquet/{s}.parquet" for s in SPLITS}},
+        "layout": {"sample_files": ["metadata.json", *SAMPLE_FILES], "splits": {s: split_list_path(s) for s in SPLITS},
+                   "parquet": {s: split_table_path(s) for s in SPLITS}},
     }
 
 

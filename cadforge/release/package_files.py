@@ -15,7 +15,7 @@ from pathlib import Path
 
 from cadforge.crashpoint import crash_point
 from cadforge.fsio import remove_stale_temps, write_bytes
-from cadforge.release.layout import SPLITS
+from cadforge.release.layout import SPLITS, split_list_path
 
 PACKAGED_FOLDERS = ("", "splits", "parquet", "schema", "vocab")
 """The folders (relative to the release root) that packaging writes files into."""
@@ -53,7 +53,7 @@ def write_static_files(root: Path, splits: Mapping[str, Sequence[str]], op_token
                        labels: Sequence[str], ir_tokens: Sequence[str]) -> None:
     """``splits/<split>.txt``, ``schema/<name>.schema.json`` and ``vocab/*.txt``, in that order."""
     for name in SPLITS:
-        write_atomic(root / "splits" / f"{name}.txt", _lines(splits[name]))
+        write_atomic(root / split_list_path(name), _lines(splits[name]))
     for name in RELEASE_SCHEMAS:
         text = resources.files("cadforge.schema").joinpath(f"{name}.schema.json").read_bytes()
         write_atomic(root / "schema" / f"{name}.schema.json", text)

@@ -6,7 +6,7 @@
     dataset_manifest.json     spec, versions, template catalog, counts, every sample with its hashes
     quality_report.json       completeness per modality, duplicates, coverage, warnings
     scheduler_report.json     targets vs accepted, attempts, failures by reason, exhausted slots
-    splits/{train,val,test}.txt
+    splits/{train,val,test}.txt   (the validation split's files keep the real layout's stem ``val``)
     schema/*.schema.json      JSON Schemas of every JSON file of the release
     vocab/{op_tokens,feature_labels,ir_tokens}.txt
     parquet/{train,val,test}.parquet
@@ -58,6 +58,8 @@ from cadforge.release.layout import (
     README_FILE,
     SCHEDULER_FILE,
     SPLITS,
+    split_list_path,
+    split_table_path,
 )
 from cadforge.release.manifest import build_manifest, template_catalog, write_manifest
 from cadforge.release.package_files import (
@@ -128,7 +130,7 @@ def _scan_all(root: Path, rows: Sequence[PackagedSample], split_of: Mapping[str,
 
 
 def _parquet_files(writers: _SplitWriters) -> dict[str, dict[str, Any]]:
-    return {s: {"path": f"parquet/{s}.parquet", "sha256": sha256_file(writers.paths[s]),
+    return {s: {"path": split_table_path(s), "sha256": sha256_file(writers.paths[s]),
                 "bytes": writers.paths[s].stat().st_size, "rows": writers.rows[s]} for s in SPLITS}
 
 
@@ -175,7 +177,7 @@ def package_samples(root: Path, spec: ReleaseSpec, samples: Sequence[PackagedSam
     write_atomic(root / CROISSANT_FILE, dump_json(croissant_metadata(spec, manifest, parquet_files)))
     write_atomic(root / README_FILE, dataset_card(spec, manifest, quality, parquet_files))
     files = [MANIFEST_FILE, QUALITY_FILE, SCHEDULER_FILE, README_FILE, CROISSANT_FILE,
-             *(f"splits/{s}.txt" for s in SPLITS), *(f"parquet/{s}.parquet" for s in SPLITS),
+             *(split_list_path(s) for s in SPLITS), *(split_table_path(s) for s in SPLITS),
              *(f"schema/{s}.schema.json" for s in RELEASE_SCHEMAS), *VOCAB_FILES]
     return {"samples": len(rows), "splits": {s: len(splits[s]) for s in SPLITS},
             "row_groups": dict(writers.row_groups), "warnings": len(warnings), "problems": tally.problem_count,

@@ -76,7 +76,7 @@ REFERENCE: dict[str, Any] = {
             "L3": {"features": 5.6, "depth": 4.4, "faces": 27.4},
             "L4": {"features": 6.6, "depth": 4.8, "faces": 38.7},
         },
-        "per_split": {"train": 80_000, "val": 10_000, "test": 10_000},
+        "per_split": {"train": 80_000, "validation": 10_000, "test": 10_000},
     },
     "complexity": {  # the paper gives means and ranges (no medians)
         "features": {"mean": 5.458, "median": None, "min": None, "max": None},

@@ -43,6 +43,8 @@ from cadforge.release.layout import (
     SCHEDULER_FILE,
     SPLITS,
     STAGING_DIR,
+    split_list_path,
+    split_table_path,
 )
 from cadforge.release.package_files import RELEASE_SCHEMAS
 
@@ -389,15 +391,15 @@ def _check_folders(root: Path, listed: set[str], rep: _Report) -> None:
 def _check_splits(root: Path, entries: list[dict[str, Any]], rep: _Report) -> dict[str, set[str]]:
     sets: dict[str, set[str]] = {}
     for split in SPLITS:
-        path = root / "splits" / f"{split}.txt"
+        rel = split_list_path(split)
         try:
-            lines = [line for line in path.read_text(encoding="utf-8").splitlines() if line]
+            lines = [line for line in (root / rel).read_text(encoding="utf-8").splitlines() if line]
         except OSError:
-            rep.problem(f"splits/{split}.txt is missing")
+            rep.problem(f"{rel} is missing")
             lines = []
         dup = [p for p, k in Counter(lines).items() if k > 1]
         if dup:
-            rep.problem(f"splits/{split}.txt lists {len(dup)} path(s) twice ({dup[0]})")
+            rep.problem(f"{rel} lists {len(dup)} path(s) twice ({dup[0]})")
         sets[split] = set(lines)
         rep.checks["split_entries"] += len(lines)
     for i, a in enumerate(SPLITS):
@@ -424,26 +426,26 @@ def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) ->
 
     expected = parquet_schema().names
     for split in SPLITS:
-        path = root / "parquet" / f"{split}.parquet"
+        rel, listing = split_table_path(split), split_list_path(split)
         try:
-            pf = pq.ParquetFile(path)
+            pf = pq.ParquetFile(root / rel)
         except Exception as exc:  # noqa: BLE001 - any unreadable file is a problem to report
-            rep.problem(f"parquet/{split}.parquet cannot be read: {exc}")
+            rep.problem(f"{rel} cannot be read: {exc}")
             continue
         missing = [c for c in expected if c not in pf.schema_arrow.names]
         if missing:
-            rep.problem(f"parquet/{split}.parquet lacks column(s) {', '.join(missing[:5])}")
+            rep.problem(f"{rel} lacks column(s) {', '.join(missing[:5])}")
         rows = pf.metadata.num_rows
         rep.checks["parquet_rows"] += rows
         if rows != len(split_sets[split]):
-            rep.problem(f"parquet/{split}.parquet has {rows} rows, splits/{split}.txt lists {len(split_sets[split])}")
+            rep.problem(f"{rel} has {rows} rows, {listing} lists {len(split_sets[split])}")
         if "relpath" in pf.schema_arrow.names and "split" in pf.schema_arrow.names:
             table = pf.read(columns=["relpath", "split"])
             paths = table.column("relpath").to_pylist()
             if set(paths) != split_sets[split] or len(paths) != len(set(paths)):
-                rep.problem(f"parquet/{split}.parquet rows are not the samples of splits/{split}.txt")
+                rep.problem(f"{rel} rows are not the samples of {listing}")
             if any(s != split for s in table.column("split").to_pylist()):
-                rep.problem(f"parquet/{split}.parquet has rows of another split")
+                rep.problem(f"{rel} has rows of another split (its split column must be {split!r})")
 
 
 def _check_croissant(path: Path, rep: _Report) -> None:
