@@ -1,13 +1,26 @@
-"""The dataset card of a release: ``README.md`` with Hugging Face style front matter.
+"""The dataset cards: the release folder's ``README.md`` and the Hugging Face export's ``README.md``.
 
-:func:`dataset_card` renders it from the spec, the manifest, the quality report and the Parquet files; the
-release's data license (:data:`DATA_LICENSE`, :data:`DATA_LICENSE_URL`) is stated here and in the Croissant file.
+Both are Hugging Face dataset cards: YAML front matter (license, names, languages, creators, sizes, task
+categories, tags, ``configs`` and, for the export, ``dataset_info``), then the card's sections (summary,
+how to load, fields, how the data was made, view conventions, splits, limitations, license, citation, verify).
+
+- :func:`dataset_card` renders the release folder's card from the spec, the manifest, the quality report and
+  the Parquet files; its ``configs`` point at ``parquet/<stem>.parquet`` per split, so
+  ``datasets.load_dataset(<release folder>, split="validation")`` reads the rows.
+- :func:`render_export_card` renders the export's card from an :class:`ExportCard` (the exporter fills it).
+
+The text is a pure function of its inputs (no dates, no host names): the same release gives the same card.
+The release's data license (:data:`DATA_LICENSE`, :data:`DATA_LICENSE_URL`) is stated here and in the Croissant file.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
+
+import yaml
 
 from cadforge.release.layout import MODALITIES, SPLITS
 from cadforge.release.spec import ReleaseSpec
@@ -15,69 +28,142 @@ from cadforge.release.spec import ReleaseSpec
 DATA_LICENSE = "CC-BY-4.0"
 DATA_LICENSE_URL = "https://creativecommons.org/licenses/by/4.0/"
 
+TASK_CATEGORIES = ("text-to-3d", "image-to-3d", "text-generation")
+"""Hub task ids the data serves: text -> solid/program, views -> solid/program, program text generation."""
+TAGS = ("cad", "b-rep", "step", "code-generation", "point-cloud", "mesh", "multimodal", "synthetic")
+
 Json = dict[str, Any]
 
 
+@dataclass(frozen=True)
+class CardConfig:
+    """One ``configs`` entry: a config name and its data files per split."""
+
+    name: str  # "default", "L1".."L4"
+    data_files: dict[str, str]  # split name -> path glob relative to the card's folder
+
+
+@dataclass(frozen=True)
+class CardColumn:
+    """One row of the card's field table."""
+
+    name: str
+    dtype: str  # human readable, e.g. "Image (PNG)", "float32[2048,3]"
+    description: str
+
+
+@dataclass(frozen=True)
+class ExportCard:
+    """What the export's card is rendered from."""
+
+    manifest: dict[str, Any]  # the release's dataset_manifest.json head (name, spec, versions, counts, template_catalog...)
+    configs: list[CardConfig]
+    dataset_info: list[dict[str, Any]]  # HF ``dataset_info`` entries (config_name, features, splits, sizes)
+    columns: list[CardColumn]
+    files_note: str = ""  # e.g. shard count and sizes
+
+
+# front matter ----------------------------------------------------------------------------------------
+def size_category(n: int) -> str:
+    """The Hub's ``size_categories`` bucket of ``n`` rows."""
+    for bound, name in ((1_000, "n<1K"), (10_000, "1K<n<10K"), (100_000, "10K<n<100K"), (1_000_000, "100K<n<1M"),
+                        (10_000_000, "1M<n<10M")):
+        if n < bound:
+            return name
+    return "10M<n<100M"
+
+
+def front_matter(pretty_name: str, samples: int, configs: Sequence[CardConfig],
+                 dataset_info: Sequence[Mapping[str, Any]] = ()) -> list[str]:
+    """The YAML front matter block (``---`` lines included) of a card."""
+    data: Json = {
+        "license": DATA_LICENSE.lower(),
+        "pretty_name": pretty_name,
+        "language": ["en"],
+        "language_creators": ["machine-generated"],
+        "annotations_creators": ["machine-generated"],
+        "multilinguality": ["monolingual"],
+        "source_datasets": ["original"],
+        "size_categories": [size_category(samples)],
+        "task_categories": list(TASK_CATEGORIES),
+        "tags": list(TAGS),
+    }
+    entries = [c for c in configs if c.data_files]
+    if entries:
+        data["configs"] = [{"config_name": c.name,
+                            "data_files": [{"split": s, "path": p} for s, p in c.data_files.items()],
+                            **({"default": True} if c.name == "default" and len(entries) > 1 else {})}
+                           for c in entries]
+    if dataset_info:
+        data["dataset_info"] = [dict(d) for d in dataset_info]
+    text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True, default_flow_style=False, width=10_000)
+    return ["---", *text.rstrip("\n").split("\n"), "---", ""]
+
+
+# the release folder's card ---------------------------------------------------------------------------
 def dataset_card(spec: ReleaseSpec, manifest: Json, quality: Json, parquet_files: Json) -> str:
-    """README.md of the release (Hugging Face style front matter, then the card)."""
+    """README.md of the release folder (Hugging Face front matter, then the card)."""
     n = manifest["counts"]["samples"]
-    lines = [*_front_matter(spec, n), *_introduction(spec, manifest, n), *_counts(spec, manifest, parquet_files, n),
-             *_layout(spec), *_splits_and_quality(spec, quality, n), *_license_and_verify()]
+    config = CardConfig("default", {s: parquet_files[s]["path"] for s in SPLITS if parquet_files[s]["rows"] > 0})
+    lines = [*front_matter(spec.name, n, [config]),
+             *_summary(manifest, "release"), *_load_release(config), *_fields(_release_columns()),
+             *_counts(manifest, {s: parquet_files[s]["rows"] for s in SPLITS}, "parquet rows"),
+             *_how_made(manifest), *_views(manifest), *_splits(manifest, spec.template_disjoint_splits),
+             *_layout(spec), *_quality(quality, n), *_limitations(), *_license(), *_citation(manifest),
+             *_verify_release()]
     return "\n".join(lines)
 
 
-def _front_matter(spec: ReleaseSpec, n: int) -> list[str]:
-    """The Hugging Face front matter: license, name, size category, tags, the Parquet configs."""
-    size = ("n<1K" if n < 1_000 else "1K<n<10K" if n < 10_000 else "10K<n<100K" if n < 100_000
-            else "100K<n<1M" if n < 1_000_000 else "1M<n<10M")
-    return [
-        "---",
-        f"license: {DATA_LICENSE.lower()}",
-        f"pretty_name: {spec.name}",
-        "size_categories:",
-        f"- {size}",
-        "tags:",
-        "- cad",
-        "- b-rep",
-        "- step",
-        "- code-generation",
-        "- point-cloud",
-        "configs:",
-        "- config_name: default",
-        "  data_files:",
-        *(f"  - split: {s}\n    path: parquet/{s}.parquet" for s in SPLITS),
-        "---",
-        "",
-    ]
+def _release_columns() -> list[CardColumn]:
+    """The release Parquet's columns: Arrow type, and the field's description (schema metadata or the docs table)."""
+    from cadforge.release import parquet_tables
+
+    docs: Mapping[str, str] = getattr(parquet_tables, "PARQUET_COLUMN_DOCS", {})
+    out = []
+    for f in parquet_tables.parquet_schema():
+        meta = f.metadata or {}
+        desc = meta.get(b"description", b"").decode() or docs.get(f.name, "")
+        out.append(CardColumn(f.name, str(f.type), desc))
+    return out
 
 
-def _introduction(spec: ReleaseSpec, manifest: Json, n: int) -> list[str]:
-    """The title, what a sample holds, the spec and the library versions."""
+def _load_release(config: CardConfig) -> list[str]:
+    split = "validation" if "validation" in config.data_files else next(iter(config.data_files), "train")
     return [
-        f"# {spec.name}",
+        "## How to load",
         "",
-        f"A code-native CAD dataset generated by cadforge {manifest['versions'].get('cadforge', '?')} on "
-        f"OpenCASCADE (CadQuery {manifest['versions'].get('cadquery', '?')}, OCP "
-        f"{manifest['versions'].get('ocp', '?')}). Each of its {n:,} samples is a parametric modeling program "
-        "with its feature tree, training IR, exact B-Rep solid (STEP), per-face/per-edge B-Rep records, a "
-        "surface point cloud, eight canonical line-drawing views and text descriptions. The release is a "
-        "deterministic function of its spec and the library versions below: the same spec regenerates the "
-        "same samples.",
+        "The Parquet tables (one row per sample: ids, counts, measures, program, feature tree, IR, text) with "
+        "🤗 Datasets; the card's `configs` name the split files:",
         "",
-        "## Spec",
+        "```python",
+        "from datasets import load_dataset",
         "",
-        "```json",
-        json.dumps(manifest["spec"], indent=2),
+        f'rows = load_dataset("path/to/this/folder", split="{split}")',
+        'print(rows[0]["sample_id"], rows[0]["caption"])',
         "```",
         "",
-        "Versions: " + ", ".join(f"{k} {v}" for k, v in manifest["versions"].items()) + ".",
+        "Every modality of a sample (views, point cloud, STEP, mesh, B-Rep records, text) with cadforge's loader, "
+        "a map-style dataset that a PyTorch `DataLoader` accepts as is:",
+        "",
+        "```python",
+        "from cadforge.data import open_release",
+        "",
+        f'ds = open_release("path/to/this/folder", split="{split}", modalities=("images", "pointcloud", "text"), '
+        "levels=(3, 4))",
+        "sample = ds[0]",
+        "```",
+        "",
+        "For the Hub, convert the folder into typed Parquet shards (views as images, points as arrays, STEP and "
+        "GLB as bytes, per-level configs): `cadforge export <this folder> --to hf OUT`; "
+        "`--to webdataset OUT` writes tar shards.",
         "",
     ]
 
 
-def _counts(spec: ReleaseSpec, manifest: Json, parquet_files: Json, n: int) -> list[str]:
+def _counts(manifest: Json, split_rows: Mapping[str, int], rows_label: str) -> list[str]:
     """Samples per level, per split and per template family."""
     counts = manifest["counts"]
+    spec = manifest.get("spec", {})
     return [
         "## Counts",
         "",
@@ -85,11 +171,11 @@ def _counts(spec: ReleaseSpec, manifest: Json, parquet_files: Json, n: int) -> l
         "| --- | ---: | ---: |",
         *(f"| {lvl} | {counts['targets'].get(lvl, 0):,} | {counts['per_level'].get(lvl, 0):,} |"
           for lvl in counts["per_level"]),
-        f"| all | {spec.samples:,} | {n:,} |",
+        f"| all | {spec.get('samples', counts['samples']):,} | {counts['samples']:,} |",
         "",
-        "| split | samples | parquet rows |",
+        f"| split | samples | {rows_label} |",
         "| --- | ---: | ---: |",
-        *(f"| {s} | {counts['per_split'][s]:,} | {parquet_files[s]['rows']:,} |" for s in SPLITS),
+        *(f"| {s} | {counts['per_split'].get(s, 0):,} | {split_rows.get(s, 0):,} |" for s in SPLITS),
         "",
         f"Template families: {len(manifest['template_catalog'])} allowed, {len(counts['per_template'])} used.",
         "",
@@ -106,12 +192,14 @@ def _layout(spec: ReleaseSpec) -> list[str]:
     return [
         "## Layout",
         "",
+        "The folder keeps the FllumaOne-100K release layout, so tools written for that dataset read it.",
+        "",
         "```",
-        "dataset_manifest.json      spec, versions, template_catalog, counts, every sample with hashes",
+        "dataset_manifest.json      spec, versions, template_catalog, counts, view conventions, every sample with hashes",
         "quality_report.json        completeness per modality, duplicates, coverage, warnings",
         "scheduler_report.json      targets vs accepted, attempts, failures by reason",
-        "splits/{train,val,test}.txt  sample folders (relative paths), one per line",
-        "parquet/{train,val,test}.parquet  one row per sample: ids, counts, program, tree, IR, captions",
+        "splits/{train,val,test}.txt  sample folders (relative paths), one per line (val.txt: the validation split)",
+        "parquet/{train,val,test}.parquet  one row per sample (val.parquet: the validation split)",
         "schema/*.schema.json       JSON Schemas of the JSON files",
         "vocab/op_tokens.txt, feature_labels.txt, ir_tokens.txt",
         "croissant.json             Croissant 1.0 metadata",
@@ -127,7 +215,8 @@ def _layout(spec: ReleaseSpec) -> list[str]:
         "| `program.py` | the parametric program (leaves a module-level `part`) |",
         "| `feature_tree.json` | the construction history (schema `schema/feature_tree.schema.json`) |",
         "| `training_ir.txt` | the line-based training IR |",
-        "| `model.step` | the solid, AP214 STEP |",
+        "| `model.step` | the solid, AP214 STEP (millimetres) |",
+        "| `model.glb` | a triangle mesh of the solid in millimetres with per-face ids (STEP face order) |",
         f"| `point_cloud.npz` | `points` ({spec.point_count} x 3), `normals`, `face_ids` (STEP face order) |",
         "| `brep.json` | per-face, per-edge and per-vertex records with adjacency (schema `schema/brep.schema.json`) |",
         "| `text/descriptions.json` | deterministic caption, short caption, summary, description, construction steps |",
@@ -138,17 +227,9 @@ def _layout(spec: ReleaseSpec) -> list[str]:
     ]
 
 
-def _splits_and_quality(spec: ReleaseSpec, quality: Json, n: int) -> list[str]:
-    """How the splits were cut, completeness, duplicates, coverage and warnings."""
+def _quality(quality: Json, n: int) -> list[str]:
+    """Completeness, duplicates, coverage and warnings of the release."""
     return [
-        "## Splits",
-        "",
-        ("Whole template families are assigned to splits (a seeded family order, each family to the split with "
-         "the largest remaining quota), so no family spans two splits; the ratios hold up to one family's size."
-         if spec.template_disjoint_splits else
-         "Samples are shuffled with a seed derived from the release seed and cut at the spec's percentages "
-         "(largest-remainder rounding); the sizes are exact."),
-        "",
         "## Quality",
         "",
         *(f"- {m}: {c['complete']:,} of {n:,} complete" for m, c in quality["completeness"].items()),
@@ -162,15 +243,8 @@ def _splits_and_quality(spec: ReleaseSpec, quality: Json, n: int) -> list[str]:
     ]
 
 
-def _license_and_verify() -> list[str]:
-    """The data license and how to verify the release."""
+def _verify_release() -> list[str]:
     return [
-        "## License",
-        "",
-        f"The samples are synthetic outputs of cadforge's templates and hold no third-party data. They are "
-        f"offered under {DATA_LICENSE} ({DATA_LICENSE_URL}) unless the publisher of this release states otherwise; "
-        "the cadforge generator itself is Apache-2.0.",
-        "",
         "## Verify",
         "",
         "```",
@@ -178,8 +252,278 @@ def _license_and_verify() -> list[str]:
         "```",
         "",
         "re-reads every sample and checks every sha256 against `metadata.json`, the JSON Schemas, that no "
-        "partial or unlisted sample folder exists, that the splits are disjoint and cover the manifest, that "
-        "no construction signature repeats, and that the Parquet row counts and per-level counts match.",
+        "partial or unlisted sample folder exists, that the splits are disjoint, non-empty where their share is "
+        "not zero and cover the manifest, that no construction signature repeats, and that the Parquet row counts "
+        "and per-level counts match.",
         "",
-
     ]
+
+
+# the export's card -----------------------------------------------------------------------------------
+def render_export_card(card: ExportCard) -> str:
+    """README.md of a Hugging Face export (front matter with ``configs`` and ``dataset_info``, then the card)."""
+    manifest = card.manifest
+    n = manifest["counts"]["samples"]
+    split_rows = _export_split_rows(card)
+    lines = [*front_matter(manifest.get("name", "cadforge-release"), n, card.configs, card.dataset_info),
+             *_summary(manifest, "export"), *_load_export(card), *_fields(card.columns),
+             *_counts(manifest, split_rows, "exported rows"), *_config_table(card), *_how_made(manifest),
+             *_views(manifest), *_splits(manifest, bool(manifest.get("spec", {}).get("template_disjoint_splits"))),
+             *_export_files(card), *_limitations(), *_license(), *_citation(manifest), *_verify_export()]
+    return "\n".join(lines)
+
+
+def _export_split_rows(card: ExportCard) -> dict[str, int]:
+    """Rows per split of the ``default`` config (or the sum over the configs when there is none)."""
+    infos = [d for d in card.dataset_info if d.get("config_name") == "default"] or list(card.dataset_info)
+    out: dict[str, int] = {}
+    for info in infos:
+        for s in info.get("splits", []):
+            out[s["name"]] = out.get(s["name"], 0) + int(s.get("num_examples", 0))
+    return out
+
+
+def _load_export(card: ExportCard) -> list[str]:
+    names = [c.name for c in card.configs if c.data_files]
+    level = next((c for c in card.configs if c.name != "default" and "validation" in c.data_files), None)
+    level = level or next((c for c in card.configs if c.data_files), CardConfig("default", {"train": ""}))
+    split = "validation" if "validation" in level.data_files else next(iter(level.data_files))
+    image = next((c.name for c in card.columns if c.dtype.lower().startswith("image")), None)
+    points = next((c.name for c in card.columns if c.name == "points"), None)
+    show = [f'row["{image}"].size  # a PIL image'] if image else []
+    show += ['np.asarray(row["points"]).shape  # (points, 3)'] if points else []
+    return [
+        "## How to load",
+        "",
+        f"Configs: {', '.join(f'`{c}`' for c in names)} (`default` holds every level, `L1`..`L4` one level each).",
+        "",
+        "```python",
+        "import numpy as np",
+        "from datasets import load_dataset",
+        "",
+        f'ds = load_dataset("path/or/hub-id", "{level.name}", split="{split}")',
+        "row = ds[0]",
+        *show,
+        "",
+        "# streaming: rows are read shard by shard, nothing is downloaded up front",
+        'for row in load_dataset("path/or/hub-id", "default", split="train", streaming=True).take(4):',
+        '    print(row["sample_id"], row["caption"])',
+        "```",
+        "",
+        "cadforge's loader reads an export as it reads a release folder (a map-style dataset for a PyTorch "
+        "`DataLoader`, with level/template filters and optional point-cloud normalisation):",
+        "",
+        "```python",
+        "from cadforge.data import open_release",
+        "",
+        f'ds = open_release("path/to/export", split="{split}", levels=(3,))',
+        "```",
+        "",
+    ]
+
+
+def _config_table(card: ExportCard) -> list[str]:
+    rows = []
+    for info in card.dataset_info:
+        per = {s["name"]: int(s.get("num_examples", 0)) for s in info.get("splits", [])}
+        size = info.get("dataset_size")
+        rows.append(f"| {info.get('config_name', '?')} | " + " | ".join(f"{per.get(s, 0):,}" for s in SPLITS)
+                    + f" | {_bytes(size) if isinstance(size, int) else '?'} |")
+    if not rows:
+        return []
+    return ["Rows per config and split:", "", "| config | " + " | ".join(SPLITS) + " | size |",
+            "| --- |" + " ---: |" * (len(SPLITS) + 1), *rows, ""]
+
+
+def _export_files(card: ExportCard) -> list[str]:
+    lines = ["## Files", "",
+             "`data/<config>/<split>-NNNNN-of-MMMMM.parquet`: Parquet shards of bounded size, one row per sample; "
+             "each shard's schema metadata holds the 🤗 Datasets features and a description per column.", ""]
+    return [*lines, card.files_note.strip(), ""] if card.files_note.strip() else lines
+
+
+def _verify_export() -> list[str]:
+    return [
+        "## Verify",
+        "",
+        "Every row traces back to its release: the sha256 of its `step` bytes equals the `model.step` hash in the "
+        "release's `dataset_manifest.json` (and in the sample's `metadata.json`). The release itself is checked by:",
+        "",
+        "```",
+        "cadforge verify <release folder>",
+        "```",
+        "",
+    ]
+
+
+# sections both cards share ---------------------------------------------------------------------------
+def _summary(manifest: Json, kind: str) -> list[str]:
+    """The title and what a sample holds."""
+    versions: Mapping[str, str] = manifest.get("versions", {})
+    n = manifest["counts"]["samples"]
+    what = ("This folder is a cadforge release" if kind == "release" else
+            "This folder is the Hugging Face export of a cadforge release (typed Parquet shards)")
+    return [
+        f"# {manifest.get('name', 'cadforge-release')}",
+        "",
+        f"{what}: a synthetic, code-native CAD dataset of {n:,} mechanical parts generated by cadforge "
+        f"{versions.get('cadforge', '?')} on OpenCASCADE (CadQuery {versions.get('cadquery', '?')}, OCP "
+        f"{versions.get('ocp', '?')}). Each sample is one editable construction: a parametric modeling program "
+        "in the FllumaOne-100K dialect with its feature tree and training IR, the exact B-Rep solid (STEP), a "
+        "triangle mesh (GLB, millimetres), per-face/per-edge B-Rep records, a surface point cloud with normals "
+        "and face ids, eight canonical line-drawing views, and text (captions, description, construction steps).",
+        "",
+        "Uses: text-to-CAD and image-to-CAD program generation, point-cloud or view conditioned reconstruction, "
+        "CAD code completion and editing, B-Rep face/edge learning.",
+        "",
+    ]
+
+
+def _fields(columns: Sequence[CardColumn]) -> list[str]:
+    if not columns:
+        return []
+    return ["## Fields", "", "| column | type | description |", "| --- | --- | --- |",
+            *(f"| `{c.name}` | {_cell(c.dtype)} | {_cell(c.description)} |" for c in columns), ""]
+
+
+def _how_made(manifest: Json) -> list[str]:
+    spec = manifest.get("spec", {})
+    versions: Mapping[str, str] = manifest.get("versions", {})
+    catalog = manifest.get("template_catalog", [])
+    levels = sorted({t["level"] for t in catalog})
+    return [
+        "## How the data was made",
+        "",
+        f"- **Generator**: cadforge {versions.get('cadforge', '?')}, a program generator over "
+        f"{len(catalog)} parametric part families (levels {', '.join(f'L{lv}' for lv in levels) or '-'}, "
+        "L1 stock shapes, L2 simple drilled or pocketed parts, L3 functional parts, L4 parts with many dependent "
+        "features). A family is a program in the FllumaOne-100K "
+        "modeling dialect whose dimensions and optional features are drawn from a seed; level quotas "
+        f"{_percent(spec.get('quotas'))} (L1-L4) set how many samples each level gets.",
+        f"- **Kernel**: each program is executed and built on OpenCASCADE (CadQuery "
+        f"{versions.get('cadquery', '?')}, OCP {versions.get('ocp', '?')}); the solid is written as AP214 STEP in "
+        "millimetres, and the triangulation of its faces gives the mesh, the point cloud "
+        f"({spec.get('point_count', '?')} points, area-weighted over the faces, with normals and face ids) and "
+        f"the hidden-line views ({spec.get('image_size', '?')} px).",
+        "- **Validation gates**: a candidate is kept only if its program executes, the solid builds, it is a "
+        "single BRepCheck-valid solid with closed shells and positive volume, its STEP file reads back with the same "
+        "face count and volume (relative difference at most 1e-6), every file exports, and neither its construction "
+        "signature nor its quantized solid signature repeats an accepted sample; otherwise the slot tries another "
+        f"seed (up to {spec.get('max_attempts', '?')} attempts). The failures are counted in `scheduler_report.json`.",
+        "- **Text**: captions, description and construction steps are written by rules from the feature tree and "
+        "measures (deterministic); `llm_*` fields hold paraphrases (template rewrites, or an LLM's when the release was "
+        "enriched; `llm_source` says which).",
+        f"- **Determinism**: the release is a pure function of its spec (seed {spec.get('seed', '?')}) and the library "
+        "versions above; regenerating the spec gives byte-identical samples, Parquet, manifest and cards.",
+        "",
+    ]
+
+
+def _views(manifest: Json) -> list[str]:
+    """The eight cameras (direction, up) and the projection/framing rule."""
+    from cadforge.geometry import view_set
+
+    conventions = manifest.get("view_conventions") or getattr(view_set, "VIEW_CONVENTIONS", None) or {}
+    lines = ["## View conventions", "",
+             "`direction` points from the part toward the camera (not normalised for the isometric views); `up` "
+             "appears pointing up in the image. Axes are the part's model axes (Z up).", "",
+             "| view | direction | up |", "| --- | --- | --- |",
+             *(f"| `{name}` | {_vec(d)} | {_vec(u)} |" for name, (d, u) in view_set.view_directions().items()), ""]
+    scalars = {k: v for k, v in conventions.items() if not isinstance(v, (dict, list, tuple))}
+    lines += [f"- {k.replace('_', ' ')}: {v}" for k, v in scalars.items()]
+    if conventions:
+        lines += ["", "The conventions as recorded in the manifest (`view_conventions`):", "", "```json",
+                  json.dumps(conventions, indent=2, sort_keys=True, default=list), "```"]
+    return [*lines, ""]
+
+
+def _splits(manifest: Json, template_disjoint: bool) -> list[str]:
+    counts = manifest["counts"]
+    pct = _percent(manifest.get("spec", {}).get("splits"))
+    how = ("Whole template families are assigned to splits (a seeded family order, each family to the split with "
+           "the largest remaining quota), so no family spans two splits; the ratios hold up to one family's size."
+           if template_disjoint else
+           "The splits are stratified by level (and by template within a level): each stratum is shuffled with a seed "
+           "derived from the release seed and shared out at the spec's percentages with largest-remainder rounding, so "
+           "every split holds the levels in proportion and the split sizes are exact.")
+    return [
+        "## Splits",
+        "",
+        f"Split names: `train`, `validation`, `test` ({pct}). {how} In the release folder the validation split's "
+        "files keep the FllumaOne names `splits/val.txt` and `parquet/val.parquet`.",
+        "",
+        "| split | samples |",
+        "| --- | ---: |",
+        *(f"| {s} | {counts['per_split'].get(s, 0):,} |" for s in SPLITS),
+        "",
+    ]
+
+
+def _limitations() -> list[str]:
+    return [
+        "## Limitations",
+        "",
+        "- Synthetic: every part comes from cadforge's parametric families; the shapes, proportions and feature "
+        "combinations are bounded by those families and their parameter ranges, and do not sample real-world CAD "
+        "models' distribution (each sample is one solid: no assemblies, few freeform surfaces, no tolerances or "
+        "manufacturing annotations).",
+        "- Text is written by rules from the construction unless the release was enriched (see `llm_source`); it is "
+        "accurate but repetitive in style, and English only.",
+        "- Views are line drawings (visible edges), not shaded renders; point clouds are sampled from the exact "
+        "surface without noise.",
+        "- Levels measure construction complexity (feature count and kinds), not manufacturing difficulty.",
+        "",
+    ]
+
+
+def _license() -> list[str]:
+    return [
+        "## License",
+        "",
+        f"The samples are synthetic outputs of cadforge's templates and hold no third-party data. They are "
+        f"offered under {DATA_LICENSE} ({DATA_LICENSE_URL}) unless the publisher of this release states otherwise; "
+        "the cadforge generator itself is Apache-2.0.",
+        "",
+    ]
+
+
+def _citation(manifest: Json) -> list[str]:
+    version = manifest.get("versions", {}).get("cadforge", "")
+    return [
+        "## Citation",
+        "",
+        "```bibtex",
+        "@software{cadforge,",
+        "  title = {cadforge: an open generator of code-native multimodal CAD datasets on OpenCASCADE},",
+        "  author = {{cadforge contributors}},",
+        f"  version = {{{version}}},",
+        "  note = {Dataset " + str(manifest.get("name", "")) + ", seed " + str(manifest.get("spec", {}).get("seed", ""))
+        + "},",
+        "}",
+        "```",
+        "",
+        "The modeling dialect, training IR and release layout follow the FllumaOne-100K dataset; please also credit "
+        "the FllumaOne-100K paper and its authors when you use the dialect.",
+        "",
+    ]
+
+
+# helpers ---------------------------------------------------------------------------------------------
+def _cell(text: str) -> str:
+    """Text safe in a Markdown table cell."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def _vec(v: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{x:g}" for x in v) + ")"
+
+
+def _percent(values: Sequence[float] | None) -> str:
+    return " / ".join(f"{v:g}%" for v in values) if values else "?"
+
+
+def _bytes(n: int) -> str:
+    for unit, size in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n} B"
