@@ -87,7 +87,7 @@ from cadforge.release.reports import (
 )
 from cadforge.release.scan import MANIFEST_HASHES, ScannedSample, ordered_map, scan_sample
 from cadforge.release.spec import ReleaseSpec
-from cadforge.release.splits import assign_splits, split_counts
+from cadforge.release.splits import EmptySplitError, assign_splits, empty_splits, split_counts
 
 __all__ = [
     "CROISSANT_FILE", "DUPLICATE_HASHES", "FAILED_EXPORT_REASONS", "MANIFEST_FILE", "MANIFEST_HASHES", "MAX_EXAMPLES",
@@ -134,6 +134,17 @@ def _parquet_files(writers: _SplitWriters) -> dict[str, dict[str, Any]]:
                 "bytes": writers.paths[s].stat().st_size, "rows": writers.rows[s]} for s in SPLITS}
 
 
+def _refuse_empty_splits(spec: ReleaseSpec, splits: Mapping[str, Sequence[str]], rows: Sequence[PackagedSample]) -> None:
+    """A template-disjoint release whose families leave a non-zero split empty is refused before anything is written."""
+    empty = empty_splits(spec, splits)
+    if empty and spec.template_disjoint_splits:
+        wanted = sum(1 for share in spec.splits if share > 0)
+        families = len({r.template for r in rows})
+        raise EmptySplitError(f"template-disjoint splits leave the {', '.join(empty)} split empty: the {len(rows)} "
+                              f"samples come from {families} template famil{'y' if families == 1 else 'ies'}, fewer than "
+                              f"the {wanted} non-zero splits (select more families or turn template-disjoint splits off)")
+
+
 def package_release(root: Path, spec: ReleaseSpec, samples: Sequence[Mapping[str, Any]],
                     attempts: Sequence[Mapping[str, Any]], targets: Mapping[int, int],
                     workers: int | None = None) -> dict[str, Any]:
@@ -158,6 +169,7 @@ def package_samples(root: Path, spec: ReleaseSpec, samples: Sequence[PackagedSam
     rows, tried = sorted(samples, key=lambda r: r.slot), list(attempts)
     workers = workers if workers is not None else min(4, os.cpu_count() or 1)
     splits = assign_splits(spec, rows)
+    _refuse_empty_splits(spec, splits, rows)
     split_of = {p: name for name, paths in splits.items() for p in paths}
     vocab = _Vocabularies.load()
     tally, writers = _scan_all(root, rows, split_of, workers)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime
 import json
 import math
 from typing import Annotated, Optional
@@ -19,6 +20,8 @@ MAX_TEMPLATES = 1000
 TemplateName = Annotated[str, Field(min_length=1, max_length=64)]
 DEFAULT_QUOTAS = (3.0, 17.0, 55.0, 25.0)
 DEFAULT_SPLITS = (80.0, 10.0, 10.0)
+DEFAULT_VERSION = "1.0.0"
+PUBLISHING_FIELDS = ("url", "date_published", "version")
 
 
 class ReleaseSpec(BaseModel):
@@ -30,7 +33,7 @@ class ReleaseSpec(BaseModel):
     samples: int = Field(ge=1, le=MAX_SAMPLES)
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
     quotas: tuple[float, float, float, float] = Field(default=DEFAULT_QUOTAS, description="L1-L4 percentages")
-    splits: tuple[float, float, float] = Field(default=DEFAULT_SPLITS, description="train/val/test percentages")
+    splits: tuple[float, float, float] = Field(default=DEFAULT_SPLITS, description="train/validation/test percentages")
     template_disjoint_splits: bool = False
     templates: Optional[list[TemplateName]] = Field(default=None, max_length=MAX_TEMPLATES,
                                                     description="only these template families")
@@ -42,6 +45,12 @@ class ReleaseSpec(BaseModel):
                              "(CPU: twice that); below the worker's default soft time limit of 600 s")
     memory_mb: int = Field(default=3072, ge=MIN_MEMORY_MB, le=MAX_MEMORY_MB,
                            description="per-candidate memory headroom above the worker")
+    # publishing metadata (Croissant url/datePublished/version); None: not stated, left out of the canonical JSON
+    url: Optional[str] = Field(default=None, max_length=2048, pattern=r"^https?://[^\s]+$",
+                               description="the dataset's landing page (Croissant url)")
+    date_published: Optional[datetime.date] = Field(default=None, description="publication date (Croissant datePublished)")
+    version: Optional[str] = Field(default=None, pattern=r"^\d+\.\d+\.\d+$",
+                                   description="the release's version, MAJOR.MINOR.PATCH (Croissant version; default 1.0.0)")
 
     @field_validator("quotas", "splits")
     @classmethod
@@ -69,4 +78,8 @@ class ReleaseSpec(BaseModel):
 
     def canonical_json(self) -> str:
         """Stable JSON text of the spec (the release's identity)."""
-        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        data = self.model_dump(mode="json")
+        for key in PUBLISHING_FIELDS:  # unset publishing fields stay out, so older specs keep their identity
+            if data[key] is None:
+                del data[key]
+        return json.dumps(data, sort_keys=True, separators=(",", ":"))
