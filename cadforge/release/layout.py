@@ -16,19 +16,20 @@ README_FILE = "README.md"
 """The packaged files at the release root (:mod:`cadforge.release.packager` writes them)."""
 
 SAMPLE_FILES = (
-    "program.py", "feature_tree.json", "training_ir.txt", "model.step", "point_cloud.npz", "brep.json",
+    "program.py", "feature_tree.json", "training_ir.txt", "model.step", "model.glb", "point_cloud.npz", "brep.json",
     "text/descriptions.json", "text/llm_descriptions.jsonl",
     *(f"images/canonical/{name}" for name in VIEW_NAMES),
 )
 """Every file of a complete sample besides ``metadata.json`` (which lists their hashes)."""
 
 CONTENT_HASH_FILES = {"program": "program.py", "tree": "feature_tree.json", "ir": "training_ir.txt",
-                      "step": "model.step", "pointcloud": "point_cloud.npz"}
+                      "step": "model.step", "mesh": "model.glb", "pointcloud": "point_cloud.npz"}
 """Per-sample hashes that the dataset manifest carries (metadata.json holds timings, so not it)."""
 
 MODALITIES: dict[str, tuple[str, ...]] = {
     "code": ("program.py", "feature_tree.json", "training_ir.txt"),
     "step": ("model.step",),
+    "mesh": ("model.glb",),
     "pointcloud": ("point_cloud.npz",),
     "images": tuple(p for p in SAMPLE_FILES if p.startswith("images/")),
     "brep": ("brep.json",),

@@ -182,8 +182,9 @@ def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, A
     index = c.slot
     files = [{"path": rel_path, "sha256": sha256_file(out / rel_path), "bytes": (out / rel_path).stat().st_size}
              for rel_path in SAMPLE_FILES]
+    file_sha = {f["path"]: f["sha256"] for f in files}
     hashes = {"program": sha256_text(program), "tree": sha256_text(dumps_tree(tree)), "ir": sha256_text(ir),
-              "step": files[3]["sha256"], "pointcloud": files[4]["sha256"],
+              "step": file_sha["model.step"], "mesh": file_sha["model.glb"], "pointcloud": file_sha["point_cloud.npz"],
               "signature": construction_signature(tree), "solid": solid_signature(measures)}
     smallest = min(v for v in size if v > 0)
     return {
@@ -214,6 +215,7 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
              c: Candidate, family: Any, timings: dict[str, float]) -> None:
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.geometry.brep_records import brep_records
+    from cadforge.geometry.mesh import mesh_from_triangulation, write_glb
     from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
     from cadforge.geometry.tessellation import triangulated_copy
     from cadforge.geometry.views import render_views
@@ -224,8 +226,10 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     write_text(out / "training_ir.txt", ir)
     lap("code")
     # Sample the re-read STEP solid, so face_ids index the STEP file's faces in TopExp order.
-    # One triangulation serves the point sampler and the views; the commit fsyncs every file.
+    # One triangulation serves the mesh, the point sampler and the views; the commit fsyncs every file.
     meshed = triangulated_copy(solid)
+    lap("triangulate")
+    write_glb(mesh_from_triangulation(meshed), out / "model.glb", atomic=False)
     lap("mesh")
     cloud = sample_surface(solid, point_count=spec.point_count, seed=c.seed, meshed=meshed)
     write_pointcloud_npz(out / "point_cloud.npz", cloud, atomic=False)

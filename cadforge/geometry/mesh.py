@@ -1,0 +1,167 @@
+"""The triangle mesh of a sample (``model.glb``), from the triangulation the pipeline already computes.
+
+:func:`mesh_from_triangulation` reads the per-face triangulations of a
+:func:`cadforge.geometry.tessellation.triangulated_copy` (the one the point sampler and the
+views use) into one :class:`TriangleMesh`:
+
+- vertices in millimetres (the model's unit), ``float32``; a face's location is applied;
+- triangles ``int32``, wound counter-clockwise seen from outside the solid (the triangulation's
+  order on ``TopAbs_FORWARD`` faces, two corners swapped on ``TopAbs_REVERSED`` ones); triangles
+  with two coincident corners (in ``float32``, as written) are dropped: they have no area and,
+  once coincident vertices are merged, no two distinct edges either (the fans at a sphere's poles);
+- one B-Rep face id per triangle: the index in :func:`cadforge.geometry.pointcloud.face_map`
+  order, the ids ``point_cloud.npz`` carries in ``face_ids``.
+
+Vertices are not shared across B-Rep faces (each face keeps its own nodes, as the triangulation
+stores them), so every vertex belongs to exactly one face and the face id can travel as a vertex
+attribute. Merging coincident vertices (``trimesh``'s ``merge_vertices``) gives the closed surface.
+
+:func:`glb_bytes` / :func:`write_glb` write binary glTF 2.0 with ``trimesh``: one mesh, one node,
+no normals, materials or textures (viewers shade it flat), and the face id as the
+application-specific vertex attribute :data:`FACE_ID_ATTRIBUTE` (``FLOAT`` scalars holding whole
+numbers: glTF allows no 32-bit integer vertex attribute, and floats are exact below 2**24).
+glTF's nominal unit is the metre; the values written are millimetres and the file says so:
+``asset.extras.units``, the scene's and the mesh's ``extras.units`` are ``"mm"``. The bytes depend
+on the triangulation alone (no timestamps, no random names).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from OCP.BRep import BRep_Tool
+from OCP.TopAbs import TopAbs_REVERSED
+from OCP.TopLoc import TopLoc_Location
+
+from cadforge.geometry.tessellation import to_topods
+
+__all__ = ["FACE_ID_ATTRIBUTE", "MESH_UNITS", "TriangleMesh", "glb_bytes", "mesh_from_triangulation", "write_glb"]
+
+FACE_ID_ATTRIBUTE = "_FACE_ID"
+"""The glTF vertex attribute holding each vertex's B-Rep face id (trimesh: ``mesh.vertex_attributes``)."""
+
+MESH_UNITS = "mm"
+"""The unit of the vertex coordinates (recorded in the GLB's ``extras``)."""
+
+_MAX_FACE_ID = 2 ** 24  # float32 holds every whole number below this exactly
+
+
+@dataclass(frozen=True)
+class TriangleMesh:
+    """A triangle mesh with one B-Rep face id per triangle.
+
+    Attributes:
+        vertices: ``float32`` ``(V, 3)``, millimetres.
+        triangles: ``int32`` ``(T, 3)`` vertex indices, counter-clockwise seen from outside.
+        face_ids: ``int32`` ``(T,)``, the B-Rep face index of each triangle.
+        vertex_face_ids: ``int32`` ``(V,)``, the face index of each vertex (vertices are per face).
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    face_ids: np.ndarray
+    vertex_face_ids: np.ndarray
+
+    @property
+    def face_count(self) -> int:
+        """The number of distinct B-Rep faces with triangles."""
+        return int(np.unique(self.face_ids).size)
+
+
+def _face_arrays(face: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """One face's nodes (``float64`` ``(n, 3)``, located) and outward triangles (0-based), or None."""
+    loc = TopLoc_Location()
+    tri = BRep_Tool.Triangulation_s(face, loc)
+    if tri is None or tri.NbTriangles() == 0:
+        return None
+    nodes = np.array([tri.Node(i).Coord() for i in range(1, tri.NbNodes() + 1)], dtype=np.float64).reshape(-1, 3)
+    if not loc.IsIdentity():
+        trsf = loc.Transformation()
+        matrix = np.array([[trsf.Value(r, c) for c in range(1, 5)] for r in range(1, 4)])
+        nodes = nodes @ matrix[:, :3].T + matrix[:, 3]
+    triangles = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)], dtype=np.int64) - 1
+    if face.Orientation() == TopAbs_REVERSED:
+        triangles = triangles[:, [0, 2, 1]]
+    stored = nodes.astype(np.float32)[triangles]  # (t, 3 corners, 3)
+    collapsed = ((stored[:, 0] == stored[:, 1]).all(axis=1) | (stored[:, 1] == stored[:, 2]).all(axis=1)
+                 | (stored[:, 2] == stored[:, 0]).all(axis=1))
+    triangles = triangles[~collapsed]  # e.g. the fan at a sphere's pole, whose pole nodes coincide
+    return (nodes, triangles) if len(triangles) else None
+
+
+def mesh_from_triangulation(meshed: Any) -> TriangleMesh:
+    """Collect the triangulation of every face of ``meshed`` into one :class:`TriangleMesh`.
+
+    Args:
+        meshed: A triangulated shape, normally the pipeline's
+            :func:`cadforge.geometry.tessellation.triangulated_copy` of the sample's solid (its
+            faces keep the solid's ``TopExp`` order, so face ids are the point cloud's).
+
+    Returns:
+        The mesh; a face without triangulation (degenerate) contributes no triangle.
+
+    Raises:
+        ValueError: If no face carries a triangulation (the shape was not meshed) or the shape has
+            more faces than a ``float32`` face id holds exactly.
+    """
+    from cadforge.geometry.pointcloud import face_map
+
+    faces = face_map(to_topods(meshed))
+    if len(faces) >= _MAX_FACE_ID:
+        raise ValueError(f"{len(faces)} faces: more than a float32 face id holds exactly ({_MAX_FACE_ID})")
+    vertices, triangles, tri_ids, vert_ids = [], [], [], []
+    offset = 0
+    for face_id, face in enumerate(faces):
+        arrays = _face_arrays(face)
+        if arrays is None:
+            continue
+        nodes, tris = arrays
+        vertices.append(nodes)
+        triangles.append(tris + offset)
+        tri_ids.append(np.full(len(tris), face_id, dtype=np.int32))
+        vert_ids.append(np.full(len(nodes), face_id, dtype=np.int32))
+        offset += len(nodes)
+    if not triangles:
+        raise ValueError("the shape carries no triangulation (mesh it first: triangulated_copy)")
+    return TriangleMesh(vertices=np.concatenate(vertices).astype(np.float32),
+                        triangles=np.concatenate(triangles).astype(np.int32),
+                        face_ids=np.concatenate(tri_ids), vertex_face_ids=np.concatenate(vert_ids))
+
+
+def _add_asset_extras(tree: dict[str, Any]) -> None:
+    tree["asset"]["extras"] = {"units": MESH_UNITS, "face_id_attribute": FACE_ID_ATTRIBUTE}
+
+
+def glb_bytes(mesh: TriangleMesh) -> bytes:
+    """The binary glTF 2.0 of ``mesh`` (see the module docstring for its contents)."""
+    import trimesh
+
+    geometry = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.triangles, process=False, validate=False,
+                               vertex_attributes={FACE_ID_ATTRIBUTE: mesh.vertex_face_ids.astype(np.float32)})
+    geometry.units = MESH_UNITS
+    scene = trimesh.Scene()
+    scene.add_geometry(geometry, node_name="model", geom_name="model")
+    scene.metadata.update({"units": MESH_UNITS, "face_id_attribute": FACE_ID_ATTRIBUTE})
+    data: bytes = trimesh.exchange.gltf.export_glb(scene, include_normals=False,
+                                                   tree_postprocessor=_add_asset_extras)
+    return data
+
+
+def write_glb(mesh: TriangleMesh, path: str | os.PathLike[str], *, atomic: bool = True) -> Path:
+    """Write ``mesh`` as ``path`` (binary glTF); when ``atomic``, durably through a temporary file.
+
+    The release pipeline passes ``atomic=False``: its staging folder is renamed into place as a whole."""
+    out = Path(path)
+    data = glb_bytes(mesh)
+    if not atomic:
+        out.write_bytes(data)
+        return out
+    from cadforge.fsio import atomic_write
+
+    with atomic_write(out, "wb") as fh:
+        fh.write(data)
+    return out
