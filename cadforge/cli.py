@@ -110,28 +110,62 @@ def tree_cmd(source: Annotated[Path, typer.Argument(help="a program .py (with --
     sys.stdout.write(dumps_tree(load_part_file(source, trust=trust).to_tree()))
 
 
-@app.command("replay")
-def replay(tree: TreeArg,
-           out: Annotated[Path, typer.Option("--out", help="folder for model.step and point_cloud.npz")],
-           points: Annotated[int, typer.Option(help="point count", min=1)] = 2048,
-           seed: Annotated[int, typer.Option(help="point sampling seed")] = 0,
-           trust: TrustOpt = False) -> None:
-    """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz."""
-    from cadforge.geometry.pointcloud import export_pointcloud
-    from cadforge.geometry.step import export_step
+def _sample_replay_inputs(folder: Path) -> tuple[Path, str, int, int | None]:
+    """A release sample folder's feature tree, STEP product name, seed and point count (None: not recorded)."""
+    meta_path = folder / "metadata.json"
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        product, seed = str(meta["template"]), int(meta["seed"])
+    except FileNotFoundError:
+        fail(f"{folder} is a folder but not a release sample (no metadata.json)")
+    except (ValueError, KeyError, TypeError) as exc:
+        fail(f"{meta_path}: no template and seed to replay ({type(exc).__name__}: {exc})")
+    count = meta.get("point_count")
+    for release in (folder.parent.parent, folder.parent):  # <release>/shard_NNNN/<sample>
+        manifest = release / "dataset_manifest.json"
+        if count is None and manifest.is_file():
+            count = json.loads(manifest.read_text(encoding="utf-8")).get("spec", {}).get("point_count")
+    return folder / "feature_tree.json", product, seed, None if count is None else int(count)
 
+
+@app.command("replay")
+def replay(tree: Annotated[Path, typer.Argument(help="a release sample folder, a feature tree JSON, an IR .txt, "
+                                                "or a program .py with --trust")],
+           out: Annotated[Path, typer.Option("--out", help="folder for model.step and point_cloud.npz")],
+           points: Annotated[Optional[int], typer.Option(help="point count [default: the sample's, else 2048]",
+                                                         min=1)] = None,
+           seed: Annotated[Optional[int], typer.Option(help="point sampling seed [default: the sample's, else 0]")]
+           = None,
+           trust: TrustOpt = False) -> None:
+    """Rebuild a feature tree with the kernel; write model.step and point_cloud.npz as the release pipeline does.
+
+    The cloud is sampled on the solid read back from the written STEP file. Given a sample folder (or its
+    tree with the sample's --seed and --points), point_cloud.npz is byte-identical to the release's, and a
+    sample folder's model.step too (its product name is the sample's template).
+    """
+    from cadforge.geometry.step_cloud import CloudInputs, write_step_and_cloud
+
+    product: str | None = None
+    if tree.is_dir():
+        tree, product, sample_seed, sample_points = _sample_replay_inputs(tree)
+        seed = sample_seed if seed is None else seed
+        points = sample_points if points is None else points
+        if points is None:
+            fail(f"{tree.parent}: no point count recorded (no point_count in metadata.json, no dataset_manifest.json "
+                 f"two folders up); pass --points")
     part = load_part_file(tree, trust=trust)
     if out.exists() and not out.is_dir():
         fail(f"--out {out} exists and is not a folder")
+    inputs = CloudInputs(product=product or part.name, point_count=2048 if points is None else points,
+                         seed=0 if seed is None else seed)
     try:
         if not part.validate():
             fail(f"{tree}: the part does not build a valid solid: {part.last_validation.get('message')}")
         out.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=".replay-", dir=out))
         try:
-            export_step(part, staging / "model.step")
-            export_pointcloud(part, staging / "point_cloud.npz", point_count=points, seed=seed)
-            for name in ("model.step", "point_cloud.npz"):  # each already fsynced by its writer
+            write_step_and_cloud(part.build(), staging, inputs)  # each file fsynced by its writer
+            for name in ("model.step", "point_cloud.npz"):
                 os.replace(staging / name, out / name)
             fsync_path(out)
         finally:
@@ -140,7 +174,8 @@ def replay(tree: TreeArg,
         fail(f"{tree}: {exc}", code=1)
     report = part.last_validation
     typer.echo(json.dumps({"out": str(out), "volume": report["volume"], "area": report["area"],
-                           "faces": len(part.build().Faces()), "signature": part.signature()}))
+                           "faces": len(part.build().Faces()), "signature": part.signature(),
+                           "seed": inputs.seed, "points": inputs.point_count, "product": inputs.product}))
 
 
 @app.command("ops")
@@ -220,24 +255,52 @@ def _parse_percentages(text: str, count: int, what: str) -> tuple[float, ...]:
     return values
 
 
+def _publication_date(out: Path) -> str | None:
+    """A resumed release's stored date (None if its spec has none: it keeps its identity), else today's UTC date."""
+    import datetime
+
+    from cadforge.release.layout import STATE_FILE
+    from cadforge.release.sqlite_store import SqliteReleaseStore
+
+    if (out / STATE_FILE).is_file():
+        store = SqliteReleaseStore(out / STATE_FILE)
+        try:
+            stored = store.stored_spec()
+        finally:
+            store.close()
+        if stored:
+            try:
+                found = json.loads(stored).get("date_published")
+            except ValueError:
+                found = None
+            return found if isinstance(found, str) else None
+    return datetime.datetime.now(datetime.timezone.utc).date().isoformat()
+
+
 @app.command("generate")
 def generate(out: Annotated[Path, typer.Option("--out", help="release folder (created; resumed if it holds this release)")],
              samples: Annotated[int, typer.Option("--samples", help="number of accepted samples")],
              seed: Annotated[int, typer.Option(help="release seed")] = 0,
              workers: Annotated[int, typer.Option(help="worker processes")] = max(1, (os.cpu_count() or 1)),
              quotas: Annotated[str, typer.Option(help="L1,L2,L3,L4 percentages (sum 100)")] = "3,17,55,25",
-             splits: Annotated[str, typer.Option(help="train,val,test percentages (sum 100)")] = "80,10,10",
+             splits: Annotated[str, typer.Option(help="train,validation,test percentages (sum 100)")] = "80,10,10",
              template: Annotated[Optional[list[str]], typer.Option("--template", help="only these families (repeat)")] = None,
              template_disjoint: Annotated[bool, typer.Option(help="keep each family in one split")] = False,
              name: Annotated[str, typer.Option(help="release name")] = "cadforge-release",
              point_count: Annotated[int, typer.Option("--points", help="points per sample's cloud")] = 2048,
              image_size: Annotated[int, typer.Option("--image-size", help="pixels per side of each view")] = 512,
+             url: Annotated[Optional[str], typer.Option(help="the dataset's landing page (Croissant url)")] = None,
+             date: Annotated[Optional[str], typer.Option(help="publication date YYYY-MM-DD (Croissant datePublished) "
+                                                         "[default: a resumed release's, else today (UTC)]")] = None,
+             release_version: Annotated[Optional[str], typer.Option("--release-version",
+                                                                    help="MAJOR.MINOR.PATCH [default: 1.0.0]")] = None,
              progress: Annotated[bool, typer.Option(help="show a live progress bar")] = True) -> None:
     """Generate a complete, verified release on this machine (resumable: re-run the same command)."""
     from pydantic import ValidationError
 
     from cadforge.release.embedded import generate_release
     from cadforge.release.spec import ReleaseSpec
+    from cadforge.release.splits import EmptySplitError, check_split_sizes
 
     if samples < 1:
         fail(f"--samples must be at least 1, got {samples}")
@@ -247,11 +310,16 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
         spec = ReleaseSpec.model_validate({
             "name": name, "samples": samples, "seed": seed, "quotas": _parse_percentages(quotas, 4, "--quotas"),
             "splits": _parse_percentages(splits, 3, "--splits"), "templates": template or None,
-            "template_disjoint_splits": template_disjoint, "point_count": point_count, "image_size": image_size})
+            "template_disjoint_splits": template_disjoint, "point_count": point_count, "image_size": image_size,
+            "url": url, "date_published": date or _publication_date(out), "version": release_version})
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(p) for p in first["loc"]) or "spec"
         fail(f"invalid release spec: {field}: {first['msg']}")
+    try:
+        check_split_sizes(spec)
+    except EmptySplitError as exc:
+        fail(f"invalid release spec: {exc}")
     try:
         summary = generate_release(out, spec, workers=workers, progress=progress)
     except ReleaseError as exc:  # the folder or its state holds another release

@@ -49,12 +49,23 @@ def build_manifest(spec: ReleaseSpec, versions: Any, rows: Sequence[PackagedSamp
             "per_level": {f"L{lvl}": per_level.get(lvl, 0) for lvl in sorted(set(targets) | set(per_level))},
             "per_split": {name: len(splits[name]) for name in SPLITS},
             "split_targets": dict(zip(SPLITS, split_targets, strict=False)),
+            "split_files": {name: {"samples": len(splits[name]), "list": split_list_path(name),
+                                   "table": split_table_path(name)} for name in SPLITS},
             "per_template": dict(sorted(Counter(r.template for r in rows).items())),
             "per_category": dict(sorted(Counter(r.category for r in rows).items())),
         },
         "layout": {"sample_files": ["metadata.json", *SAMPLE_FILES], "splits": {s: split_list_path(s) for s in SPLITS},
                    "parquet": {s: split_table_path(s) for s in SPLITS}},
+        "view_conventions": view_conventions(spec.image_size),
     }
+
+
+def view_conventions(image_size: int) -> Json:
+    """The canonical views' cameras (:func:`cadforge.geometry.view_set.view_conventions`) for the release's image size."""
+    from cadforge.geometry.view_set import view_conventions as conventions
+
+    out: Json = json.loads(json.dumps(conventions(image_size)))
+    return out
 
 
 def manifest_entry(row: PackagedSample, split: str) -> Json:

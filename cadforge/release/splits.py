@@ -44,7 +44,8 @@ def split_counts(n: int, percentages: Iterable[float]) -> list[int]:
 def empty_split_problems(samples: int, percentages: Sequence[float]) -> list[str]:
     """One message per split whose non-zero share gives 0 of ``samples`` samples (``[]`` when every split fits)."""
     counts = split_counts(samples, percentages)
-    return [f"the {name} split ({share:g}% of {samples} samples) would hold no sample"
+    return [f"the {name} split ({share:g}% of {samples} samples) would hold no sample (raise the sample count or "
+            "change the split percentages)"
             for name, share, count in zip(SPLITS, percentages, counts, strict=True) if share > 0 and count == 0]
 
 
@@ -60,9 +61,10 @@ def check_split_sizes(spec: ReleaseSpec) -> None:
         wanted = [name for name, share in zip(SPLITS, spec.splits, strict=True) if share > 0]
         if len(families) < len(wanted):
             problems.append(f"template-disjoint splits need at least {len(wanted)} families for the non-zero splits "
-                            f"({', '.join(wanted)}), but only {len(families)} can be drawn")
+                            f"({', '.join(wanted)}), but only {len(families)} can be drawn (select more families "
+                            "or turn template-disjoint splits off)")
     if problems:
-        raise EmptySplitError("; ".join(problems) + " (raise --samples or change --splits)")
+        raise EmptySplitError("; ".join(problems))
 
 
 def assign_splits(spec: ReleaseSpec, samples: Sequence[Mapping[str, Any] | PackagedSample]) -> dict[str, list[str]]:

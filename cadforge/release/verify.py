@@ -10,8 +10,8 @@
   and validate;
 * no partial folder is left: no folder under ``shard_*`` that the manifest does not list, no
   unlisted file in a sample folder, nothing in ``.staging``, no packager temporary file;
-* the splits are disjoint, cover the manifest exactly and agree with each sample's split; the
-  Parquet row counts and ids match the splits;
+* the splits are disjoint, cover the manifest exactly and agree with each sample's split, and no
+  split with a non-zero share in the spec is empty; the Parquet row counts and ids match the splits;
 * no construction signature repeats; the per-level counts match the manifest's targets.
 
 The result is ``{"ok", "samples", "problems" (the first 50), "problem_count", "checks"}`` where
@@ -266,6 +266,7 @@ def verify_release(root: Path, workers: int | None = None) -> dict[str, Any]:
     _check_samples(root, entries, workers, signatures, rep)
     _check_folders(root, {e["relpath"] for e in entries}, rep)
     split_sets = _check_splits(root, entries, rep)
+    _check_split_shares(manifest["spec"].get("splits"), split_sets, rep)
     _check_parquet(root, split_sets, rep)
     _check_croissant(root / CROISSANT_FILE, rep)
     return _result(rep, len(entries))
@@ -417,6 +418,16 @@ def _check_splits(root: Path, entries: list[dict[str, Any]], rep: _Report) -> di
     if wrong:
         rep.problem(f"{len(wrong)} sample(s) are not in the split file the manifest names ({wrong[0]})")
     return sets
+
+
+def _check_split_shares(shares: Any, split_sets: dict[str, set[str]], rep: _Report) -> None:
+    """A split with a non-zero share that holds no sample is a problem (``load_dataset(..., split=...)`` fails on it)."""
+    if not isinstance(shares, list) or len(shares) != len(SPLITS):
+        return  # the manifest schema reports a malformed spec
+    for split, share in zip(SPLITS, shares, strict=True):
+        if isinstance(share, (int, float)) and share > 0 and not split_sets.get(split):
+            rep.problem(f"the {split} split is empty although the spec gives it {share:g}% "
+                        f"({split_list_path(split)} lists no sample)")
 
 
 def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) -> None:
