@@ -188,8 +188,9 @@ def _parquet_record(folder: Path, row: PackagedSample, meta: dict[str, Any] | No
         "sample_id": row.sample_id, "relpath": row.relpath, "slot": row.slot, "level": row.level,
         "template": row.template, "category": row.category, "seed": row.seed, "attempt": row.attempt,
         "num_features": m.get("num_features"), "num_operations": len(operations) if meta else None,
-        "operations": " ".join(operations) if meta else None,
-        "op_counts": json.dumps(m.get("op_counts") or {}, sort_keys=True) if meta else None,
+        "operations": list(operations) if meta else None,
+        "op_counts": [{"op": k, "count": v} for k, v in sorted((m.get("op_counts") or {}).items())] if meta else None,
+        "parameters": _parameters(texts.tree_text),
         "tree_nodes": counts.get("tree_nodes"), "history_depth": counts.get("depth"),
         "dependency_edges": counts.get("dependency_edges"), "num_parameters": counts.get("parameters"),
         "faces": counts.get("faces"), "edges": counts.get("edges"), "vertices": counts.get("vertices"),
@@ -200,12 +201,27 @@ def _parquet_record(folder: Path, row: PackagedSample, meta: dict[str, Any] | No
         "program": read_text(folder / "program.py"), "feature_tree": texts.tree_text,
         "training_ir": read_text(folder / "training_ir.txt"),
         "caption": _first_text(texts.texts, _CAPTION_KEYS), "description": _first_text(texts.texts, _DESCRIPTION_KEYS),
-        "construction_steps": json.dumps(steps, ensure_ascii=False) if isinstance(steps, list) else None,
+        "short_caption": _text_or_none(texts.texts, "short_caption"), "summary": _text_or_none(texts.texts, "summary"),
+        "construction_steps": [str(x) for x in steps] if isinstance(steps, list) else None,
         "llm_caption": _text_or_none(texts.llm, "caption"),
         "llm_description": _text_or_none(texts.llm, "description"),
         "llm_source": _text_or_none(texts.llm, "source"),
         "signature": row.hash("signature"), "solid_hash": row.hash("solid"),
     }
+
+
+_PARAMETER_KEYS = ("name", "value", "min", "max", "semantic_type", "expression")
+
+
+def _parameters(tree_text: str | None) -> list[dict[str, Any]] | None:
+    """The feature tree's declared parameters (name, value, min, max, semantic_type, expression); None if unreadable."""
+    if tree_text is None:
+        return None
+    try:
+        declared = json.loads(tree_text)["parameters"]
+        return [{k: p.get(k) for k in _PARAMETER_KEYS} for p in declared]
+    except (ValueError, TypeError, KeyError, AttributeError):
+        return None
 
 
 def read_text(path: Path) -> str | None:

@@ -314,10 +314,10 @@ def test_parquet_columns_rows_and_row_groups(fixture_release, tmp_path, monkeypa
                 "caption", "description", "llm_caption"}
     total = 0
     for split in SPLITS:
-        pf = pq.ParquetFile(root / "parquet" / f"{split}.parquet")
+        pf = pq.ParquetFile(root / layout.split_table_path(split))
         assert required <= set(pf.schema_arrow.names)
         assert pf.schema_arrow.names == parquet_schema().names
-        lines = (root / "splits" / f"{split}.txt").read_text().splitlines()
+        lines = (root / layout.split_list_path(split)).read_text().splitlines()
         assert pf.metadata.num_rows == len(lines)
         assert all(pf.metadata.row_group(i).num_rows <= 3 for i in range(pf.metadata.num_row_groups))
         assert pf.metadata.num_row_groups == summary["row_groups"][split] == -(-len(lines) // 3)
@@ -328,7 +328,10 @@ def test_parquet_columns_rows_and_row_groups(fixture_release, tmp_path, monkeypa
             folder = root / row["relpath"]
             meta = json.loads((folder / "metadata.json").read_text())
             assert row["num_features"] == meta["num_features"]
-            assert json.loads(row["op_counts"]) == meta["op_counts"]
+            assert {e["op"]: e["count"] for e in row["op_counts"]} == meta["op_counts"]
+            assert row["operations"] == meta["operations"]
+            tree = json.loads((folder / "feature_tree.json").read_text())
+            assert [p["name"] for p in row["parameters"]] == [p["name"] for p in tree["parameters"]]
             assert row["num_operations"] == sum(meta["op_counts"].values())
             assert row["faces"] == meta["counts"]["faces"] and row["volume"] == meta["volume"]
             assert row["program"] == (folder / "program.py").read_text()
