@@ -10,23 +10,25 @@ how to load, fields, how the data was made, view conventions, splits, limitation
 - :func:`render_export_card` renders the export's card from an :class:`ExportCard` (the exporter fills it).
 
 The text is a pure function of its inputs (no dates, no host names): the same release gives the same card.
-The release's data license (:data:`DATA_LICENSE`, :data:`DATA_LICENSE_URL`) is stated here and in the Croissant file.
+The sections both cards share are in :mod:`cadforge.release.card_sections`. The release's data license
+(:data:`DATA_LICENSE`, :data:`DATA_LICENSE_URL`) is stated in the cards and in the Croissant file.
 """
 
 from __future__ import annotations
 
-import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import yaml
 
+from cadforge.release import card_sections as sections
+from cadforge.release.card_sections import DATA_LICENSE, DATA_LICENSE_URL
 from cadforge.release.layout import MODALITIES, SPLITS
 from cadforge.release.spec import ReleaseSpec
 
-DATA_LICENSE = "CC-BY-4.0"
-DATA_LICENSE_URL = "https://creativecommons.org/licenses/by/4.0/"
+__all__ = ["DATA_LICENSE", "DATA_LICENSE_URL", "TAGS", "TASK_CATEGORIES", "CardColumn", "CardConfig", "ExportCard",
+           "dataset_card", "front_matter", "level_split_counts", "render_export_card", "size_category"]
 
 TASK_CATEGORIES = ("text-to-3d", "image-to-3d", "text-generation")
 """Hub task ids the data serves: text -> solid/program, views -> solid/program, program text generation."""
@@ -101,17 +103,30 @@ def front_matter(pretty_name: str, samples: int, configs: Sequence[CardConfig],
 
 
 # the release folder's card ---------------------------------------------------------------------------
-def dataset_card(spec: ReleaseSpec, manifest: Json, quality: Json, parquet_files: Json) -> str:
-    """README.md of the release folder (Hugging Face front matter, then the card)."""
+def dataset_card(spec: ReleaseSpec, manifest: Json, quality: Json, parquet_files: Json,
+                 level_splits: Mapping[str, Mapping[str, int]] | None = None) -> str:
+    """README.md of the release folder (Hugging Face front matter, then the card).
+
+    ``level_splits`` (``{split: {"L3": samples, ...}}``), when given, adds the samples per level of each split."""
     n = manifest["counts"]["samples"]
     config = CardConfig("default", {s: parquet_files[s]["path"] for s in SPLITS if parquet_files[s]["rows"] > 0})
     lines = [*front_matter(spec.name, n, [config]),
-             *_summary(manifest, "release"), *_load_release(config), *_fields(_release_columns()),
+             *sections.summary(manifest, "release"), *_load_release(config), *_fields(_release_columns()),
              *_counts(manifest, {s: parquet_files[s]["rows"] for s in SPLITS}, "parquet rows"),
-             *_how_made(manifest), *_views(manifest), *_splits(manifest, spec.template_disjoint_splits),
-             *_layout(spec), *_quality(quality, n), *_limitations(), *_license(), *_citation(manifest),
-             *_verify_release()]
+             *sections.how_made(manifest), *sections.views(manifest),
+             *sections.splits(manifest, spec.template_disjoint_splits, level_splits),
+             *_layout(spec), *_quality(quality, n), *sections.limitations(), *sections.license_section(),
+             *sections.citation(manifest), *_verify_release()]
     return "\n".join(lines)
+
+
+def level_split_counts(levels: Iterable[tuple[int, str]]) -> dict[str, dict[str, int]]:
+    """``{split: {"L<level>": samples}}`` of ``(level, split)`` pairs, every split of :data:`SPLITS` present."""
+    out: dict[str, dict[str, int]] = {s: {} for s in SPLITS}
+    for level, split in levels:
+        row = out.setdefault(split, {})
+        row[f"L{level}"] = row.get(f"L{level}", 0) + 1
+    return {s: dict(sorted(row.items())) for s, row in out.items()}
 
 
 def _release_columns() -> list[CardColumn]:
@@ -123,8 +138,22 @@ def _release_columns() -> list[CardColumn]:
     for f in parquet_tables.parquet_schema():
         meta = f.metadata or {}
         desc = meta.get(b"description", b"").decode() or docs.get(f.name, "")
-        out.append(CardColumn(f.name, str(f.type), desc))
+        out.append(CardColumn(f.name, _arrow_type(f.type), desc))
     return out
+
+
+def _arrow_type(t: Any) -> str:
+    """An Arrow type in short words: ``list<string>``, ``list<struct{op: string, count: int32}>``, ``float64``."""
+    import pyarrow as pa
+
+    if pa.types.is_list(t) or pa.types.is_large_list(t) or pa.types.is_fixed_size_list(t):
+        size = f", {t.list_size}" if pa.types.is_fixed_size_list(t) else ""
+        return f"list<{_arrow_type(t.value_type)}{size}>"
+    if pa.types.is_struct(t):
+        return "struct{" + ", ".join(f"{t.field(i).name}: {_arrow_type(t.field(i).type)}" for i in range(t.num_fields)) + "}"
+    if pa.types.is_map(t):
+        return f"map<{_arrow_type(t.key_type)}, {_arrow_type(t.item_type)}>"
+    return {"double": "float64", "float": "float32"}.get(str(t), str(t))
 
 
 def _load_release(config: CardConfig) -> list[str]:
@@ -257,6 +286,11 @@ def _verify_release() -> list[str]:
         "and per-level counts match.",
         "",
     ]
+def _fields(columns: Sequence[CardColumn]) -> list[str]:
+    if not columns:
+        return []
+    return ["## Fields", "", "| column | type | description |", "| --- | --- | --- |",
+            *(f"| `{c.name}` | {sections.table_cell(c.dtype)} | {sections.table_cell(c.description)} |" for c in columns), ""]
 
 
 # the export's card -----------------------------------------------------------------------------------
@@ -265,11 +299,13 @@ def render_export_card(card: ExportCard) -> str:
     manifest = card.manifest
     n = manifest["counts"]["samples"]
     split_rows = _export_split_rows(card)
+    disjoint = bool(manifest.get("spec", {}).get("template_disjoint_splits"))
     lines = [*front_matter(manifest.get("name", "cadforge-release"), n, card.configs, card.dataset_info),
-             *_summary(manifest, "export"), *_load_export(card), *_fields(card.columns),
-             *_counts(manifest, split_rows, "exported rows"), *_config_table(card), *_how_made(manifest),
-             *_views(manifest), *_splits(manifest, bool(manifest.get("spec", {}).get("template_disjoint_splits"))),
-             *_export_files(card), *_limitations(), *_license(), *_citation(manifest), *_verify_export()]
+             *sections.summary(manifest, "export"), *_load_export(card), *_fields(card.columns),
+             *_counts(manifest, split_rows, "exported rows"), *_config_table(card), *sections.how_made(manifest),
+             *sections.views(manifest), *sections.splits(manifest, disjoint, _export_level_splits(card)),
+             *_export_files(card), *sections.limitations(), *sections.license_section(),
+             *sections.citation(manifest), *_verify_export()]
     return "\n".join(lines)
 
 
@@ -328,7 +364,7 @@ def _config_table(card: ExportCard) -> list[str]:
         per = {s["name"]: int(s.get("num_examples", 0)) for s in info.get("splits", [])}
         size = info.get("dataset_size")
         rows.append(f"| {info.get('config_name', '?')} | " + " | ".join(f"{per.get(s, 0):,}" for s in SPLITS)
-                    + f" | {_bytes(size) if isinstance(size, int) else '?'} |")
+                    + f" | {sections.bytes_text(size) if isinstance(size, int) else '?'} |")
     if not rows:
         return []
     return ["Rows per config and split:", "", "| config | " + " | ".join(SPLITS) + " | size |",
@@ -355,175 +391,12 @@ def _verify_export() -> list[str]:
         "",
     ]
 
-
-# sections both cards share ---------------------------------------------------------------------------
-def _summary(manifest: Json, kind: str) -> list[str]:
-    """The title and what a sample holds."""
-    versions: Mapping[str, str] = manifest.get("versions", {})
-    n = manifest["counts"]["samples"]
-    what = ("This folder is a cadforge release" if kind == "release" else
-            "This folder is the Hugging Face export of a cadforge release (typed Parquet shards)")
-    return [
-        f"# {manifest.get('name', 'cadforge-release')}",
-        "",
-        f"{what}: a synthetic, code-native CAD dataset of {n:,} mechanical parts generated by cadforge "
-        f"{versions.get('cadforge', '?')} on OpenCASCADE (CadQuery {versions.get('cadquery', '?')}, OCP "
-        f"{versions.get('ocp', '?')}). Each sample is one editable construction: a parametric modeling program "
-        "in the FllumaOne-100K dialect with its feature tree and training IR, the exact B-Rep solid (STEP), a "
-        "triangle mesh (GLB, millimetres), per-face/per-edge B-Rep records, a surface point cloud with normals "
-        "and face ids, eight canonical line-drawing views, and text (captions, description, construction steps).",
-        "",
-        "Uses: text-to-CAD and image-to-CAD program generation, point-cloud or view conditioned reconstruction, "
-        "CAD code completion and editing, B-Rep face/edge learning.",
-        "",
-    ]
-
-
-def _fields(columns: Sequence[CardColumn]) -> list[str]:
-    if not columns:
-        return []
-    return ["## Fields", "", "| column | type | description |", "| --- | --- | --- |",
-            *(f"| `{c.name}` | {_cell(c.dtype)} | {_cell(c.description)} |" for c in columns), ""]
-
-
-def _how_made(manifest: Json) -> list[str]:
-    spec = manifest.get("spec", {})
-    versions: Mapping[str, str] = manifest.get("versions", {})
-    catalog = manifest.get("template_catalog", [])
-    levels = sorted({t["level"] for t in catalog})
-    return [
-        "## How the data was made",
-        "",
-        f"- **Generator**: cadforge {versions.get('cadforge', '?')}, a program generator over "
-        f"{len(catalog)} parametric part families (levels {', '.join(f'L{lv}' for lv in levels) or '-'}, "
-        "L1 stock shapes, L2 simple drilled or pocketed parts, L3 functional parts, L4 parts with many dependent "
-        "features). A family is a program in the FllumaOne-100K "
-        "modeling dialect whose dimensions and optional features are drawn from a seed; level quotas "
-        f"{_percent(spec.get('quotas'))} (L1-L4) set how many samples each level gets.",
-        f"- **Kernel**: each program is executed and built on OpenCASCADE (CadQuery "
-        f"{versions.get('cadquery', '?')}, OCP {versions.get('ocp', '?')}); the solid is written as AP214 STEP in "
-        "millimetres, and the triangulation of its faces gives the mesh, the point cloud "
-        f"({spec.get('point_count', '?')} points, area-weighted over the faces, with normals and face ids) and "
-        f"the hidden-line views ({spec.get('image_size', '?')} px).",
-        "- **Validation gates**: a candidate is kept only if its program executes, the solid builds, it is a "
-        "single BRepCheck-valid solid with closed shells and positive volume, its STEP file reads back with the same "
-        "face count and volume (relative difference at most 1e-6), every file exports, and neither its construction "
-        "signature nor its quantized solid signature repeats an accepted sample; otherwise the slot tries another "
-        f"seed (up to {spec.get('max_attempts', '?')} attempts). The failures are counted in `scheduler_report.json`.",
-        "- **Text**: captions, description and construction steps are written by rules from the feature tree and "
-        "measures (deterministic); `llm_*` fields hold paraphrases (template rewrites, or an LLM's when the release was "
-        "enriched; `llm_source` says which).",
-        f"- **Determinism**: the release is a pure function of its spec (seed {spec.get('seed', '?')}) and the library "
-        "versions above; regenerating the spec gives byte-identical samples, Parquet, manifest and cards.",
-        "",
-    ]
-
-
-def _views(manifest: Json) -> list[str]:
-    """The eight cameras (direction, up) and the projection/framing rule."""
-    from cadforge.geometry import view_set
-
-    conventions = manifest.get("view_conventions") or getattr(view_set, "VIEW_CONVENTIONS", None) or {}
-    lines = ["## View conventions", "",
-             "`direction` points from the part toward the camera (not normalised for the isometric views); `up` "
-             "appears pointing up in the image. Axes are the part's model axes (Z up).", "",
-             "| view | direction | up |", "| --- | --- | --- |",
-             *(f"| `{name}` | {_vec(d)} | {_vec(u)} |" for name, (d, u) in view_set.view_directions().items()), ""]
-    scalars = {k: v for k, v in conventions.items() if not isinstance(v, (dict, list, tuple))}
-    lines += [f"- {k.replace('_', ' ')}: {v}" for k, v in scalars.items()]
-    if conventions:
-        lines += ["", "The conventions as recorded in the manifest (`view_conventions`):", "", "```json",
-                  json.dumps(conventions, indent=2, sort_keys=True, default=list), "```"]
-    return [*lines, ""]
-
-
-def _splits(manifest: Json, template_disjoint: bool) -> list[str]:
-    counts = manifest["counts"]
-    pct = _percent(manifest.get("spec", {}).get("splits"))
-    how = ("Whole template families are assigned to splits (a seeded family order, each family to the split with "
-           "the largest remaining quota), so no family spans two splits; the ratios hold up to one family's size."
-           if template_disjoint else
-           "The splits are stratified by level (and by template within a level): each stratum is shuffled with a seed "
-           "derived from the release seed and shared out at the spec's percentages with largest-remainder rounding, so "
-           "every split holds the levels in proportion and the split sizes are exact.")
-    return [
-        "## Splits",
-        "",
-        f"Split names: `train`, `validation`, `test` ({pct}). {how} In the release folder the validation split's "
-        "files keep the FllumaOne names `splits/val.txt` and `parquet/val.parquet`.",
-        "",
-        "| split | samples |",
-        "| --- | ---: |",
-        *(f"| {s} | {counts['per_split'].get(s, 0):,} |" for s in SPLITS),
-        "",
-    ]
-
-
-def _limitations() -> list[str]:
-    return [
-        "## Limitations",
-        "",
-        "- Synthetic: every part comes from cadforge's parametric families; the shapes, proportions and feature "
-        "combinations are bounded by those families and their parameter ranges, and do not sample real-world CAD "
-        "models' distribution (each sample is one solid: no assemblies, few freeform surfaces, no tolerances or "
-        "manufacturing annotations).",
-        "- Text is written by rules from the construction unless the release was enriched (see `llm_source`); it is "
-        "accurate but repetitive in style, and English only.",
-        "- Views are line drawings (visible edges), not shaded renders; point clouds are sampled from the exact "
-        "surface without noise.",
-        "- Levels measure construction complexity (feature count and kinds), not manufacturing difficulty.",
-        "",
-    ]
-
-
-def _license() -> list[str]:
-    return [
-        "## License",
-        "",
-        f"The samples are synthetic outputs of cadforge's templates and hold no third-party data. They are "
-        f"offered under {DATA_LICENSE} ({DATA_LICENSE_URL}) unless the publisher of this release states otherwise; "
-        "the cadforge generator itself is Apache-2.0.",
-        "",
-    ]
-
-
-def _citation(manifest: Json) -> list[str]:
-    version = manifest.get("versions", {}).get("cadforge", "")
-    return [
-        "## Citation",
-        "",
-        "```bibtex",
-        "@software{cadforge,",
-        "  title = {cadforge: an open generator of code-native multimodal CAD datasets on OpenCASCADE},",
-        "  author = {{cadforge contributors}},",
-        f"  version = {{{version}}},",
-        "  note = {Dataset " + str(manifest.get("name", "")) + ", seed " + str(manifest.get("spec", {}).get("seed", ""))
-        + "},",
-        "}",
-        "```",
-        "",
-        "The modeling dialect, training IR and release layout follow the FllumaOne-100K dataset; please also credit "
-        "the FllumaOne-100K paper and its authors when you use the dialect.",
-        "",
-    ]
-
-
-# helpers ---------------------------------------------------------------------------------------------
-def _cell(text: str) -> str:
-    """Text safe in a Markdown table cell."""
-    return " ".join(str(text).split()).replace("|", "\\|")
-
-
-def _vec(v: Sequence[float]) -> str:
-    return "(" + ", ".join(f"{x:g}" for x in v) + ")"
-
-
-def _percent(values: Sequence[float] | None) -> str:
-    return " / ".join(f"{v:g}%" for v in values) if values else "?"
-
-
-def _bytes(n: int) -> str:
-    for unit, size in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
-        if n >= size:
-            return f"{n / size:.1f} {unit}"
-    return f"{n} B"
+def _export_level_splits(card: ExportCard) -> dict[str, dict[str, int]]:
+    """``{split: {level: rows}}`` from the per-level configs' ``dataset_info``."""
+    out: dict[str, dict[str, int]] = {}
+    for info in card.dataset_info:
+        name = str(info.get("config_name", ""))
+        if name.startswith("L") and name[1:].isdigit():
+            for s in info.get("splits", []):
+                out.setdefault(s["name"], {})[name] = int(s.get("num_examples", 0))
+    return out

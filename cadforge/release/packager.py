@@ -50,7 +50,7 @@ from typing import Any
 
 from cadforge.crashpoint import crash_point
 from cadforge.fsio import sha256_file
-from cadforge.release.dataset_card import dataset_card
+from cadforge.release.dataset_card import dataset_card, level_split_counts
 from cadforge.release.layout import (
     CROISSANT_FILE,
     MANIFEST_FILE,
@@ -187,7 +187,8 @@ def package_samples(root: Path, spec: ReleaseSpec, samples: Sequence[PackagedSam
     write_static_files(root, splits, vocab.op_tokens, vocab.labels, vocab.ir_tokens)
     parquet_files = _parquet_files(writers)
     write_atomic(root / CROISSANT_FILE, dump_json(croissant_metadata(spec, manifest, parquet_files)))
-    write_atomic(root / README_FILE, dataset_card(spec, manifest, quality, parquet_files))
+    write_atomic(root / README_FILE, dataset_card(spec, manifest, quality, parquet_files,
+                                                 level_split_counts((r.level, split_of[r.relpath]) for r in rows)))
     files = [MANIFEST_FILE, QUALITY_FILE, SCHEDULER_FILE, README_FILE, CROISSANT_FILE,
              *(split_list_path(s) for s in SPLITS), *(split_table_path(s) for s in SPLITS),
              *(f"schema/{s}.schema.json" for s in RELEASE_SCHEMAS), *VOCAB_FILES]

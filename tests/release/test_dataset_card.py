@@ -16,6 +16,7 @@ from cadforge.release.dataset_card import (
     CardConfig,
     ExportCard,
     dataset_card,
+    level_split_counts,
     render_export_card,
 )
 from cadforge.release.spec import ReleaseSpec
@@ -67,7 +68,10 @@ def test_release_card_front_matter_is_complete(tmp_path):
     per_split = {"train": 5, "validation": 1, "test": 0}
     manifest = _manifest(per_split)
     parquet = {s: {"path": layout.split_table_path(s), "rows": n} for s, n in per_split.items()}
-    text = dataset_card(ReleaseSpec(**manifest["spec"]), manifest, _quality(), parquet)
+    level_splits = level_split_counts([(2, "train"), (2, "train"), (3, "train"), (3, "train"), (3, "train"),
+                                       (2, "validation")])
+    assert level_splits == {"train": {"L2": 2, "L3": 3}, "validation": {"L2": 1}, "test": {}}
+    text = dataset_card(ReleaseSpec(**manifest["spec"]), manifest, _quality(), parquet, level_splits)
     data = _card_data(text, tmp_path)
     assert data.license == "cc-by-4.0" and data.pretty_name == "tiny-release"
     assert data.language == ["en"] and data.annotations_creators == ["machine-generated"]
@@ -85,8 +89,10 @@ def test_release_card_front_matter_is_complete(tmp_path):
     assert "| `sample_id` | string |" in text  # the field table comes from the Parquet schema
     assert "- warning: a warning | with a pipe" in text
     assert "@software{cadforge," in text and "FllumaOne-100K" in text
+    assert "| split | L2 | L3 | all |" in text and "| validation | 1 | 0 | 1 |" in text and "| test | 0 | 0 | 0 |" in text
+    assert "Version 1.0.0." in text and "@misc{tiny_release," in text
     # deterministic: no dates, the same inputs give the same bytes
-    assert text == dataset_card(ReleaseSpec(**manifest["spec"]), manifest, _quality(), parquet)
+    assert text == dataset_card(ReleaseSpec(**manifest["spec"]), manifest, _quality(), parquet, level_splits)
 
 
 def _export_folder(tmp_path: Path) -> tuple[Path, ExportCard, object]:
@@ -150,6 +156,7 @@ def test_export_card_is_read_by_the_hub_parser_and_datasets(tmp_path):
     for section in (*SECTIONS, "## Files", "3 shards, 12 kB", "| `points` | float32[4,3] |"):
         assert section in text, section
     assert 'load_dataset("path/or/hub-id", "L3", split="validation")' in text
+    assert "| train | 2 | 2 | 4 |" in text and "| validation | 0 | 1 | 1 |" in text  # rows per level from dataset_info
     assert "streaming=True" in text
     rows = load_dataset(str(folder), "L3", split="validation")
     assert len(rows) == 1 and rows[0]["split"] == "validation"
@@ -185,4 +192,10 @@ def test_load_dataset_reads_a_generated_release(generated):
     for split in layout.SPLITS:
         rows = load_dataset(str(generated), split=split)
         assert sorted(rows["sample_id"]) == ids[split] and set(rows["split"]) == {split}
-    assert f"| validation | {len(ids['validation'])} |" in text
+    per_level = {s: {} for s in layout.SPLITS}
+    for e in manifest["samples"]:
+        per_level[e["split"]][f"L{e['level']}"] = per_level[e["split"]].get(f"L{e['level']}", 0) + 1
+    levels = sorted({lv for row in per_level.values() for lv in row})
+    assert "| split | " + " | ".join(levels) + " | all |" in text
+    for s in layout.SPLITS:
+        assert f"| {s} | " + " | ".join(str(per_level[s].get(lv, 0)) for lv in levels) + f" | {len(ids[s])} |" in text
