@@ -213,7 +213,7 @@ class ParquetSource:
         state["_cache"], state["_handles"] = OrderedDict(), {}
         return state
 
-    def _row(self, ref: SampleRef, columns: tuple[str, ...]) -> dict[str, Any]:
+    def _row(self, ref: SampleRef, columns: tuple[str, ...]) -> dict[str, pa.Scalar]:
         import pyarrow.parquet as pq
 
         key = (ref.file, ref.row_group, columns)
@@ -228,7 +228,7 @@ class ParquetSource:
                 self._cache.popitem(last=False)
         else:
             self._cache.move_to_end(key)
-        return dict(table.slice(ref.row, 1).to_pylist()[0])
+        return {name: table.column(name)[ref.row] for name in columns}
 
     def fetch(self, ref: SampleRef, modalities: tuple[str, ...]) -> Raw:
         columns: list[str] = []
@@ -238,15 +238,20 @@ class ParquetSource:
         raw: Raw = {}
         for modality in modalities:
             if modality == "images":
-                raw["images"] = [_decode_png(row[c]["bytes"]) for c in self._images]
+                raw["images"] = [_decode_png(row[c]["bytes"].as_py()) for c in self._images]
             elif modality == "pointcloud":
-                raw.update(points=np.asarray(row["points"], dtype=np.float32),
-                           normals=np.asarray(row["normals"], dtype=np.float32),
-                           face_ids=np.asarray(row["face_ids"], dtype=np.int32))
+                raw.update(points=_vectors(row["points"]), normals=_vectors(row["normals"]),
+                           face_ids=row["face_ids"].values.to_numpy(zero_copy_only=False).astype(np.int32))
             elif modality == "text":
-                llm_caption, llm_description = _llm_first(row.get("llm_descriptions") or [])
-                raw.update({k: row[k] for k in TEXT_FIELDS}, construction_steps=list(row["construction_steps"]),
+                llm_caption, llm_description = _llm_first(row["llm_descriptions"].as_py() or [])
+                raw.update({k: row[k].as_py() for k in TEXT_FIELDS},
+                           construction_steps=list(row["construction_steps"].as_py() or []),
                            llm_caption=llm_caption, llm_description=llm_description)
             else:
-                raw.update({c: row[c] for c in _PARQUET_COLUMNS[modality]})
+                raw.update({c: row[c].as_py() for c in _PARQUET_COLUMNS[modality]})
         return raw
+
+
+def _vectors(cell: Any) -> np.ndarray:
+    """An ``(N, 3)`` float32 array from one list-of-3-vectors cell, without going through Python lists."""
+    return np.asarray(cell.values.flatten().to_numpy(zero_copy_only=False), dtype=np.float32).reshape(-1, 3)
