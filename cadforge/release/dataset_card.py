@@ -373,8 +373,9 @@ def _config_table(card: ExportCard) -> list[str]:
 
 def _export_files(card: ExportCard) -> list[str]:
     lines = ["## Files", "",
-             "`data/<config>/<split>-NNNNN-of-MMMMM.parquet`: Parquet shards of bounded size, one row per sample; "
-             "each shard's schema metadata holds the 🤗 Datasets features and a description per column.", ""]
+             "`data/L<level>/<split>-NNNNN-of-MMMMM.parquet`: Parquet shards of bounded size, one row per sample, "
+             "grouped by level (config `L<level>` reads one level's folder, `default` every level's); each shard's "
+             "schema metadata holds the 🤗 Datasets features and a description per column.", ""]
     return [*lines, card.files_note.strip(), ""] if card.files_note.strip() else lines
 
 
