@@ -345,6 +345,24 @@ def verify(release: Annotated[Path, typer.Argument(help="release folder")]) -> N
         raise typer.Exit(1)
 
 
+@app.command("export")
+def export_cmd(release: Annotated[Path, typer.Argument(help="packaged release folder")],
+               out: Annotated[Path, typer.Argument(help="new output folder (refused if it exists and is not empty)")],
+               to: Annotated[str, typer.Option("--to", help="hf (Hub-ready Parquet shards) or webdataset (tar shards)")],
+               max_shard_size: Annotated[str, typer.Option("--max-shard-size",
+                                                           help="shard bound: 500MB, 64MiB or bytes")] = "500MB",
+               workers: Annotated[int, typer.Option(help="threads reading sample folders")] = 2) -> None:
+    """Export a release for ML use: typed Parquet shards with a card for the Hub, or WebDataset tars."""
+    from cadforge.release.export import export_release, parse_size
+
+    try:
+        result = export_release(release, to, out, parse_size(max_shard_size), workers=max(1, workers))
+    except (CadforgeError, ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    typer.echo(json.dumps({"to": result.to, "out": str(result.out), "rows": result.rows, "shards": len(result.shards),
+                           "files": result.files, "bytes": result.total_bytes, "seconds": result.seconds}, indent=2))
+
+
 @app.command("stats")
 def stats(release: Annotated[Path, typer.Argument(help="release folder")],
           plot: Annotated[Optional[Path], typer.Option("--plot", help="write the four distribution figures here")] = None,
