@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import trimesh
 from OCP.BRep import BRep_Tool
 from OCP.TopAbs import TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
@@ -138,8 +139,6 @@ def _add_asset_extras(tree: dict[str, Any]) -> None:
 
 def glb_bytes(mesh: TriangleMesh) -> bytes:
     """The binary glTF 2.0 of ``mesh`` (see the module docstring for its contents)."""
-    import trimesh
-
     geometry = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.triangles, process=False, validate=False,
                                vertex_attributes={FACE_ID_ATTRIBUTE: mesh.vertex_face_ids.astype(np.float32)})
     geometry.units = MESH_UNITS
