@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("cadforge", "services")
 FOUNDATION = ("cadforge", "cadforge.errors", "cadforge.fsio", "cadforge.crashpoint", "cadforge.console")
 LAYERS = ("foundation", "cadforge.cad", "cadforge.geometry", "cadforge.templates", "cadforge.text",
-          "cadforge.release", "cadforge.evaluation", "cadforge.cli", "services")
+          "cadforge.release", "cadforge.data", "cadforge.evaluation", "cadforge.cli", "services")
 
 
 def _module_name(path: Path) -> str:
