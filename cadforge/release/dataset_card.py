@@ -111,7 +111,7 @@ def dataset_card(spec: ReleaseSpec, manifest: Json, quality: Json, parquet_files
     n = manifest["counts"]["samples"]
     config = CardConfig("default", {s: parquet_files[s]["path"] for s in SPLITS if parquet_files[s]["rows"] > 0})
     lines = [*front_matter(spec.name, n, [config]),
-             *sections.summary(manifest, "release"), *_load_release(config), *_fields(_release_columns()),
+             *sections.summary(manifest, "release"), *_load_release(config, level_splits), *_fields(_release_columns()),
              *_counts(manifest, {s: parquet_files[s]["rows"] for s in SPLITS}, "parquet rows"),
              *sections.how_made(manifest), *sections.views(manifest),
              *sections.splits(manifest, spec.template_disjoint_splits, level_splits),
@@ -156,8 +156,10 @@ def _arrow_type(t: Any) -> str:
     return {"double": "float64", "float": "float32"}.get(str(t), str(t))
 
 
-def _load_release(config: CardConfig) -> list[str]:
+def _load_release(config: CardConfig, level_splits: Mapping[str, Mapping[str, int]] | None) -> list[str]:
     split = "validation" if "validation" in config.data_files else next(iter(config.data_files), "train")
+    present = sorted(lv for lv, n in (level_splits or {}).get(split, {}).items() if n > 0)
+    levels = f", levels=({present[-1][1:]},)" if present else ""
     return [
         "## How to load",
         "",
@@ -177,8 +179,7 @@ def _load_release(config: CardConfig) -> list[str]:
         "```python",
         "from cadforge.data import open_release",
         "",
-        f'ds = open_release("path/to/this/folder", split="{split}", modalities=("images", "pointcloud", "text"), '
-        "levels=(3, 4))",
+        f'ds = open_release("path/to/this/folder", split="{split}", modalities=("images", "pointcloud", "text"){levels})',
         "sample = ds[0]",
         "```",
         "",
@@ -328,6 +329,9 @@ def _load_export(card: ExportCard) -> list[str]:
     points = next((c.name for c in card.columns if c.name == "points"), None)
     show = [f'row["{image}"].size  # a PIL image'] if image else []
     show += ['np.asarray(row["points"]).shape  # (points, 3)'] if points else []
+    default = next((c for c in card.configs if c.name == "default" and c.data_files), level)
+    stream_split = next(iter(default.data_files))
+    filters = f", levels=({level.name[1:]},)" if level.name[1:].isdigit() else ""
     return [
         "## How to load",
         "",
@@ -342,7 +346,7 @@ def _load_export(card: ExportCard) -> list[str]:
         *show,
         "",
         "# streaming: rows are read shard by shard, nothing is downloaded up front",
-        'for row in load_dataset("path/or/hub-id", "default", split="train", streaming=True).take(4):',
+        f'for row in load_dataset("path/or/hub-id", "{default.name}", split="{stream_split}", streaming=True).take(4):',
         '    print(row["sample_id"], row["caption"])',
         "```",
         "",
@@ -352,7 +356,8 @@ def _load_export(card: ExportCard) -> list[str]:
         "```python",
         "from cadforge.data import open_release",
         "",
-        f'ds = open_release("path/to/export", split="{split}", levels=(3,))',
+        f'ds = open_release("path/to/export", split="{split}"{filters}, normalize_points=True)',
+        "sample = ds[0]",
         "```",
         "",
     ]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import io
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -58,6 +60,19 @@ def _quality() -> dict:
             "warnings": ["a warning | with a pipe"]}
 
 
+def _run_snippets(text: str, paths: dict[str, str], skip: str | None = None) -> int:
+    """Execute the card's ```python blocks with its placeholder paths replaced; returns how many ran."""
+    ran = 0
+    for block in re.findall(r"```python\n(.*?)```", text, re.S):
+        if skip and skip in block:
+            continue
+        for placeholder, path in paths.items():
+            block = block.replace(placeholder, path)
+        exec(compile(block, "<card>", "exec"), {})
+        ran += 1
+    return ran
+
+
 def _card_data(text: str, tmp_path: Path):
     path = tmp_path / "README.md"
     path.write_text(text)
@@ -103,13 +118,14 @@ def _export_folder(tmp_path: Path) -> tuple[Path, ExportCard, object]:
                          "view_00_pos_x": Image(), "points": Array2D((4, 3), "float32"), "caption": Value("string")})
     from PIL import Image as PILImage
 
-    png = tmp_path / "v.png"
-    PILImage.new("L", (8, 8), 255).save(png)
+    buffer = io.BytesIO()
+    PILImage.new("L", (8, 8), 255).save(buffer, format="PNG")
+    png = {"bytes": buffer.getvalue(), "path": None}
     layout_rows = {("L2", "train"): 2, ("L3", "train"): 2, ("L3", "validation"): 1}
     infos: dict[str, dict] = {}
     for (level, split), n in layout_rows.items():
         rows = {"sample_id": [f"{level}-{split}-{i}" for i in range(n)], "level": [int(level[1])] * n,
-                "split": [split] * n, "view_00_pos_x": [str(png)] * n,
+                "split": [split] * n, "view_00_pos_x": [png] * n,
                 "points": [[[float(i)] * 3] * 4 for i in range(n)], "caption": ["a plate"] * n}
         ds = Dataset.from_dict(rows, features=features)
         path = tmp_path / "export" / "data" / level / f"{split}-00000-of-00001.parquet"
@@ -167,6 +183,7 @@ def test_export_card_is_read_by_the_hub_parser_and_datasets(tmp_path):
     assert len(load_dataset(str(folder), split="train")) == 4  # the default config: every level
     streamed = list(load_dataset(str(folder), "L2", split="train", streaming=True))
     assert [r["sample_id"] for r in streamed] == ["L2-train-0", "L2-train-1"]
+    assert _run_snippets(text, {"path/or/hub-id": str(folder)}, skip="open_release") == 1
     assert text == render_export_card(card)
 
 
@@ -199,3 +216,16 @@ def test_load_dataset_reads_a_generated_release(generated):
     assert "| split | " + " | ".join(levels) + " | all |" in text
     for s in layout.SPLITS:
         assert f"| {s} | " + " | ".join(str(per_level[s].get(lv, 0)) for lv in levels) + f" | {len(ids[s])} |" in text
+    assert _run_snippets(text, {"path/to/this/folder": str(generated)}) == 2  # datasets and cadforge.data, as written
+
+
+def test_the_export_card_snippets_run_on_an_export(generated, tmp_path):
+    out = tmp_path / "export"
+    run = subprocess.run([sys.executable, "-m", "cadforge.cli", "export", str(generated), str(out), "--to", "hf",
+                          "--workers", "1"], capture_output=True, text=True, timeout=600)
+    if "No such command" in run.stderr:
+        pytest.skip("this checkout has no `cadforge export`")
+    assert run.returncode == 0, run.stderr[-3000:]
+    text = (out / "README.md").read_text()
+    assert hub.DatasetCard.load(out / "README.md").data.dataset_info
+    assert _run_snippets(text, {"path/or/hub-id": str(out), "path/to/export": str(out)}) == 2
