@@ -57,9 +57,9 @@ def how_made(manifest: Json) -> list[str]:
         "## How the data was made",
         "",
         f"- **Generator**: cadforge {versions.get('cadforge', '?')}, a program generator over "
-        f"{len(catalog)} parametric part families (levels {', '.join(f'L{lv}' for lv in levels) or '-'}, "
-        "L1 stock shapes, L2 simple drilled or pocketed parts, L3 functional parts, L4 parts with many dependent "
-        "features). A family is a program in the FllumaOne-100K "
+        f"{len(catalog)} parametric part families in {len(levels)} level(s) "
+        f"({', '.join(f'L{lv}' for lv in levels) or '-'}; L1 stock shapes, L2 simple drilled or pocketed parts, "
+        "L3 functional parts, L4 parts with many dependent features). A family is a program in the FllumaOne-100K "
         "modeling dialect whose dimensions and optional features are drawn from a seed; level quotas "
         f"{percent_text(spec.get('quotas'))} (L1-L4) set how many samples each level gets.",
         f"- **Kernel**: each program is executed and built on OpenCASCADE (CadQuery "
@@ -77,7 +77,8 @@ def how_made(manifest: Json) -> list[str]:
         "measures (deterministic); `llm_*` fields hold paraphrases (template rewrites, or an LLM's when the release was "
         "enriched; `llm_source` says which).",
         f"- **Determinism**: the release is a pure function of its spec (seed {spec.get('seed', '?')}) and the library "
-        "versions above; regenerating the spec gives byte-identical samples, Parquet, manifest and cards.",
+        "versions below; regenerating the spec gives the same sample files (the manifest's hashes), Parquet, "
+        "manifest and cards; only the wall times in each `metadata.json` and in `scheduler_report.json` differ.",
         "",
         "The spec:",
         "",
