@@ -12,6 +12,11 @@ views use) into one :class:`TriangleMesh`:
 - one B-Rep face id per triangle: the index in :func:`cadforge.geometry.pointcloud.face_map`
   order, the ids ``point_cloud.npz`` carries in ``face_ids``.
 
+:func:`solid_mesh` is what the pipeline writes: that mesh when its volume is within
+:data:`VOLUME_TOLERANCE` (0.5%) of the solid's, which holds for most parts; otherwise (small cones,
+tori and spheres, where the shared mesh's angular deflection of 0.4 rad leaves 16-gons) the solid
+is meshed again with both deflections halved until it is (``asset.extras`` records the deflections).
+
 Vertices are not shared across B-Rep faces (each face keeps its own nodes, as the triangulation
 stores them), so every vertex belongs to exactly one face and the face id can travel as a vertex
 attribute. Merging coincident vertices (``trimesh``'s ``merge_vertices``) gives the closed surface.
@@ -21,7 +26,8 @@ no normals, materials or textures (viewers shade it flat), and the face id as th
 application-specific vertex attribute :data:`FACE_ID_ATTRIBUTE` (``FLOAT`` scalars holding whole
 numbers: glTF allows no 32-bit integer vertex attribute, and floats are exact below 2**24).
 glTF's nominal unit is the metre; the values written are millimetres and the file says so:
-``asset.extras.units``, the scene's and the mesh's ``extras.units`` are ``"mm"``. The bytes depend
+``asset.extras.units``, the scene's and the mesh's ``extras.units`` are ``"mm"``
+(``asset.extras`` also names the face id attribute and, from :func:`solid_mesh`, the deflections). The bytes depend
 on the triangulation alone (no timestamps, no random names).
 """
 
@@ -38,9 +44,10 @@ from OCP.BRep import BRep_Tool
 from OCP.TopAbs import TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
 
-from cadforge.geometry.tessellation import to_topods
+from cadforge.geometry.tessellation import MESH_ANG_DEFLECTION, MESH_REL_DEFLECTION, geometric_box, to_topods
 
-__all__ = ["FACE_ID_ATTRIBUTE", "MESH_UNITS", "TriangleMesh", "glb_bytes", "mesh_from_triangulation", "write_glb"]
+__all__ = ["FACE_ID_ATTRIBUTE", "MESH_UNITS", "VOLUME_TOLERANCE", "TriangleMesh", "glb_bytes", "mesh_from_triangulation",
+           "solid_mesh", "write_glb"]
 
 FACE_ID_ATTRIBUTE = "_FACE_ID"
 """The glTF vertex attribute holding each vertex's B-Rep face id (trimesh: ``mesh.vertex_attributes``)."""
@@ -48,7 +55,11 @@ FACE_ID_ATTRIBUTE = "_FACE_ID"
 MESH_UNITS = "mm"
 """The unit of the vertex coordinates (recorded in the GLB's ``extras``)."""
 
+VOLUME_TOLERANCE = 0.005
+""":func:`solid_mesh` refines the shared triangulation when its volume misses the solid's by more than this share."""
+
 _MAX_FACE_ID = 2 ** 24  # float32 holds every whole number below this exactly
+_MAX_REFINEMENTS = 4  # each halves both deflections: the volume error of curved faces falls about 4x
 
 
 @dataclass(frozen=True)
@@ -66,11 +77,19 @@ class TriangleMesh:
     triangles: np.ndarray
     face_ids: np.ndarray
     vertex_face_ids: np.ndarray
+    meshing: dict[str, float] | None = None
+    """How the triangulation was made (``chordal_deflection_mm``, ``angular_deflection_rad``), when known."""
 
     @property
     def face_count(self) -> int:
         """The number of distinct B-Rep faces with triangles."""
         return int(np.unique(self.face_ids).size)
+
+    @property
+    def volume(self) -> float:
+        """The enclosed volume (mm^3; divergence theorem, exact for a closed surface whatever its vertex sharing)."""
+        corners = self.vertices.astype(np.float64)[self.triangles]
+        return float(np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])).sum() / 6.0)
 
 
 def _face_arrays(face: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -133,20 +152,64 @@ def mesh_from_triangulation(meshed: Any) -> TriangleMesh:
                         face_ids=np.concatenate(tri_ids), vertex_face_ids=np.concatenate(vert_ids))
 
 
-def _add_asset_extras(tree: dict[str, Any]) -> None:
-    tree["asset"]["extras"] = {"units": MESH_UNITS, "face_id_attribute": FACE_ID_ATTRIBUTE}
+def _bounding_radius(topo: Any) -> float:
+    """Half the diagonal of the geometric bounding box (as :func:`triangulated_copy` measures it)."""
+    box = geometric_box(topo)
+    if box.IsVoid():
+        raise ValueError("shape has an empty bounding box")
+    xmin, ymin, zmin, xmax, ymax, zmax = box.Get()
+    return 0.5 * float(np.linalg.norm([xmax - xmin, ymax - ymin, zmax - zmin]))
+
+
+def solid_mesh(solid: Any, volume: float, meshed: Any | None = None) -> TriangleMesh:
+    """The mesh of a sample's ``model.glb``: the shared triangulation, refined where it is too coarse.
+
+    Args:
+        solid: The sample's solid (the re-read STEP shape; face ids follow its ``TopExp`` order).
+        volume: The solid's exact volume (mm^3).
+        meshed: Its :func:`cadforge.geometry.tessellation.triangulated_copy`, shared with the point
+            sampler and the views; made here when None.
+
+    Returns:
+        ``meshed``'s mesh when its volume is within :data:`VOLUME_TOLERANCE` of ``volume`` (most parts);
+        otherwise (coarse cones, tori, spheres: the default angular deflection allows 16-gons) a fresh
+        copy of ``solid`` meshed with both deflections halved, up to 4 times, until it is. ``meshing``
+        records the deflections used. A function of the solid alone.
+    """
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+
+    from cadforge.geometry.tessellation import triangulated_copy
+
+    topo = to_topods(solid)
+    chordal, angular = MESH_REL_DEFLECTION * _bounding_radius(topo), MESH_ANG_DEFLECTION
+    work = triangulated_copy(topo) if meshed is None else to_topods(meshed)
+    for refinement in range(_MAX_REFINEMENTS + 1):
+        if refinement:
+            chordal, angular = chordal / 2.0, angular / 2.0
+            work = BRepBuilderAPI_Copy(topo, True, False).Shape()
+            BRepMesh_IncrementalMesh(work, chordal, False, angular, False)  # sequential: deterministic
+        mesh = mesh_from_triangulation(work)
+        if abs(mesh.volume - volume) <= VOLUME_TOLERANCE * abs(volume):
+            break
+    return TriangleMesh(mesh.vertices, mesh.triangles, mesh.face_ids, mesh.vertex_face_ids,
+                        {"chordal_deflection_mm": round(chordal, 9), "angular_deflection_rad": round(angular, 9)})
 
 
 def glb_bytes(mesh: TriangleMesh) -> bytes:
     """The binary glTF 2.0 of ``mesh`` (see the module docstring for its contents)."""
+    extras: dict[str, Any] = {"units": MESH_UNITS, "face_id_attribute": FACE_ID_ATTRIBUTE, **(mesh.meshing or {})}
+
+    def add_asset_extras(tree: dict[str, Any]) -> None:
+        tree["asset"]["extras"] = extras
+
     geometry = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.triangles, process=False, validate=False,
                                vertex_attributes={FACE_ID_ATTRIBUTE: mesh.vertex_face_ids.astype(np.float32)})
     geometry.units = MESH_UNITS
     scene = trimesh.Scene()
     scene.add_geometry(geometry, node_name="model", geom_name="model")
-    scene.metadata.update({"units": MESH_UNITS, "face_id_attribute": FACE_ID_ATTRIBUTE})
-    data: bytes = trimesh.exchange.gltf.export_glb(scene, include_normals=False,
-                                                   tree_postprocessor=_add_asset_extras)
+    scene.metadata.update(extras)
+    data: bytes = trimesh.exchange.gltf.export_glb(scene, include_normals=False, tree_postprocessor=add_asset_extras)
     return data
 
 

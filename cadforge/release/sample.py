@@ -215,7 +215,7 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
              c: Candidate, family: Any, timings: dict[str, float]) -> None:
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.geometry.brep_records import brep_records
-    from cadforge.geometry.mesh import mesh_from_triangulation, write_glb
+    from cadforge.geometry.mesh import solid_mesh, write_glb
     from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
     from cadforge.geometry.tessellation import triangulated_copy
     from cadforge.geometry.views import render_views
@@ -229,7 +229,7 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     # One triangulation serves the mesh, the point sampler and the views; the commit fsyncs every file.
     meshed = triangulated_copy(solid)
     lap("triangulate")
-    write_glb(mesh_from_triangulation(meshed), out / "model.glb", atomic=False)
+    write_glb(solid_mesh(solid, mass["volume"], meshed), out / "model.glb", atomic=False)
     lap("mesh")
     cloud = sample_surface(solid, point_count=spec.point_count, seed=c.seed, meshed=meshed)
     write_pointcloud_npz(out / "point_cloud.npz", cloud, atomic=False)

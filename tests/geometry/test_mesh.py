@@ -15,7 +15,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from cadforge.cad.validity import check_solid
-from cadforge.geometry.mesh import FACE_ID_ATTRIBUTE, glb_bytes, mesh_from_triangulation
+from cadforge.geometry.mesh import FACE_ID_ATTRIBUTE, VOLUME_TOLERANCE, glb_bytes, mesh_from_triangulation, solid_mesh
 from cadforge.geometry.pointcloud import face_map
 from cadforge.geometry.step import read_step
 from cadforge.geometry.tessellation import triangulated_copy
@@ -24,9 +24,10 @@ from cadforge.release.sample import produce_sample
 from cadforge.release.spec import ReleaseSpec
 from cadforge.templates import get_template
 
-# a sphere (pole fans), a bored turned part, a drilled plate, a filleted/shelled housing, a lofted duct
-CASES = [("turned_primitive", 1), ("spacer_bushing", 0), ("drilled_plate", 1), ("shelled_enclosure", 0),
-         ("lofted_duct_adapter", 0)]
+# a sphere (pole fans), a cone the shared mesh leaves 1.1% short (refined), a bored turned part, a drilled
+# plate, a filleted/shelled housing, a lofted duct
+CASES = [("turned_primitive", 1), ("turned_primitive", 24), ("spacer_bushing", 0), ("drilled_plate", 1),
+         ("shelled_enclosure", 0), ("lofted_duct_adapter", 0)]
 SPEC = ReleaseSpec(samples=len(CASES), seed=1, image_size=64, point_count=512)
 
 
@@ -109,14 +110,31 @@ def test_face_ids_are_the_point_clouds(samples, case):
     assert (np.concatenate(agree) > 0.5).mean() > 0.98
 
 
-def test_glb_bytes_are_deterministic(samples, tmp_path):
-    case = CASES[1]
+@pytest.mark.parametrize("case", [CASES[1], CASES[2]], ids=["refined", "shared"])
+def test_glb_bytes_are_deterministic(samples, tmp_path, case):
     again = _produce(tmp_path, 2, *case)
     data = (samples[case] / "model.glb").read_bytes()
     assert (again / "model.glb").read_bytes() == data
     # the file is a function of the STEP solid alone
     solid = read_step(samples[case] / "model.step")
-    assert glb_bytes(mesh_from_triangulation(triangulated_copy(solid))) == data
+    assert glb_bytes(solid_mesh(solid, check_solid(solid)["volume"])) == data
+
+
+def test_a_coarse_shared_mesh_is_refined_for_the_glb(samples):
+    cone = read_step(samples[CASES[1]] / "model.step")
+    volume = check_solid(cone)["volume"]
+    shared = mesh_from_triangulation(triangulated_copy(cone))
+    assert abs(shared.volume - volume) / volume > 0.01  # what model.glb would be without refining
+    mesh = solid_mesh(cone, volume)
+    assert abs(mesh.volume - volume) / volume <= VOLUME_TOLERANCE
+    assert mesh.meshing is not None and mesh.meshing["angular_deflection_rad"] < 0.4
+    assert len(mesh.triangles) > len(shared.triangles)
+    header = json.loads(_json_chunk((samples[CASES[1]] / "model.glb").read_bytes()))
+    assert header["asset"]["extras"]["angular_deflection_rad"] == mesh.meshing["angular_deflection_rad"]
+    plate = read_step(samples[CASES[3]] / "model.step")  # most parts keep the shared triangulation
+    plate_mesh, plate_shared = solid_mesh(plate, check_solid(plate)["volume"]), triangulated_copy(plate)
+    np.testing.assert_array_equal(plate_mesh.vertices, mesh_from_triangulation(plate_shared).vertices)
+    assert plate_mesh.meshing is not None and plate_mesh.meshing["angular_deflection_rad"] == 0.4
 
 
 def test_metadata_lists_and_hashes_the_mesh(samples):
@@ -126,7 +144,7 @@ def test_metadata_lists_and_hashes_the_mesh(samples):
 
     from cadforge.cad.feature_tree import load_schema
 
-    folder = samples[CASES[2]]
+    folder = samples[CASES[3]]
     meta = json.loads((folder / "metadata.json").read_text())
     digest = hashlib.sha256((folder / "model.glb").read_bytes()).hexdigest()
     listed = {f["path"]: f for f in meta["files"]}
