@@ -112,7 +112,7 @@ def test_totals(stats, files):
             want = statistics.mean(m["counts"][measure] for m in of_level) if of_level else None
             assert tot["per_level_means"][key][measure] == pytest.approx(want)
     assert sum(tot["per_split"].values()) == SAMPLES
-    assert list(tot["per_split"]) == ["train", "val", "test"]
+    assert list(tot["per_split"]) == ["train", "validation", "test"]
 
 
 def test_complexity(stats, files):
@@ -283,7 +283,7 @@ def test_hand_made_release(tmp_path):
         _fake_sample(root, 2, 2, "b", 10, ["OP_BOX", "OP_HOLE"], ["stock_block", "through_hole"], 2.0),
         _fake_sample(root, 3, 2, "b", 20, ["OP_BOX", "OP_HOLE", "OP_HOLE"], ["base_block", "bore", "bore"], 4.0),
     ]
-    entries.append({"sample_id": "cf_0000004", "relpath": "shard_0000/cf_0000004", "split": "val", "level": 3,
+    entries.append({"sample_id": "cf_0000004", "relpath": "shard_0000/cf_0000004", "split": "validation", "level": 3,
                     "template": "c"})  # listed, but its folder is missing
     catalog = [{"name": n, "category": "x", "level": 1} for n in ("a", "b", "c", "d")]
     # a manifest in plain JSON layout (not the packager's one-sample-a-line layout)

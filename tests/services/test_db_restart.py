@@ -60,7 +60,7 @@ def test_attempt_running_across_a_database_restart_is_not_requeued(private_pg, r
         stack.worker("w1")
         stack.scheduler()
         stack.packager()
-        rid = create_release(engine, name="restart", samples=2, seed=0, quotas=(10, 20, 40, 30))
+        rid = create_release(engine, name="restart", samples=2, seed=0, quotas=(10, 20, 40, 30), splits=(50, 50, 0))
         running = wait_for(lambda: _running(engine, rid), 300, "an attempt to run", stack, interval=0.05)
         private_pg.restart()
         wait_complete(engine, rid, stack, timeout=300)

@@ -11,7 +11,7 @@ import pytest
 from sqlalchemy import text
 
 from cadforge.fsio import sha256_file
-from cadforge.release.layout import SAMPLE_PREFIX, STAGING_DIR
+from cadforge.release.layout import SAMPLE_PREFIX, STAGING_DIR, split_list_path
 from services.common import store
 from services.common.settings import PackagerSettings, SchedulerSettings, WorkerSettings
 from services.common.store.locks import PACKAGE_LOCK_SLOT, slot_lock
@@ -29,7 +29,7 @@ def packaging_release(database, engine, redis_url, tmp_path_factory):
 
     storage = tmp_path_factory.mktemp("storage")
     rid = create_release(engine, name="pack", samples=SAMPLES, seed=5, quotas=(0, 50, 50, 0), point_count=256,
-                         image_size=64, templates=["drilled_plate", "spacer_bushing", "l_bracket", "circular_flange"])
+                         image_size=64, splits=(50, 25, 25), templates=["drilled_plate", "spacer_bushing", "l_bracket", "circular_flange"])
     queue = f"cf-pack-{uuid.uuid4().hex[:8]}"
     scheduler = Scheduler(SchedulerSettings(database_url=database, broker_url=redis_url, queue=queue,
                                             queue_depth=100, storage=storage))
@@ -93,9 +93,9 @@ def test_packages_marks_complete_writes_splits_and_reruns_identically(engine, pa
     assert stored["reconciled"] == {"adopted": 0, "removed": 0, "staging_removed": 1, "busy": 0}  # the leftover
     with engine.connect() as conn:
         splits = dict(conn.execute(text("SELECT relpath, split FROM samples WHERE release_id = :r"), {"r": rid}).all())
-    assert set(splits.values()) <= {"train", "val", "test"} and None not in splits.values()
-    for name in ("train", "val", "test"):
-        listed = (root / "splits" / f"{name}.txt").read_text().split()
+    assert set(splits.values()) <= {"train", "validation", "test"} and None not in splits.values()
+    for name in ("train", "validation", "test"):
+        listed = (root / split_list_path(name)).read_text().split()
         assert sorted(listed) == sorted(p for p, s in splits.items() if s == name)
     before = _digests(root, stored["files"])
     assert packager.package(rid) is None  # complete: nothing to do without force
