@@ -8,8 +8,8 @@ Layout of ``OUT``::
 
 Rows are grouped by level so the per-level configs (``L1``..``L4``) are plain file globs, and ``default``
 reads ``data/*/<split>-*.parquet``. ``MMMMM`` counts the shards of one level and split. Each shard holds at
-most ``max_shard_bytes`` (estimated from the uncompressed size of its rows plus the Parquet overhead, so the
-written file is smaller; a single sample larger than the bound gets a shard of its own). Samples are read one
+most ``max_shard_bytes`` (the bytes written so far, plus the uncompressed size of the buffered rows and a footer
+reserve, are kept under it; a single sample larger than the bound gets a shard of its own). Samples are read one
 by one (a small thread pool, in order) and written in row groups of at most :data:`ROW_GROUP_ROWS` rows or
 :data:`ROW_GROUP_BYTES`; only one row group is in memory. Every file read from a sample folder is checked
 against the sha256 its ``metadata.json`` lists, and ``model.step`` also against the manifest's ``step`` hash,
@@ -46,10 +46,10 @@ if TYPE_CHECKING:
 
 ROW_GROUP_ROWS = 100
 ROW_GROUP_BYTES = 64 * 1024 * 1024
-_SHARD_RESERVE = 256 * 1024
-"""Bytes kept free in a shard for its footer (schema, features metadata, row group index)."""
-_ROW_GROUP_OVERHEAD = 32 * 1024
-"""Bytes counted per row group for page headers and its column chunk metadata."""
+_SHARD_RESERVE = 64 * 1024
+"""Bytes kept free in a shard for its footer (schema and row group index), besides twice the features metadata."""
+_ROW_GROUP_OVERHEAD = 24 * 1024
+"""Bytes counted per row group for page headers and its column chunk metadata (95 leaf columns)."""
 EXPORT_FILE = "cadforge_export.json"
 _ARRAY_COLUMNS = ("points", "normals", "face_ids")
 _STATS_COLUMNS = ["sample_id", "split", "level", "template", "category", "seed", "num_features", "volume", "area"]
@@ -224,7 +224,7 @@ def read_sample_row(root: Path, entry: Mapping[str, Any], points: int) -> _Row:
                         "signature": hashes.get("signature"), "solid": hashes.get("solid")}
     arrays = _point_arrays(folder, points)
     assert set(values["hashes"]) == set(HASH_FIELDS)
-    return _Row(values, arrays, folder.read_bytes + sum(a.nbytes for a in arrays.values()) + len(tree_text))
+    return _Row(values, arrays, folder.read_bytes + sum(a.nbytes for a in arrays.values()))
 
 
 # writing -------------------------------------------------------------------------------------------------------
@@ -263,7 +263,8 @@ class _Group:
     _path: Path | None = None
     _rows: int = 0
     _groups: int = 0
-    _estimate: int = 0
+    _pending: int = 0
+    _written: int = 0
     _num_bytes: int = 0
 
     @property
@@ -271,14 +272,17 @@ class _Group:
         return self.out / "data" / f"L{self.level}"
 
     def add(self, row: _Row) -> None:
-        pending = self._rows + len(self._buffer)
-        projected = (_SHARD_RESERVE + len(self.schema.metadata[b"huggingface"]) + (self._groups + 2) * _ROW_GROUP_OVERHEAD
-                     + self._estimate + row.estimate)
-        if pending and projected > self.max_bytes:
+        """Add one row; a new shard starts first if the row could take this one past the bound.
+
+        The bytes already written are the file's size on disk (the writer is unbuffered), the buffered rows
+        count their uncompressed size (an upper bound of what they will take), the footer a fixed reserve.
+        """
+        footer = _SHARD_RESERVE + 2 * len(self.schema.metadata[b"huggingface"]) + (self._groups + 2) * _ROW_GROUP_OVERHEAD
+        if self._rows + len(self._buffer) and self._written + self._pending + row.estimate + footer > self.max_bytes:
             self._close_shard()
         self._buffer.append(row)
-        self._estimate += row.estimate
-        if len(self._buffer) >= ROW_GROUP_ROWS or sum(r.estimate for r in self._buffer) >= ROW_GROUP_BYTES:
+        self._pending += row.estimate
+        if len(self._buffer) >= ROW_GROUP_ROWS or self._pending >= ROW_GROUP_BYTES:
             self._flush()
 
     def _flush(self) -> None:
@@ -296,7 +300,8 @@ class _Group:
         self._rows += len(self._buffer)
         self._groups += 1
         self._num_bytes += table.nbytes
-        self._buffer = []
+        self._buffer, self._pending = [], 0
+        self._written = self._path.stat().st_size if self._path is not None else 0
 
     def _close_shard(self) -> None:
         self._flush()
@@ -304,7 +309,7 @@ class _Group:
             self._writer.close()
             self.done.append((self._path, self._rows, self._num_bytes))
         self._writer, self._path = None, None
-        self._rows = self._groups = self._estimate = self._num_bytes = 0
+        self._rows = self._groups = self._pending = self._written = self._num_bytes = 0
 
     def close(self) -> list[HfShard]:
         """Close the last shard and give every shard its final ``-NNNNN-of-MMMMM`` name."""
