@@ -68,7 +68,7 @@ def check_split_sizes(spec: ReleaseSpec) -> None:
 
 
 def assign_splits(spec: ReleaseSpec, samples: Sequence[Mapping[str, Any] | PackagedSample]) -> dict[str, list[str]]:
-    """``{split: sorted relpaths}`` for the sample rows (need ``slot``, ``relpath``, ``template`` and ``level``).
+    """``{split: sorted relpaths}`` for the sample rows (``slot``, ``relpath``, ``template``; ``level``: one stratum if absent).
 
     Without ``template_disjoint_splits``: the global split sizes are the largest-remainder counts of
     ``spec.splits``; they are apportioned over the levels (each level's count in a split is the floor or
@@ -149,7 +149,7 @@ def apportion(sizes: Sequence[int], totals: Sequence[int], seed: int) -> list[li
 def _key(sample: Mapping[str, Any] | PackagedSample) -> _Row:
     if isinstance(sample, PackagedSample):
         return _Row(sample.slot, sample.relpath, sample.template, sample.level)
-    return _Row(sample["slot"], sample["relpath"], sample["template"], int(sample["level"]))
+    return _Row(sample["slot"], sample["relpath"], sample["template"], int(sample.get("level", 0)))
 
 
 def _stratified_level(spec: ReleaseSpec, level: int, rows: list[_Row], counts: list[int],

@@ -236,7 +236,7 @@ def test_update_quality_report_merges_and_survives_repackaging(fixture_release, 
 def test_splits_are_disjoint_sorted_and_cover_the_manifest(packaged):
     root, _ = packaged
     manifest = json.loads((root / "dataset_manifest.json").read_text())
-    lists = {s: (root / "splits" / f"{s}.txt").read_text().splitlines() for s in SPLITS}
+    lists = {s: (root / layout.split_list_path(s)).read_text().splitlines() for s in SPLITS}
     assert all(lines == sorted(lines) for lines in lists.values())
     every = [p for lines in lists.values() for p in lines]
     assert sorted(every) == sorted(e["relpath"] for e in manifest["samples"])
@@ -295,7 +295,7 @@ def test_template_disjoint_release(fixture_release, tmp_path):
     import pyarrow.parquet as pq
 
     for split in SPLITS:
-        templates = set(pq.read_table(root / "parquet" / f"{split}.parquet", columns=["template"])
+        templates = set(pq.read_table(root / layout.split_table_path(split), columns=["template"])
                         .column("template").to_pylist())
         assert all(homes[t] == {split} for t in templates)
 
@@ -362,8 +362,8 @@ def test_croissant_is_valid(packaged):
     doc = json.loads((root / "croissant.json").read_text())
     assert check_croissant_structure(doc) == []
     assert doc["conformsTo"] == "http://mlcommons.org/croissant/1.0"
-    fields = [f["name"] for f in doc["recordSet"][0]["field"]]
-    assert fields == parquet_schema().names
+    scalar = [f.name for f in parquet_schema() if not str(f.type).startswith(("list", "struct", "map"))]
+    assert [f["name"] for f in doc["recordSet"][0]["field"]] == scalar
     try:
         import mlcroissant as mlc
     except ImportError:  # pragma: no cover - the structural check above stands in
@@ -374,10 +374,14 @@ def test_croissant_is_valid(packaged):
                              text=True, timeout=120)
         assert run.returncode == 0, run.stderr[-2000:]
     dataset = mlc.Dataset(jsonld=str(root / "croissant.json"))  # raises on validation errors
-    records = list(dataset.records("samples"))
+    records = [r for split in SPLITS if doc_has(doc, split) for r in dataset.records(split)]
     assert len(records) == N
-    ids = sorted(r["samples/sample_id"].decode() for r in records)
+    ids = sorted(next(v for k, v in r.items() if k.endswith("/sample_id")).decode() for r in records)
     assert ids == [layout.sample_id(i) for i in range(1, N + 1)]
+
+
+def doc_has(doc, record_set: str) -> bool:
+    return any(rs["@id"] == record_set for rs in doc["recordSet"])
 
 
 def test_dataset_card(packaged, fixture_release):
@@ -442,7 +446,7 @@ def test_verify_catches_overlapping_splits(broken):
     with open(broken / "splits" / "train.txt", "a") as fh:
         fh.write(val[0] + "\n")
     problems = _problems(broken)
-    assert any("splits train and val overlap" in p for p in problems)
+    assert any("splits train and validation overlap" in p for p in problems)
     assert any("parquet/train.parquet has" in p for p in problems)
 
 
