@@ -256,8 +256,11 @@ def _parse_percentages(text: str, count: int, what: str) -> tuple[float, ...]:
 
 
 def _publication_date(out: Path) -> str | None:
-    """A resumed release's stored date (None if its spec has none: it keeps its identity), else today's UTC date."""
+    """A resumed release's stored date (None if its spec has none: it keeps its identity), else the date of
+    ``SOURCE_DATE_EPOCH`` (the reproducible-builds convention: two runs on different days then package
+    identical files), else today's UTC date (recorded in the spec, so the release keeps it)."""
     import datetime
+    import os
 
     from cadforge.release.layout import STATE_FILE
     from cadforge.release.sqlite_store import SqliteReleaseStore
@@ -274,6 +277,13 @@ def _publication_date(out: Path) -> str | None:
             except ValueError:
                 found = None
             return found if isinstance(found, str) else None
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    if epoch:
+        try:
+            moment = datetime.datetime.fromtimestamp(int(epoch), datetime.timezone.utc)
+        except (ValueError, OverflowError, OSError):
+            fail(f"SOURCE_DATE_EPOCH={epoch!r} is not a Unix time in seconds")
+        return moment.date().isoformat()
     return datetime.datetime.now(datetime.timezone.utc).date().isoformat()
 
 

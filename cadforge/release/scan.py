@@ -22,7 +22,7 @@ from cadforge.release.layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES
 from cadforge.release.package_rows import PackagedSample
 from cadforge.release.parquet_tables import ParquetRow
 
-MANIFEST_HASHES = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
+MANIFEST_HASHES = ("program", "tree", "ir", "step", "mesh", "pointcloud", "signature", "solid")
 """The per-sample hashes the manifest carries (and ``metadata.json`` must agree on)."""
 
 _CAPTION_KEYS = ("caption", "short_caption", "deterministic_caption", "summary")

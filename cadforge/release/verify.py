@@ -49,7 +49,7 @@ from cadforge.release.layout import (
 from cadforge.release.package_files import RELEASE_SCHEMAS
 
 MAX_PROBLEMS = 50
-HASH_KEYS = ("program", "tree", "ir", "step", "pointcloud", "signature", "solid")
+HASH_KEYS = ("program", "tree", "ir", "step", "mesh", "pointcloud", "signature", "solid")
 PARALLEL_MIN_SAMPLES = 256
 _SHARD_RE = re.compile(r"^shard_\d{4}$")
 _TMP_RE = re.compile(r"^\..+\.tmp-\d+(?:-\d+-\d+)?$")  # cadforge.fsio.temp_name

@@ -145,7 +145,7 @@ def test_manifest_content(packaged, fixture_release):
 def test_quality_and_scheduler_reports(packaged):
     root, _ = packaged
     q = json.loads((root / "quality_report.json").read_text())
-    assert set(q["completeness"]) == {"code", "step", "pointcloud", "images", "brep", "text", "metadata"}
+    assert set(q["completeness"]) == {"code", "step", "mesh", "pointcloud", "images", "brep", "text", "metadata"}
     assert all(c["complete"] == N and c["share"] == 1.0 for c in q["completeness"].values())
     assert all(d["duplicates"] == 0 and d["distinct"] == N for k, d in q["duplicates"].items() if k != "solid")
     from cadforge.cad.vocabulary import OPERATIONS, feature_labels
