@@ -15,7 +15,7 @@ POINTS = 512
 @pytest.fixture(scope="module")
 def release(tmp_path_factory):
     out = tmp_path_factory.mktemp("replay") / "release"
-    generate_release(out, ReleaseSpec(samples=3, seed=3, point_count=POINTS), workers=1, progress=False)
+    generate_release(out, ReleaseSpec(samples=3, seed=3, point_count=POINTS, splits=(100, 0, 0)), workers=1, progress=False)
     samples = sorted(out.glob("shard_*/cf_*"))
     assert len(samples) == 3
     return samples

@@ -9,7 +9,7 @@ The *body* of a part is the chain of features from its result back through each 
 (``boolean_join(target=body, tool=boss)``, ``chamfer(target=body.top_outer_edges())``): the chain's first
 feature is the base the part is built on, the later ones are its visible features (caption phrases);
 everything else (tools, moved copies, sketches) is construction. No text names the generator
-(``template``, ``level``; :data:`cadforge.text.facts.GENERATOR_WORDS`).
+(``template``, ``level``, ``seed``...; :data:`cadforge.text.facts.GENERATOR_TEXT`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any
 
 from cadforge.text.facts import (
     FACTS_VERSION,
-    GENERATOR_WORDS,
+    GENERATOR_TEXT,
     allowed_numbers,
     fmt_mm,
     record_facts,
@@ -242,6 +242,10 @@ def _feature_np(f: dict[str, Any], facts: dict[str, Any], namer: _Namer, words_:
     v = {d["arg"]: d["value"] for d in f["dims"]}
     mm = {k: f"{fmt_mm(x)} {facts['units']}" for k, x in v.items() if x is not None}
     tool = namer.by_id.get(f["refs"].get("tool", {}).get("ref", ""), {}).get("name", "")
+    if op in ("OP_BOOLEAN_JOIN", "OP_BOOLEAN_CUT") and "_" in tool:  # a program identifier (``screw_flat_1_tool``)
+        noun = ("added " if op == "OP_BOOLEAN_JOIN" else "") + sem  # captions say what the cut or join makes
+        many = noun.endswith(("s", "teeth"))  # ``oil slots``, ``lock teeth``: already a plural
+        return (noun, f"sets of {noun}") if many else (_a(noun), noun + ("es" if noun.endswith("sh") else "s"))
     nouns = {"OP_COUNTERBORE": "counterbored hole", "OP_COUNTERSINK": "countersunk hole",
              "OP_THREADED_HOLE": "tapped hole", "OP_RECTANGULAR_POCKET": "pocket", "OP_SLOT_CUT": "slot"}
     if op in ("OP_HOLE", "OP_COUNTERBORE", "OP_COUNTERSINK", "OP_THREADED_HOLE", "OP_BOSS", "OP_RIB"):
@@ -280,7 +284,7 @@ def _size(facts: dict[str, Any]) -> str:
 
 def _family_words(facts: dict[str, Any]) -> str:
     text = words(str(facts.get("family") or ""))
-    return text if text.replace(" ", "").isalpha() and not GENERATOR_WORDS.search(text) else ""
+    return text if text.replace(" ", "").isalpha() and not GENERATOR_TEXT.search(text) else ""
 
 
 def _noun(facts: dict[str, Any], pick: int = 0) -> str:

@@ -51,7 +51,11 @@ from cadforge.text.phrases import CHAMFER_OPS, FILLET_OPS, HOLE_OPS, PATTERN_OPS
 FACTS_VERSION = 2
 
 GENERATOR_WORDS = re.compile(r"\b(?:templates?|levels?)\b", re.IGNORECASE)
-"""Words of the generator that no text of a sample may contain (issue 14)."""
+"""Words of the generator that no text of a sample may contain, nor the facts it carries (issue 14)."""
+GENERATOR_TEXT = re.compile(r"\b(?:templates?|levels?|famil(?:y|ies)|generators?|generated|seeds?|L[1-4]|cf_[0-9]+)\b",
+                            re.IGNORECASE)
+"""The same and more for the prose (captions, descriptions, steps, prompts): the template, level, seed and sample id
+are fields of the record (its facts name them ``family``, ``complexity``, ``seed``, ``sample_id``), never words."""
 _WORDS = ("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve")
 _NUM_RE = re.compile(r"(?<![A-Za-z0-9_.\-])(?:(?<=[\s(,\[])-|^-)?[0-9]+(?:\.[0-9]+)?(?![A-Za-z0-9_])"
                      r"|\b(?:" + "|".join(_WORDS) + r")\b", re.IGNORECASE)
@@ -100,7 +104,7 @@ def words(snake: str) -> str:
 def display_name(node: dict[str, Any]) -> str:
     """The readable name of a feature node (see the module docstring)."""
     name = str(node.get("name") or "")
-    plain = (name != node["id"] and _PLAIN_NAME.fullmatch(name) is not None and not GENERATOR_WORDS.search(
+    plain = (name != node["id"] and _PLAIN_NAME.fullmatch(name) is not None and not GENERATOR_TEXT.search(
         name.replace("_", " ")) and not _MR_TOKEN.search(name))
     text = words(name) if plain else ""
     if not text or text_numbers(text):
@@ -290,4 +294,4 @@ def _family_description(template: str, lookup: Callable[[str], Any] | None = Non
         desc = str((lookup or get_template)(template).description)
     except CadforgeError:
         return ""
-    return "" if re.search(r"[0-9]", desc) or text_numbers(desc) or GENERATOR_WORDS.search(desc) else desc
+    return "" if re.search(r"[0-9]", desc) or text_numbers(desc) or GENERATOR_TEXT.search(desc) else desc
