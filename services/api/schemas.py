@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from cadforge.release.spec import ReleaseSpec
 from services.common.store.views import ReleaseRow
@@ -32,6 +32,15 @@ class ReleaseRequest(ReleaseSpec):
         if len(set(value)) != len(value):
             raise ValueError("templates must not repeat")
         return value
+
+    @model_validator(mode="after")
+    def _no_empty_split(self) -> ReleaseRequest:
+        """A non-zero split share that rounds to no sample is refused (422 naming the split), as
+        ``cadforge generate`` refuses it: the packaged release would fail ``cadforge verify``."""
+        from cadforge.release.splits import check_split_sizes
+
+        check_split_sizes(self)  # EmptySplitError is a ValueError: pydantic reports it on the body
+        return self
 
     def to_spec(self) -> ReleaseSpec:
         return ReleaseSpec.model_validate(self.model_dump())

@@ -51,6 +51,7 @@ def _message(response) -> str:
     ({"samples": 10, "quotas": [10, 20, 30, 30]}, "quotas"),
     ({"samples": 10, "quotas": [10, 20, 30]}, "quotas"),
     ({"samples": 10, "splits": [50, 10, 10]}, "splits"),
+    ({"samples": 5}, "test split"),  # 10% of 5 samples rounds to none
     ({"samples": 10, "colour": "red"}, "colour"),
     ({"samples": 10, "templates": ["no_such_family"]}, "templates"),
     ({"samples": 10, "name": "../etc"}, "name"),
@@ -87,7 +88,7 @@ def test_spec_bounds_are_in_the_openapi_schema(client):
     assert spec.MAX_MEMORY_MB <= 8192 and spec.MAX_POINTS <= 65_536 and spec.MAX_TIMEOUT_S < 600
     array = next(s for s in schema["templates"]["anyOf"] if s.get("type") == "array")
     assert array["maxItems"] == spec.MAX_TEMPLATES and array["items"]["maxLength"] == 64
-    at_bounds = {"samples": 1, "point_count": spec.MAX_POINTS, "image_size": spec.MAX_IMAGE,
+    at_bounds = {"samples": 1, "splits": [100, 0, 0], "point_count": spec.MAX_POINTS, "image_size": spec.MAX_IMAGE,
                  "timeout_s": spec.MAX_TIMEOUT_S, "memory_mb": spec.MAX_MEMORY_MB}
     assert client.post("/releases", json=at_bounds, headers=KEY).status_code == 201
 
@@ -99,7 +100,7 @@ def test_non_finite_quotas_are_refused(client):
 
 
 def test_keys_required_on_mutating_routes(client):
-    spec = {"samples": 5}
+    spec = {"samples": 5, "splits": [80, 20, 0]}
     assert client.post("/releases", json=spec).status_code == 401
     assert client.post("/releases", json=spec, headers={"X-API-Key": "wrong"}).status_code == 401
     assert client.post("/releases", json=spec, headers={"X-API-Key": API_KEY[:-1]}).status_code == 401
@@ -135,7 +136,7 @@ def test_create_list_and_detail(client, engine):
 
 
 def test_files_only_inside_the_release(client, storage):
-    rid = client.post("/releases", json={"samples": 3}, headers=KEY).json()["id"]
+    rid = client.post("/releases", json={"samples": 3, "splits": [100, 0, 0]}, headers=KEY).json()["id"]
     root = storage / f"release-{rid:06d}"
     (root / "shard_0000" / "cf_0000001").mkdir(parents=True)
     (root / "shard_0000" / "cf_0000001" / "program.py").write_text("print('ok')\n")

@@ -129,8 +129,8 @@ def test_413_without_a_key_on_an_open_route(app):
 
 def test_bodies_under_the_limit_reach_the_route(app):
     with TestClient(app) as client:
-        assert client.post("/releases", json={"name": "limits", "samples": 2}, headers=KEY).status_code == 201
-        padded = json.dumps({"samples": 2, "name": "x" * (LIMIT - 100)})
+        assert client.post("/releases", json={"name": "limits", "samples": 2, "splits": [100, 0, 0]}, headers=KEY).status_code == 201
+        padded = json.dumps({"samples": 2, "splits": [100, 0, 0], "name": "x" * (LIMIT - 120)})
         assert client.post("/releases", content=padded, headers={**KEY, "content-type": "application/json"}
                            ).status_code == 422  # read whole and parsed: the name is too long
         huge = json.dumps({"samples": 2, "name": "x" * LIMIT})
@@ -170,7 +170,7 @@ def test_burst_of_mutating_requests_gets_429_with_retry_after(make_app):
         refused = client.post("/releases/999999/cancel", headers=KEY)
         assert refused.status_code == 429 and refused.headers["retry-after"] == "1"
         assert "CADFORGE_API_RATE_PER_S" in refused.json()["detail"]
-        assert client.post("/releases", json={"samples": 1}, headers=KEY).status_code == 429  # every mutating route
+        assert client.post("/releases", json={"samples": 1, "splits": [100, 0, 0]}, headers=KEY).status_code == 429  # every mutating route
         assert client.get("/releases", headers=KEY).status_code == 200  # reads are not limited
         assert client.post("/releases/999999/cancel", headers={"X-API-Key": "second-key"}).status_code == 404
         keyless = [client.post("/releases/999999/cancel").status_code for _ in range(7)]
@@ -184,7 +184,7 @@ def test_burst_of_mutating_requests_gets_429_with_retry_after(make_app):
 def test_reads_need_a_key_when_configured(make_app, storage):
     app = make_app(api_require_key_for_reads=True)
     with TestClient(app) as client:
-        rid = client.post("/releases", json={"samples": 2}, headers=KEY).json()["id"]
+        rid = client.post("/releases", json={"samples": 2, "splits": [100, 0, 0]}, headers=KEY).json()["id"]
         root = storage / f"release-{rid:06d}"
         root.mkdir(parents=True, exist_ok=True)
         (root / "dataset_manifest.json").write_text("{}\n")
@@ -283,7 +283,7 @@ def test_real_server_refuses_before_reading(stack_factory, redis_url):
     assert status == 401 and after - before < 40, (before, after)
     print(f"\nAPI RSS {before:.1f} -> {after:.1f} MB; unauthenticated 100 MB POST: 401 after {delay * 1000:.1f} ms "
           f"with {sent / 2**20:.1f} MB of the body sent")
-    ok = httpx.post(url + "/releases", headers=KEY, json={"samples": 1}, timeout=10)
+    ok = httpx.post(url + "/releases", headers=KEY, json={"samples": 1, "splits": [100, 0, 0]}, timeout=10)
     assert ok.status_code == 201, ok.text
 
 
@@ -320,7 +320,7 @@ def test_dashboard_works_with_keyed_reads(stack_factory, redis_url, browser):
 
     stack = stack_factory(redis_url, CADFORGE_API_REQUIRE_KEY_FOR_READS="true")
     url = stack.api()
-    rid = httpx.post(url + "/releases", headers=KEY, json={"name": "keyed", "samples": 4}, timeout=10).json()["id"]
+    rid = httpx.post(url + "/releases", headers=KEY, json={"name": "keyed", "samples": 4, "splits": [100, 0, 0]}, timeout=10).json()["id"]
     browser.get(f"{url}/?release={rid}")
     wait_for(lambda: browser.find_element(By.ID, "key-form").is_displayed(), 30, "the key form", stack)
     assert not browser.find_element(By.ID, "release").is_displayed()
