@@ -37,6 +37,7 @@ from cadforge.release.planner import Planner
 from cadforge.release.records import AttemptOutcome, Planned
 from cadforge.release.sample import produce_sample
 from cadforge.release.spec import ReleaseSpec
+from cadforge.release.splits import check_split_sizes
 from cadforge.release.sqlite_store import SqliteReleaseStore
 
 __all__ = ["ReleaseFolderError", "RunSummary", "check_output_folder", "generate_release", "reconcile"]
@@ -98,6 +99,8 @@ def generate_release(out: Path, spec: ReleaseSpec, workers: int = 1, progress: b
                      producer: Producer = produce_sample, package: bool = True) -> RunSummary:
     """Generate (or resume) a release into ``out`` and package it when every quota is met."""
     started = time.time()
+    if package:  # refused before anything is written: a non-zero split share that rounds to no sample
+        check_split_sizes(spec)
     check_output_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     spec_json = spec.canonical_json()

@@ -149,7 +149,7 @@ def hostile_producer(candidate: Candidate, spec_json: str, staging: str) -> Atte
 
 
 def test_sandbox_contains_crash_hang_and_memory(tmp_path):
-    spec = ReleaseSpec(samples=6, seed=2, timeout_s=15.0, memory_mb=1500)
+    spec = ReleaseSpec(samples=6, seed=2, timeout_s=15.0, memory_mb=1500, splits=(50, 25, 25))
     out = tmp_path / "hostile"
     summary = generate_release(out, spec, workers=2, progress=False, producer=hostile_producer)
     assert summary.complete, summary

@@ -61,7 +61,7 @@ def release(tmp_path_factory) -> Path:
 
     out = tmp_path_factory.mktemp("enrich") / "release"
     summary = generate_release(out, ReleaseSpec(samples=6, seed=3, image_size=64, point_count=128,
-                                                       quotas=(17, 17, 49, 17)), workers=2,
+                                                       quotas=(17, 17, 49, 17), splits=(50, 25, 25)), workers=2,
                                progress=False)
     assert summary.complete
     return out
