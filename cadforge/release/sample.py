@@ -117,11 +117,10 @@ def _model(c: Candidate, lap: _Laps) -> tuple[Any, dict[str, Any], str, str, Any
 def _step_roundtrip(out: Path, shape: Any, report: dict[str, Any], product: str) -> tuple[Any, dict[str, Any], float]:
     """Write ``model.step`` and read it back: (the re-read solid, its check, the volume's relative difference)."""
     from cadforge.cad.validity import check_solid
-    from cadforge.geometry.step import read_step, write_step
+    from cadforge.geometry.step_cloud import reread_step
 
     try:
-        step_path = write_step(shape, out / "model.step", product=product, fsync=False)
-        reread = read_step(step_path)
+        reread = reread_step(shape, out / "model.step", product=product, fsync=False)  # as cadforge replay does
         recheck = check_solid(reread)
         rel = abs(recheck["volume"] - report["volume"]) / report["volume"]
         faces, reread_faces = len(shape.Faces()), len(reread.Faces())
@@ -216,7 +215,7 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.geometry.brep_records import brep_records
     from cadforge.geometry.mesh import solid_mesh, write_glb
-    from cadforge.geometry.pointcloud import sample_surface, write_pointcloud_npz
+    from cadforge.geometry.step_cloud import write_surface_cloud
     from cadforge.geometry.tessellation import triangulated_copy
     from cadforge.geometry.views import render_views
 
@@ -231,8 +230,8 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     lap("triangulate")
     write_glb(solid_mesh(solid, mass["volume"], meshed), out / "model.glb", atomic=False)
     lap("mesh")
-    cloud = sample_surface(solid, point_count=spec.point_count, seed=c.seed, meshed=meshed)
-    write_pointcloud_npz(out / "point_cloud.npz", cloud, atomic=False)
+    write_surface_cloud(solid, out / "point_cloud.npz", point_count=spec.point_count, seed=c.seed, meshed=meshed,
+                        atomic=False)  # the one path cadforge replay takes too
     lap("pointcloud")
     render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed, atomic=False)
     lap("views")
