@@ -27,3 +27,26 @@ def cli():
                               text=True, cwd=cwd, timeout=300)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def shared_release(tmp_path_factory):
+    """``shared_release(spec)``: a packaged release of ``spec`` generated once per test run and shared by
+    every module (and every xdist worker) that asks for the same spec; read-only (copy it to alter it)."""
+    import hashlib
+
+    from filelock import FileLock
+
+    from cadforge.release.embedded import generate_release
+
+    shared = tmp_path_factory.getbasetemp().parent  # one folder for every xdist worker of this run
+
+    def make(spec) -> Path:
+        key = hashlib.sha256(spec.canonical_json().encode()).hexdigest()[:16]
+        out = shared / f"shared-release-{key}"
+        with FileLock(str(out) + ".lock"):
+            if not (out / "dataset_manifest.json").is_file():
+                assert generate_release(out, spec, workers=1, progress=False).complete
+        return out
+
+    return make

@@ -18,16 +18,13 @@ import pytest
 
 from cadforge.data import MODALITIES, collate_samples, open_release
 from cadforge.geometry.view_set import VIEW_NAMES
-from cadforge.release.embedded import generate_release
 from cadforge.release.layout import SPLITS, split_list_path
 from cadforge.release.spec import ReleaseSpec
 
 
 @pytest.fixture(scope="module")
-def release(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("loader") / "release"
-    assert generate_release(out, ReleaseSpec(samples=10, seed=7), workers=1, progress=False).complete
-    return out
+def release(shared_release) -> Path:
+    return shared_release(ReleaseSpec(samples=10, seed=7))  # one generation for the loader and webdataset tests
 
 
 def _listed(release: Path, split: str) -> list[str]:

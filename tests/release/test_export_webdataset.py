@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 
 from cadforge.geometry.view_set import VIEW_NAMES
-from cadforge.release.embedded import generate_release
 from cadforge.release.export_webdataset import WebDatasetExportError, member_suffix, write_webdataset
 from cadforge.release.layout import SPLITS, split_list_path
 from cadforge.release.spec import ReleaseSpec
@@ -28,10 +27,8 @@ BIG = 1 << 30
 
 
 @pytest.fixture(scope="module")
-def release(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("wds") / "release"
-    assert generate_release(out, ReleaseSpec(samples=10, seed=7), workers=1, progress=False).complete
-    return out
+def release(shared_release) -> Path:
+    return shared_release(ReleaseSpec(samples=10, seed=7))  # one generation for the loader and webdataset tests
 
 
 @pytest.fixture(scope="module")
