@@ -46,7 +46,7 @@ from OCP.TopLoc import TopLoc_Location
 
 from cadforge.geometry.tessellation import MESH_ANG_DEFLECTION, MESH_REL_DEFLECTION, geometric_box, to_topods
 
-__all__ = ["FACE_ID_ATTRIBUTE", "MESH_UNITS", "VOLUME_TOLERANCE", "TriangleMesh", "glb_bytes", "mesh_from_triangulation",
+__all__ = ["FACE_ID_ATTRIBUTE", "MESH_UNITS", "VOLUME_TOLERANCE", "WELD_TOLERANCE", "TriangleMesh", "glb_bytes", "mesh_from_triangulation",
            "solid_mesh", "write_glb"]
 
 FACE_ID_ATTRIBUTE = "_FACE_ID"
@@ -57,6 +57,9 @@ MESH_UNITS = "mm"
 
 VOLUME_TOLERANCE = 0.005
 """:func:`solid_mesh` refines the shared triangulation when its volume misses the solid's by more than this share."""
+
+WELD_TOLERANCE = 1e-7
+"""Vertices closer than this share of the mesh's largest extent are given one position (:func:`_weld`)."""
 
 _MAX_FACE_ID = 2 ** 24  # float32 holds every whole number below this exactly
 _MAX_REFINEMENTS = 4  # each halves both deflections: the volume error of curved faces falls about 4x
@@ -147,9 +150,38 @@ def mesh_from_triangulation(meshed: Any) -> TriangleMesh:
         offset += len(nodes)
     if not triangles:
         raise ValueError("the shape carries no triangulation (mesh it first: triangulated_copy)")
-    return TriangleMesh(vertices=np.concatenate(vertices).astype(np.float32),
-                        triangles=np.concatenate(triangles).astype(np.int32),
-                        face_ids=np.concatenate(tri_ids), vertex_face_ids=np.concatenate(vert_ids))
+    points = _weld(np.concatenate(vertices).astype(np.float32))
+    tris, ids = np.concatenate(triangles), np.concatenate(tri_ids)
+    corners = points[tris]
+    keep = ~((corners[:, 0] == corners[:, 1]).all(axis=1) | (corners[:, 1] == corners[:, 2]).all(axis=1)
+             | (corners[:, 2] == corners[:, 0]).all(axis=1))  # a sliver welded flat
+    return TriangleMesh(vertices=points, triangles=tris[keep].astype(np.int32), face_ids=ids[keep],
+                        vertex_face_ids=np.concatenate(vert_ids))
+
+
+def _weld(points: np.ndarray) -> np.ndarray:
+    """``points`` with every cluster of nearly coincident vertices given one exact position.
+
+    Adjacent faces store their own copies of an edge's nodes, computed on each face's surface: they
+    can differ by a few 1e-7 mm, more than the exact-match merge of mesh readers (``trimesh``'s
+    ``merge_vertices`` works at 1e-8), which then sees a seam as an open edge. Vertices closer than
+    :data:`WELD_TOLERANCE` (relative to the mesh's size) take the coordinates of the lowest-indexed
+    vertex of their cluster; the vertices stay separate (one face id each). Deterministic."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    pairs = cKDTree(points).query_pairs(max(WELD_TOLERANCE * extent, 1e-6), output_type="ndarray")
+    if not len(pairs):
+        return points
+    n = len(points)
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    first = np.full(labels.max() + 1, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n))
+    welded: np.ndarray = points[first[labels]]
+    return welded
 
 
 def _bounding_radius(topo: Any) -> float:

@@ -25,9 +25,10 @@ from cadforge.release.spec import ReleaseSpec
 from cadforge.templates import get_template
 
 # a sphere (pole fans), a cone the shared mesh leaves 1.1% short (refined), a bored turned part, a drilled
-# plate, a filleted/shelled housing, a lofted duct
+# plate, a filleted/shelled housing, a lofted duct, and a pillow block whose two faces' copies of a seam node
+# differ by 3.4e-7 mm (open edges for trimesh until mesh._weld; sample cf_0001906 of a 2,000-sample release)
 CASES = [("turned_primitive", 1), ("turned_primitive", 24), ("spacer_bushing", 0), ("drilled_plate", 1),
-         ("shelled_enclosure", 0), ("lofted_duct_adapter", 0)]
+         ("shelled_enclosure", 0), ("lofted_duct_adapter", 0), ("bearing_pillow_housing", 49760491)]
 SPEC = ReleaseSpec(samples=len(CASES), seed=1, image_size=64, point_count=512)
 
 
