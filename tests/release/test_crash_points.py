@@ -42,7 +42,7 @@ from cadforge.release.verify import verify_release
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = 6
 SEEDS = (1, 2, 3)
-ARGS = ("--samples", str(SAMPLES), "--workers", "1", "--points", "16", "--image-size", "64", "--no-progress")
+ARGS = ("--samples", str(SAMPLES), "--splits", "50,25,25", "--workers", "1", "--points", "16", "--image-size", "64", "--no-progress")
 
 
 def _chain(k: int) -> list[tuple[str, int]]:

@@ -194,7 +194,7 @@ def test_generate_refuses_a_different_release(tmp_path, release_30):
     other = tmp_path / "foreign"
     other.mkdir()
     (other / "notes.txt").write_text("mine")
-    res = _cli("generate", "--out", other, "--samples", "3", "--no-progress")
+    res = _cli("generate", "--out", other, "--samples", "3", "--splits", "100,0,0", "--no-progress")
     assert res.returncode == 2 and "holds no cadforge release" in res.stderr
     assert (out / "dataset_manifest.json").read_bytes() == before
     assert sorted(p.name for p in other.iterdir()) == ["notes.txt"]

@@ -21,6 +21,7 @@ from cadforge.release.spec import (
     MIN_MEMORY_MB,
     MIN_POINTS,
     MIN_TIMEOUT_S,
+    PUBLISHING_FIELDS,
     ReleaseSpec,
 )
 from cadforge.templates import all_templates
@@ -145,7 +146,9 @@ def test_canonical_json_is_stable_and_round_trips():
     b = ReleaseSpec(name="r", seed=3, samples=7)
     assert a.canonical_json() == b.canonical_json()
     text = a.canonical_json()
-    assert json.loads(text) == a.model_dump(mode="json") and " " not in text
+    # the optional publication fields (url, date_published, version) are left out while unset: old specs keep their identity
+    dumped = {k: v for k, v in a.model_dump(mode="json").items() if not (k in PUBLISHING_FIELDS and v is None)}
+    assert json.loads(text) == dumped and " " not in text
     assert list(json.loads(text)) == sorted(json.loads(text))
     assert ReleaseSpec.model_validate_json(text) == a
     assert ReleaseSpec(samples=7, seed=4, name="r").canonical_json() != text

@@ -36,7 +36,7 @@ def test_migration_matches_the_models(engine):
         version = conn.execute(text("SELECT version_num FROM alembic_version")).scalar_one()
     assert diff == []
     assert {"ck_quotas_accepted_within_target", "ck_releases_status", "ck_attempts_status"} <= checks
-    assert version == "0001"
+    assert version == "0002"  # 0002: the split named validation
 
 
 def _scheduler(database, redis_url, **kw) -> Scheduler:  # noqa: F821

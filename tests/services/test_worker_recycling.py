@@ -16,7 +16,7 @@ def test_a_retiring_pool_child_records_its_deferred_sample(stack_factory, engine
     stack.worker("w1")
     stack.scheduler()
     stack.packager()
-    rid = create_release(engine, name="recycle", samples=SAMPLES, seed=21, quotas=(0, 50, 50, 0),
+    rid = create_release(engine, name="recycle", samples=SAMPLES, seed=21, quotas=(0, 50, 50, 0), splits=(50, 25, 25),
                          templates=["drilled_plate", "spacer_bushing", "l_bracket", "circular_flange"])
     wait_complete(engine, rid, stack, timeout=120)  # a timer wait per sample would take 60 s
     check_release_invariants(engine, rid, stack.storage)
