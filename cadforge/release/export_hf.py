@@ -37,7 +37,7 @@ from cadforge.release.export_schema import (
     export_features,
 )
 from cadforge.release.layout import MANIFEST_FILE, README_FILE, SPLITS
-from cadforge.release.scan import ordered_map
+from cadforge.release.scan import PARAMETER_KEYS, ordered_map
 
 if TYPE_CHECKING:
     import numpy as np
@@ -188,8 +188,7 @@ def _text_columns(folder: _Folder) -> dict[str, Any]:
 
 def _parameters(tree: Any, sample_id: str) -> list[dict[str, Any]]:
     try:
-        return [{k: p.get(k) for k in ("name", "value", "min", "max", "semantic_type", "expression")}
-                for p in tree["parameters"]]
+        return [{k: p.get(k) for k in PARAMETER_KEYS} for p in tree["parameters"]]  # the release Parquet's keys
     except (TypeError, KeyError, AttributeError) as exc:
         raise HfExportError(f"{sample_id}: feature_tree.json has no readable parameters list") from exc
 

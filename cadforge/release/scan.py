@@ -210,7 +210,7 @@ def _parquet_record(folder: Path, row: PackagedSample, meta: dict[str, Any] | No
     }
 
 
-_PARAMETER_KEYS = ("name", "value", "min", "max", "semantic_type", "expression")
+PARAMETER_KEYS = ("name", "value", "min", "max", "semantic_type", "expression")
 
 
 def _parameters(tree_text: str | None) -> list[dict[str, Any]] | None:
@@ -219,7 +219,7 @@ def _parameters(tree_text: str | None) -> list[dict[str, Any]] | None:
         return None
     try:
         declared = json.loads(tree_text)["parameters"]
-        return [{k: p.get(k) for k in _PARAMETER_KEYS} for p in declared]
+        return [{k: p.get(k) for k in PARAMETER_KEYS} for p in declared]
     except (ValueError, TypeError, KeyError, AttributeError):
         return None
 
