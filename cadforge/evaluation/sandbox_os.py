@@ -329,7 +329,7 @@ class SandboxServer:
                      "seccomp_problem": ready.get("seccomp_problem"), "uid": ready.get("uid"),
                      "own_pid_namespace": ready.get("own_pid_namespace"), "import_s": ready.get("import_s"),
                      "python": ready.get("python"), "threads": ready.get("threads"),
-                     "warm_up_problem": ready.get("warm_up")}
+                     "warm_up_problem": ready.get("warm_up"), "huge_pages": ready.get("huge_pages")}
 
     def _log_tail(self) -> str:
         if self._proc is None:

@@ -21,6 +21,7 @@ import ctypes
 import importlib
 import json
 import os
+import resource
 import shutil
 import signal
 import sys
@@ -161,6 +162,45 @@ def _warm_up(scratch: str) -> str | None:
     return None if after == before else f"warm-up changed the thread count {before} -> {after}"
 
 
+_HUGE = 1 << 21
+_MADV_HUGEPAGE, _MADV_COLLAPSE = 14, 25
+
+
+def collapse_heap() -> int:
+    """Back the server's anonymous memory with 2 MiB pages where the kernel can (``MADV_COLLAPSE``,
+    Linux 6.1+); returns the number of huge pages made (0 where unsupported).
+
+    Every request forks the server (and its child forks again): with huge pages a fork copies one
+    entry per 2 MiB instead of 512 and an exit tears down as few, which measured 30-50 ms of CPU less
+    per prediction. Only the layout of the server's own memory changes; the children share nothing
+    more than before (copy-on-write, as with small pages).
+    """
+    import gc
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        madvise = libc.madvise
+        madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+        gc.collect()
+        gc.freeze()  # the objects of the imports stay put (and out of the children's collections)
+        with open("/proc/self/maps") as fh:
+            lines = fh.readlines()
+    except (OSError, AttributeError):
+        return 0
+    made = 0
+    for line in lines:
+        fields = line.split()
+        if len(fields) < 5 or not fields[1].startswith("rw") or (len(fields) > 5 and fields[5] != "[heap]"):
+            continue
+        lo, hi = (int(x, 16) for x in fields[0].split("-"))
+        lo, hi = (lo + _HUGE - 1) & ~(_HUGE - 1), hi & ~(_HUGE - 1)
+        if hi - lo >= _HUGE:
+            madvise(lo, hi - lo, _MADV_HUGEPAGE)
+            if madvise(lo, hi - lo, _MADV_COLLAPSE) == 0:
+                made += (hi - lo) // _HUGE
+    return made
+
+
 def _sweep(own_namespace: bool) -> int:
     """Kill strays left by a request (only where the sandbox has its own pid namespace)."""
     killed = 0
@@ -183,6 +223,12 @@ def _sweep(own_namespace: bool) -> int:
     return killed
 
 
+def _cpu_seconds() -> float:
+    """CPU seconds (user + system) of the server and of every child it has reaped."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return round(own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime, 4)
+
+
 def _stage(output: str) -> str | None:
     from cadforge.evaluation.gates import STAGE_MARK
 
@@ -199,7 +245,7 @@ def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, An
     kind: Any = req.get("kind")
     rid: Any = req.get("id")
     if kind == "ping":
-        return {"id": rid, "status": "ok", "value": {"pid": os.getpid()}}
+        return {"id": rid, "status": "ok", "value": {"pid": os.getpid(), "cpu_s": _cpu_seconds()}}
     fn = {"predict": gates.evaluate_request, "edits": editability_eval.probe_request, "tree": gates.tree_request}.get(kind)
     if fn is None:
         return {"id": rid, "status": "error", "error_type": "BadRequest", "message": f"unknown kind {kind!r}"}
@@ -267,7 +313,8 @@ def main(argv: list[str] | None = None) -> int:
     if not empty_scratch(scratch):  # from here on each request empties it after itself
         errors["scratch"] = f"{scratch} cannot be emptied"
     seccomp_problem = _probe_seccomp()
-    _write(proto_out, {"ready": True, "warm_up": warm_problem, "threads": _threads(), "pid": os.getpid(),
+    huge_pages = collapse_heap() if "--small-pages" not in argv else 0
+    _write(proto_out, {"ready": True, "huge_pages": huge_pages, "warm_up": warm_problem, "threads": _threads(), "pid": os.getpid(),
                        "uid": os.getuid(), "seccomp": seccomp_problem is None, "seccomp_problem": seccomp_problem, "preload_errors": errors,
                        "import_s": round(time.perf_counter() - t0, 3), "python": sys.version.split()[0],
                        "own_pid_namespace": own_ns})
