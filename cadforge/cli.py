@@ -255,7 +255,7 @@ def _parse_percentages(text: str, count: int, what: str) -> tuple[float, ...]:
     return values
 
 
-def _publication_date(out: Path) -> str | None:
+def _publication_date(work: Path) -> str | None:
     """A resumed release's stored date (None if its spec has none: it keeps its identity), else the date of
     ``SOURCE_DATE_EPOCH`` (the reproducible-builds convention: two runs on different days then package
     identical files), else today's UTC date (recorded in the spec, so the release keeps it)."""
@@ -265,8 +265,8 @@ def _publication_date(out: Path) -> str | None:
     from cadforge.release.layout import STATE_FILE
     from cadforge.release.sqlite_store import SqliteReleaseStore
 
-    if (out / STATE_FILE).is_file():
-        store = SqliteReleaseStore(out / STATE_FILE)
+    if (work / STATE_FILE).is_file():
+        store = SqliteReleaseStore(work / STATE_FILE)
         try:
             stored = store.stored_spec()
         finally:
@@ -288,7 +288,8 @@ def _publication_date(out: Path) -> str | None:
 
 
 @app.command("generate")
-def generate(out: Annotated[Path, typer.Option("--out", help="release folder (created; resumed if it holds this release)")],
+def generate(out: Annotated[str, typer.Option("--out", help="release folder, or an fsspec URL such as s3://bucket/prefix "
+                                               "(created; resumed if it holds this release)")],
              samples: Annotated[int, typer.Option("--samples", help="number of accepted samples")],
              seed: Annotated[int, typer.Option(help="release seed")] = 0,
              workers: Annotated[int, typer.Option(help="worker processes")] = max(1, (os.cpu_count() or 1)),
@@ -304,11 +305,14 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
                                                          "[default: a resumed release's, else today (UTC)]")] = None,
              release_version: Annotated[Optional[str], typer.Option("--release-version",
                                                                     help="MAJOR.MINOR.PATCH [default: 1.0.0]")] = None,
-             progress: Annotated[bool, typer.Option(help="show a live progress bar")] = True) -> None:
+             progress: Annotated[bool, typer.Option(help="show a live progress bar")] = True,
+             state: Annotated[Optional[Path], typer.Option(
+                 "--state", help="local folder of the SQLite state and staging of a release on a URL "
+                                 "[default: ~/.cache/cadforge/<sha256 of the URL>]")] = None) -> None:
     """Generate a complete, verified release on this machine (resumable: re-run the same command)."""
     from pydantic import ValidationError
 
-    from cadforge.release.embedded import generate_release
+    from cadforge.release.embedded import generate_release, work_folder
     from cadforge.release.spec import ReleaseSpec
     from cadforge.release.splits import EmptySplitError, check_split_sizes
 
@@ -321,7 +325,7 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
             "name": name, "samples": samples, "seed": seed, "quotas": _parse_percentages(quotas, 4, "--quotas"),
             "splits": _parse_percentages(splits, 3, "--splits"), "templates": template or None,
             "template_disjoint_splits": template_disjoint, "point_count": point_count, "image_size": image_size,
-            "url": url, "date_published": date or _publication_date(out), "version": release_version})
+            "url": url, "date_published": date or _publication_date(work_folder(out, state)), "version": release_version})
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(p) for p in first["loc"]) or "spec"
@@ -331,7 +335,7 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
     except EmptySplitError as exc:
         fail(f"invalid release spec: {exc}")
     try:
-        summary = generate_release(out, spec, workers=workers, progress=progress)
+        summary = generate_release(out, spec, workers=workers, progress=progress, state=state)
     except ReleaseError as exc:  # the folder or its state holds another release
         fail(str(exc))
     from dataclasses import asdict
@@ -343,20 +347,22 @@ def generate(out: Annotated[Path, typer.Option("--out", help="release folder (cr
 
 
 @app.command("verify")
-def verify(release: Annotated[Path, typer.Argument(help="release folder")]) -> None:
+def verify(release: Annotated[str, typer.Argument(help="release folder or URL (s3://bucket/prefix)")]) -> None:
     """Re-read a release and check hashes, completeness, schemas, splits and duplicates (exit 0 if clean)."""
+    from cadforge.release.storage import release_path
     from cadforge.release.verify import verify_release
 
-    if not (release / "dataset_manifest.json").is_file():
+    root = release_path(release)
+    if not (root / "dataset_manifest.json").is_file():
         fail(f"{release}: no dataset_manifest.json (not a packaged release)")
-    report = verify_release(release)
+    report = verify_release(root)
     typer.echo(json.dumps(report, indent=2))
     if not report["ok"]:
         raise typer.Exit(1)
 
 
 @app.command("export")
-def export_cmd(release: Annotated[Path, typer.Argument(help="packaged release folder")],
+def export_cmd(release: Annotated[str, typer.Argument(help="packaged release folder or URL (s3://bucket/prefix)")],
                out: Annotated[Path, typer.Argument(help="new output folder (refused if it exists and is not empty)")],
                to: Annotated[str, typer.Option("--to", help="hf (Hub-ready Parquet shards) or webdataset (tar shards)")],
                max_shard_size: Annotated[str, typer.Option("--max-shard-size",
@@ -374,7 +380,7 @@ def export_cmd(release: Annotated[Path, typer.Argument(help="packaged release fo
 
 
 @app.command("stats")
-def stats(release: Annotated[Path, typer.Argument(help="release folder")],
+def stats(release: Annotated[str, typer.Argument(help="release folder or URL (s3://bucket/prefix)")],
           plot: Annotated[Optional[Path], typer.Option("--plot", help="write the four distribution figures here")] = None,
           as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False) -> None:
     """Print the release's statistic tables beside the real dataset's; store them in quality_report.json."""

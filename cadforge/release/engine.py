@@ -15,20 +15,19 @@ task and reconciler, PostgreSQL) call these functions with their :class:`~cadfor
 from __future__ import annotations
 
 import re
-import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, Literal
 
-from cadforge.fsio import read_json, sha256_file
-from cadforge.release.execution import commit_sample
 from cadforge.release.layout import SAMPLE_PREFIX, sample_relpath
 from cadforge.release.planner import Planner
 from cadforge.release.records import AttemptOutcome, Candidate, Planned, SampleSummary
+from cadforge.release.storage import SAMPLE_FOLDER_RE as SAMPLE_FOLDER_RE
+from cadforge.release.storage import LocalStorage, ReleaseStorage, storage_for
+from cadforge.release.storage import remove_path as remove_path
+from cadforge.release.storage import verified_metadata as _verified_metadata
 from cadforge.release.store import ReleaseStore
 
-SAMPLE_FOLDER_RE = re.compile(rf"^{re.escape(SAMPLE_PREFIX)}_(\d{{7,}})$")
-"""The name of a sample folder in a shard (its slot in the group)."""
 STAGING_FOLDER_RE = re.compile(rf"^{re.escape(SAMPLE_PREFIX)}_(\d{{7,}})\.a\d+$")
 """The name of an attempt's staging folder (its slot in the group)."""
 
@@ -65,26 +64,32 @@ def plan_attempt(store: ReleaseStore, planner: Planner, slot: int, attempt: int,
     return None
 
 
-def record_outcome(store: ReleaseStore, root: Path, planned: Planned, outcome: AttemptOutcome,
+def _storage(root: Path | str | ReleaseStorage) -> ReleaseStorage:
+    return root if isinstance(root, ReleaseStorage) else storage_for(root)
+
+
+def record_outcome(store: ReleaseStore, root: Path | str | ReleaseStorage, planned: Planned, outcome: AttemptOutcome,
                    max_attempts: int) -> str:
     """Commit and record an accepted sample, or record the failure; returns what happened.
 
-    ``"accepted"``; ``"duplicate"`` (recorded already); ``"quota_full"`` and ``"failed:<reason>"``
-    (recorded as failed; a committed folder that was not recorded is removed again). Only the holder of
-    the slot (the embedded scheduler, or the worker holding the slot's lock) calls it.
+    ``root``: the release folder, or its :class:`~cadforge.release.storage.ReleaseStorage` (a bucket); the
+    staging folder is always local. ``"accepted"``; ``"duplicate"`` (recorded already); ``"quota_full"`` and
+    ``"failed:<reason>"`` (recorded as failed; a committed folder that was not recorded is removed again).
+    Only the holder of the slot (the embedded scheduler, or the worker holding the slot's lock) calls it.
     """
     cand, sig = planned.candidate, planned.signature
     if outcome.summary is None or outcome.staging is None:
         store.record_failure(cand, sig, outcome.reason or "crash", outcome.message, outcome.wall_s, outcome.worker,
                              max_attempts)
         return f"failed:{outcome.reason or 'crash'}"
-    final = commit_sample(root, Path(outcome.staging), cand.slot)
+    storage, relpath = _storage(root), sample_relpath(cand.slot)
+    storage.commit(Path(outcome.staging), relpath)
     recorded = store.record_sample(cand, outcome.summary, outcome.wall_s, outcome.worker)
     if recorded == "duplicate_signature":  # recorded as that failure by the store
-        shutil.rmtree(final, ignore_errors=True)
+        storage.remove(relpath)
         return "failed:duplicate_signature"
     if recorded == "quota_full":
-        shutil.rmtree(final, ignore_errors=True)
+        storage.remove(relpath)
         store.record_failure(cand, sig, "quota_full", "the level's quota was met already", outcome.wall_s,
                              outcome.worker, 0)
     return recorded
@@ -93,52 +98,33 @@ def record_outcome(store: ReleaseStore, root: Path, planned: Planned, outcome: A
 # adoption -----------------------------------------------------------------------------------------
 def verified_metadata(folder: Path) -> dict[str, Any] | None:
     """The metadata of a committed sample folder whose every listed file hash verifies, else None."""
-    try:
-        meta = read_json(folder / "metadata.json")
-        for entry in meta["files"]:
-            if sha256_file(folder / entry["path"]) != entry["sha256"]:
-                return None
-        return meta if isinstance(meta, dict) else None
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-
-
-def remove_path(path: Path) -> None:
-    """Remove a folder (not following a link) or a file."""
-    if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path, ignore_errors=True)
-    else:
-        path.unlink(missing_ok=True)
+    return _verified_metadata(folder)
 
 
 def unrecorded_folders(root: Path, recorded: set[str]) -> Iterator[tuple[int | None, Path]]:
     """(slot, path) of every entry under ``root``'s shards without a sample row, in path order; the slot is
     None for an entry that cannot be a sample folder (a stray file, a foreign name, a stray shard file)."""
-    for shard in sorted(root.glob("shard_*")):
-        if not shard.is_dir():
-            yield None, shard
-            continue
-        for entry in sorted(shard.iterdir()):
-            rel = f"{shard.name}/{entry.name}"
-            if rel in recorded:
-                continue
-            m = SAMPLE_FOLDER_RE.match(entry.name)
-            slot = int(m.group(1)) if m else None
-            if slot is None or not entry.is_dir() or sample_relpath(slot) != rel:
-                yield None, entry
-            else:
-                yield slot, entry
+    for slot, rel in LocalStorage(root).unrecorded(recorded):
+        yield slot, root / rel
 
 
-def adopt_or_remove(store: ReleaseStore, folder: Path, slot: int, live: Planned | None, worker: str) -> Adoption:
+def adopt_or_remove(store: ReleaseStore, folder: Path | str, slot: int, live: Planned | None, worker: str,
+                    storage: ReleaseStorage | None = None) -> Adoption:
     """Adopt the committed, unrecorded ``folder`` of ``slot`` if it verifies, else remove it.
+
+    ``folder``: the local sample folder, or with ``storage`` its relpath there (a bucket's prefix).
 
     With ``live`` (the service: the slot's live attempt, whose signature is claimed) the folder must be
     that attempt's; without (``cadforge generate`` resuming: nothing is in flight) the folder's own
     attempt is recorded once its signature is claimed for the slot. ``"recorded"``: the slot turned
     out to hold a sample; nothing was touched.
     """
-    meta = verified_metadata(folder)
+    if storage is None:
+        folder = Path(folder)
+        storage, rel = LocalStorage(folder.parent.parent), f"{folder.parent.name}/{folder.name}"
+    else:
+        rel = str(folder)
+    meta = storage.verified_metadata(rel)
     fits = meta is not None and meta.get("index") == slot and meta.get("relpath") == sample_relpath(slot)
     if meta is not None and fits:
         summary = SampleSummary.from_metadata(meta)
@@ -155,5 +141,5 @@ def adopt_or_remove(store: ReleaseStore, folder: Path, slot: int, live: Planned 
                 return "adopted"
             if recorded == "duplicate":
                 return "recorded"  # the slot holds a sample (this folder): never remove it
-    remove_path(folder)
+    storage.remove(rel)
     return "removed"

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from cadforge.errors import ReleaseError
 from cadforge.fsio import fsync_path, fsync_tree
+from cadforge.release.storage import ReleasePath, release_path
 
 FORMATS = ("hf", "webdataset")
 DEFAULT_MAX_SHARD_BYTES = 500 * 1000 * 1000
@@ -75,22 +76,22 @@ def _publish(temp: Path, out: Path) -> None:
     fsync_path(out.parent)
 
 
-def export_release(release: Path, to: str, out: Path, max_shard_bytes: int = DEFAULT_MAX_SHARD_BYTES,
+def export_release(release: Path | str | ReleasePath, to: str, out: Path, max_shard_bytes: int = DEFAULT_MAX_SHARD_BYTES,
                    workers: int = 2) -> ExportResult:
     """Export the packaged ``release`` folder as ``to`` (``hf`` or ``webdataset``) into the new folder ``out``.
 
     Raises :class:`ExportError` for a bad request (nothing written), ``FileNotFoundError`` for a missing
     release, and the format's error (a :class:`~cadforge.errors.ReleaseError`) for a sample that cannot be
-    exported as recorded; ``out`` is untouched on every failure.
+    exported as recorded; ``out`` is untouched on every failure. ``release`` may be a URL (``s3://bucket/prefix``).
     """
-    release, out = Path(release), Path(out)
+    release, out = release_path(release), Path(out)
     if to not in FORMATS:
         raise ExportError(f"unknown export format {to!r} (expected one of {', '.join(FORMATS)})")
     if max_shard_bytes <= 0:
         raise ExportError(f"max_shard_bytes must be positive, got {max_shard_bytes}")
     if not release.is_dir():
         raise FileNotFoundError(f"{release}: no such release folder")
-    if out.resolve() == release.resolve() or release.resolve() in out.resolve().parents:
+    if isinstance(release, Path) and (out.resolve() == release.resolve() or release.resolve() in out.resolve().parents):
         raise ExportError(f"{out} is inside the release folder; export to a folder outside it")
     _check_out(out)
     started = time.perf_counter()
@@ -109,7 +110,7 @@ def export_release(release: Path, to: str, out: Path, max_shard_bytes: int = DEF
                         seconds=round(time.perf_counter() - started, 3))
 
 
-def _write(release: Path, to: str, folder: Path, max_shard_bytes: int, workers: int) -> tuple[int, list[str]]:
+def _write(release: ReleasePath, to: str, folder: Path, max_shard_bytes: int, workers: int) -> tuple[int, list[str]]:
     if to == "hf":
         from cadforge.release.export_hf import write_hf_export
 

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cadforge.errors import ReleaseError
-from cadforge.fsio import make_dirs, read_json
+from cadforge.fsio import make_dirs
 from cadforge.release.export_schema import (
     EXPORT_COLUMNS,
     HASH_FIELDS,
@@ -38,6 +38,7 @@ from cadforge.release.export_schema import (
 )
 from cadforge.release.layout import MANIFEST_FILE, README_FILE, SPLITS
 from cadforge.release.scan import PARAMETER_KEYS, ordered_map
+from cadforge.release.storage import ReleasePath, read_json, release_path
 
 if TYPE_CHECKING:
     import numpy as np
@@ -99,7 +100,7 @@ class _Row:
 class _Folder:
     """A sample folder whose files are read only through their ``metadata.json`` sha256."""
 
-    def __init__(self, root: Path, entry: Mapping[str, Any]) -> None:
+    def __init__(self, root: ReleasePath, entry: Mapping[str, Any]) -> None:
         self.sample_id = str(entry["sample_id"])
         self.path = root / str(entry["relpath"])
         try:
@@ -193,7 +194,7 @@ def _parameters(tree: Any, sample_id: str) -> list[dict[str, Any]]:
         raise HfExportError(f"{sample_id}: feature_tree.json has no readable parameters list") from exc
 
 
-def read_sample_row(root: Path, entry: Mapping[str, Any], points: int) -> _Row:
+def read_sample_row(root: ReleasePath, entry: Mapping[str, Any], points: int) -> _Row:
     """The export row of one manifest entry, every file checked against its recorded sha256."""
     folder = _Folder(root, entry)
     meta, sid = folder.meta, folder.sample_id
@@ -347,7 +348,7 @@ def _ordered_entries(manifest: Mapping[str, Any]) -> list[dict[str, Any]]:
     return sorted(entries, key=lambda e: (int(e["level"]), SPLITS.index(e["split"]), int(e["slot"])))
 
 
-def _write_rows(release: Path, out: Path, entries: Sequence[dict[str, Any]], points: int, max_bytes: int,
+def _write_rows(release: ReleasePath, out: Path, entries: Sequence[dict[str, Any]], points: int, max_bytes: int,
                 workers: int) -> list[HfShard]:
     schema = export_arrow_schema(points)
     shards: list[HfShard] = []
@@ -423,7 +424,7 @@ def _summary(manifest: Mapping[str, Any], shards: Sequence[HfShard], max_bytes: 
     }
 
 
-def write_hf_export(release: Path, out: Path, *, max_shard_bytes: int, workers: int = 2) -> HfExport:
+def write_hf_export(release: Path | str | ReleasePath, out: Path, *, max_shard_bytes: int, workers: int = 2) -> HfExport:
     """Write ``release`` as a Hub-ready folder into ``out`` (created; the caller makes it atomic).
 
     Raises ``ValueError`` for a non-positive bound, ``FileNotFoundError`` for a missing release or manifest,
@@ -431,7 +432,7 @@ def write_hf_export(release: Path, out: Path, *, max_shard_bytes: int, workers: 
     """
     from cadforge.fsio import write_json, write_text
 
-    release, out = Path(release), Path(out)
+    release, out = release_path(release), Path(out)
     if max_shard_bytes <= 0:
         raise ValueError(f"max_shard_bytes must be positive, got {max_shard_bytes}")
     if not (release / MANIFEST_FILE).is_file():

@@ -29,6 +29,7 @@ from typing import IO
 from cadforge.errors import ReleaseError
 from cadforge.fsio import atomic_write
 from cadforge.release.layout import SPLITS, split_list_path
+from cadforge.release.storage import ReleasePath, release_path
 
 METADATA_FILE = "metadata.json"
 
@@ -83,7 +84,7 @@ def _shard_bytes(content: int) -> int:
     return -(-(content + 2 * _BLOCK) // _RECORD) * _RECORD
 
 
-def _sample_members(release: Path, relpath: str) -> list[_Member]:
+def _sample_members(release: ReleasePath, relpath: str) -> list[_Member]:
     """The members of one sample: metadata.json and every file it lists, hash-checked, sorted by name."""
     folder = release / relpath
     meta_path = folder / METADATA_FILE
@@ -116,7 +117,7 @@ def _tarinfo(member: _Member) -> tarfile.TarInfo:
     return info
 
 
-def split_relpaths(release: Path, split: str) -> list[str]:
+def split_relpaths(release: ReleasePath, split: str) -> list[str]:
     """The sample folders of ``split`` in the order of its list (``splits/val.txt`` for ``validation``)."""
     path = release / split_list_path(split)
     if not path.is_file():
@@ -181,18 +182,18 @@ class _OpenShard:
             self._cm.__exit__(type(err), err, None)
 
 
-def _iter_split(release: Path, split: str) -> Iterator[tuple[str, list[_Member]]]:
+def _iter_split(release: ReleasePath, split: str) -> Iterator[tuple[str, list[_Member]]]:
     for relpath in split_relpaths(release, split):
         yield relpath, _sample_members(release, relpath)
 
 
-def write_webdataset(release: Path, out: Path, *, max_shard_bytes: int) -> WebDatasetExport:
+def write_webdataset(release: Path | str | ReleasePath, out: Path, *, max_shard_bytes: int) -> WebDatasetExport:
     """Write ``release`` as WebDataset shards ``{split}-NNNNN.tar`` into the folder ``out``.
 
     Raises ``ValueError`` for a bound too small for a sample, ``FileNotFoundError`` for a missing
     release or split list, :class:`WebDatasetExportError` for a sample file that is missing or altered.
     """
-    release, out = Path(release), Path(out)
+    release, out = release_path(release), Path(out)
     if max_shard_bytes <= 0:
         raise ValueError(f"max_shard_bytes must be positive, got {max_shard_bytes}")
     if not release.is_dir():

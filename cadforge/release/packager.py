@@ -88,12 +88,13 @@ from cadforge.release.reports import (
 from cadforge.release.scan import MANIFEST_HASHES, ScannedSample, ordered_map, scan_sample
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.splits import EmptySplitError, assign_splits, empty_splits, split_counts
+from cadforge.release.storage import ReleasePath, ReleaseStorage
 
 __all__ = [
     "CROISSANT_FILE", "DUPLICATE_HASHES", "FAILED_EXPORT_REASONS", "MANIFEST_FILE", "MANIFEST_HASHES", "MAX_EXAMPLES",
     "PACKAGED_FOLDERS", "QUALITY_FILE", "README_FILE", "RELEASE_SCHEMAS", "SCHEDULER_FILE", "ScannedSample",
     "assign_splits", "dump_json", "package_release", "package_samples", "remove_stale_packaging_temps", "scan_sample", "scheduler_report",
-    "split_counts", "template_catalog", "update_quality_report", "write_atomic",
+    "package_into", "split_counts", "template_catalog", "update_quality_report", "write_atomic",
 ]
 
 
@@ -111,13 +112,14 @@ class _Vocabularies:
         return cls(list(OPERATIONS), feature_labels(), list(ir_vocabulary()))
 
 
-def _scan_all(root: Path, rows: Sequence[PackagedSample], split_of: Mapping[str, str], workers: int) -> tuple[
-        ReleaseTally, _SplitWriters]:
-    """One pass over the sample folders: the Parquet tables (in place when this returns) and the tally."""
+def _scan_all(root: Path, source: ReleasePath, rows: Sequence[PackagedSample], split_of: Mapping[str, str],
+              workers: int) -> tuple[ReleaseTally, _SplitWriters]:
+    """One pass over the sample folders under ``source``: the Parquet tables (in place under ``root`` when
+    this returns) and the tally."""
     tally = ReleaseTally()
     writers = _SplitWriters(root / "parquet")
     try:
-        for row, scan in zip(rows, ordered_map(lambda r: scan_sample(root, r), rows, workers), strict=True):
+        for row, scan in zip(rows, ordered_map(lambda r: scan_sample(source, r), rows, workers), strict=True):
             tally.add(row, scan)
             split = split_of[row.relpath]
             writers.add(split, {**scan.record, "split": split})
@@ -159,8 +161,9 @@ def package_release(root: Path, spec: ReleaseSpec, samples: Sequence[Mapping[str
 
 def package_samples(root: Path, spec: ReleaseSpec, samples: Sequence[PackagedSample],
                     attempts: Sequence[PackagedAttempt], targets: Mapping[int, int],
-                    workers: int | None = None) -> dict[str, Any]:
-    """:func:`package_release` on typed rows."""
+                    workers: int | None = None, source: ReleasePath | None = None) -> dict[str, Any]:
+    """:func:`package_release` on typed rows; ``source``: where the sample folders are read (default ``root``,
+    a bucket's :class:`~upath.UPath` for :func:`package_into`)."""
     from cadforge.release.croissant import croissant_metadata
     from cadforge.release.sample import library_versions
 
@@ -172,7 +175,7 @@ def package_samples(root: Path, spec: ReleaseSpec, samples: Sequence[PackagedSam
     _refuse_empty_splits(spec, splits, rows)
     split_of = {p: name for name, paths in splits.items() for p in paths}
     vocab = _Vocabularies.load()
-    tally, writers = _scan_all(root, rows, split_of, workers)
+    tally, writers = _scan_all(root, root if source is None else source, rows, split_of, workers)
 
     warnings: list[str] = []
     versions = release_versions(tally, library_versions, warnings)
@@ -195,3 +198,33 @@ def package_samples(root: Path, spec: ReleaseSpec, samples: Sequence[PackagedSam
     return {"samples": len(rows), "splits": {s: len(splits[s]) for s in SPLITS},
             "row_groups": dict(writers.row_groups), "warnings": len(warnings), "problems": tally.problem_count,
             "files": files, "seconds": round(time.perf_counter() - started, 3)}
+
+
+def package_into(storage: ReleaseStorage, spec: ReleaseSpec, samples: Sequence[PackagedSample],
+                 attempts: Sequence[PackagedAttempt], targets: Mapping[int, int], workers: int | None = None,
+                 work: Path | None = None) -> dict[str, Any]:
+    """:func:`package_samples` into a release's storage.
+
+    A local folder is packaged in place. A bucket is read sample by sample (streamed, no local copy of
+    the samples); the packaged files (manifest, reports, splits, Parquet, card, Croissant: small beside the
+    samples) are written into a local folder (``work``, else a temporary one) and uploaded, the manifest
+    last (a bucket holding ``dataset_manifest.json`` is packaged); the local folder is removed afterwards.
+    The quality report's keys other code added (``cadforge stats``) are kept, as in place.
+    """
+    if storage.is_local:
+        return package_samples(Path(storage.location), spec, samples, attempts, targets, workers)
+    import shutil
+    import tempfile
+
+    from cadforge.release.layout import QUALITY_FILE
+
+    if work is not None:
+        work.mkdir(parents=True, exist_ok=True)
+    folder = Path(tempfile.mkdtemp(prefix="cadforge-package-", dir=work))
+    try:
+        storage.download(QUALITY_FILE, folder / QUALITY_FILE)
+        summary = package_samples(folder, spec, samples, attempts, targets, workers, source=storage.root)
+        storage.publish(folder, summary["files"])
+        return summary
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)

@@ -14,13 +14,13 @@ import json
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, TypeVar
 
-from cadforge.fsio import read_json, sha256_file
 from cadforge.release.layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES
 from cadforge.release.package_rows import PackagedSample
 from cadforge.release.parquet_tables import ParquetRow
+from cadforge.release.storage import ReleasePath, file_digest, read_json
+from cadforge.release.storage import read_text as read_text
 
 MANIFEST_HASHES = ("program", "tree", "ir", "step", "mesh", "pointcloud", "signature", "solid")
 """The per-sample hashes the manifest carries (and ``metadata.json`` must agree on)."""
@@ -58,8 +58,9 @@ class _SampleTexts:
     llm: dict[str, Any]
 
 
-def scan_sample(root: Path, row: PackagedSample) -> ScannedSample:
-    """Read one sample folder: per-modality completeness, problems, coverage sets and its Parquet row."""
+def scan_sample(root: ReleasePath, row: PackagedSample) -> ScannedSample:
+    """Read one sample folder (local, or a bucket's prefix): per-modality completeness, problems, coverage
+    sets and its Parquet row."""
     folder = root / row.relpath
     scan = ScannedSample()
     meta = _read_metadata(folder, row, scan)
@@ -74,7 +75,7 @@ def scan_sample(root: Path, row: PackagedSample) -> ScannedSample:
     return scan
 
 
-def _read_metadata(folder: Path, row: PackagedSample, scan: ScannedSample) -> dict[str, Any] | None:
+def _read_metadata(folder: ReleasePath, row: PackagedSample, scan: ScannedSample) -> dict[str, Any] | None:
     try:
         meta = read_json(folder / "metadata.json")
         if not isinstance(meta, dict):
@@ -110,7 +111,7 @@ def _check_metadata(meta: dict[str, Any], row: PackagedSample, scan: ScannedSamp
     return listed
 
 
-def _check_files(folder: Path, row: PackagedSample, listed: Mapping[object, object], scan: ScannedSample) -> dict[str, str]:
+def _check_files(folder: ReleasePath, row: PackagedSample, listed: Mapping[object, object], scan: ScannedSample) -> dict[str, str]:
     """Hash every file of every modality but metadata against ``listed``; returns ``{path: sha256}`` of those read."""
     file_sha: dict[str, str] = {}
     for modality, paths in MODALITIES.items():
@@ -123,7 +124,7 @@ def _check_files(folder: Path, row: PackagedSample, listed: Mapping[object, obje
                 state = "missing"
                 scan.problems.append(f"{row.sample_id}: {rel} missing")
                 break
-            digest = sha256_file(path)
+            digest = file_digest(path)[0]
             file_sha[rel] = digest
             if rel not in listed or listed[rel] != digest:
                 state = "hash_mismatch"
@@ -146,7 +147,7 @@ def _modality_of(rel: str) -> str:
     return next(k for k, paths in MODALITIES.items() if rel in paths)
 
 
-def _read_texts(folder: Path) -> _SampleTexts:
+def _read_texts(folder: ReleasePath) -> _SampleTexts:
     labels: list[str] = []
     tree_text = read_text(folder / "feature_tree.json")
     if tree_text is not None:
@@ -178,7 +179,7 @@ def _text_or_none(doc: Mapping[str, Any], key: str) -> str | None:
     return value if isinstance(value, str) else None
 
 
-def _parquet_record(folder: Path, row: PackagedSample, meta: dict[str, Any] | None, texts: _SampleTexts) -> ParquetRow:
+def _parquet_record(folder: ReleasePath, row: PackagedSample, meta: dict[str, Any] | None, texts: _SampleTexts) -> ParquetRow:
     m = meta or {}
     counts = m.get("counts") or {}
     bbox = (m.get("bbox") or {}).get("size") or [None, None, None]
@@ -221,15 +222,6 @@ def _parameters(tree_text: str | None) -> list[dict[str, Any]] | None:
         declared = json.loads(tree_text)["parameters"]
         return [{k: p.get(k) for k in PARAMETER_KEYS} for p in declared]
     except (ValueError, TypeError, KeyError, AttributeError):
-        return None
-
-
-def read_text(path: Path) -> str | None:
-    """A file's text exactly as stored (no newline translation); None when it cannot be read as UTF-8."""
-    try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            return fh.read()
-    except (OSError, UnicodeDecodeError):
         return None
 
 

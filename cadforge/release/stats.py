@@ -17,33 +17,48 @@ from cadforge.release.layout import MANIFEST_FILE, QUALITY_FILE
 from cadforge.release.quality_file import update_quality_report
 from cadforge.release.stats_compute import compute_stats
 from cadforge.release.stats_report import plot_stats, print_stats
+from cadforge.release.storage import ReleasePath, read_json, release_path
 
 STATS_KEY = "statistics"
 
 
 # writing ------------------------------------------------------------------------------------------
-def write_stats(root: Path, stats: dict[str, Any]) -> dict[str, Any]:
+def write_stats(root: Path | ReleasePath, stats: dict[str, Any]) -> dict[str, Any]:
     """Merge ``stats`` into ``<root>/quality_report.json`` under the key ``statistics`` (atomic).
 
     Uses :func:`cadforge.release.quality_file.update_quality_report` (lock + durable write; other keys
-    are kept). Returns the merged report.
+    are kept). On a bucket (a URL) the report is read, merged and written back as one object (an object
+    appears whole; there is no lock: two concurrent writers of one release's report keep the last one's
+    keys). Returns the merged report.
     """
-    return update_quality_report(Path(root), STATS_KEY, stats)
+    if isinstance(root, (str, Path)):
+        return update_quality_report(Path(root), STATS_KEY, stats)
+    path = root / QUALITY_FILE
+    try:
+        loaded = read_json(path)
+    except FileNotFoundError:
+        loaded = {}
+    report: dict[str, Any] = loaded if isinstance(loaded, dict) else {}
+    report[STATS_KEY] = stats
+    path.write_text(json.dumps(report, indent=2, sort_keys=True, ensure_ascii=False, allow_nan=False) + "\n",
+                    encoding="utf-8")
+    return report
 
 
 # the command ------------------------------------------------------------------------------------
-def stats_command(root: Path, plot: Path | None = None, as_json: bool = False) -> int:
+def stats_command(location: Path | str, plot: Path | None = None, as_json: bool = False) -> int:
     """``cadforge stats DIR [--plot DIR] [--json]``: compute, record in the quality report, show.
 
     Prints rich tables (or, with ``as_json``, only the statistics as JSON on stdout), merges them
     into ``quality_report.json`` under ``statistics`` and, with ``plot``, writes the four figures
-    there. Returns 0, or 2 (with a message on stderr) when ``root`` holds no dataset manifest.
+    there. ``root`` may be a URL (``s3://bucket/prefix``). Returns 0, or 2 (with a message on stderr)
+    when ``root`` holds no dataset manifest.
     """
     from rich.console import Console
 
     from cadforge.console import stdout_console
 
-    root = Path(root)
+    root = release_path(location)
     err = Console(stderr=True)
     if not (root / MANIFEST_FILE).is_file():
         print(f"error: {root} holds no {MANIFEST_FILE} (not a packaged cadforge release)", file=sys.stderr)

@@ -54,6 +54,7 @@ from typing import Any
 
 from cadforge.release.layout import SPLITS
 from cadforge.release.stats_reading import INT_MEASURES, READ_THREADS, SampleFigures, read_manifest, read_samples
+from cadforge.release.storage import ReleasePath, release_path
 from cadforge.templates import LEVELS
 
 COMPLEXITY_MEASURES = (*INT_MEASURES, "bbox_aspect_ratio")
@@ -320,11 +321,11 @@ def _catalog_names(header: dict[str, Any]) -> list[str]:
     return [c["name"] for c in catalog]
 
 
-def compute_stats(root: Path, threads: int = READ_THREADS) -> dict[str, Any]:
+def compute_stats(root: Path | str | ReleasePath, threads: int = READ_THREADS) -> dict[str, Any]:
     """Statistics of the release at ``root`` (see the module docstring for every key)."""
     from cadforge.cad.vocabulary import OPERATIONS, feature_labels
 
-    root = Path(root)
+    root = release_path(root)
     header, entries = read_manifest(root)
     catalog_names = _catalog_names(header)
     tally = _Tally()

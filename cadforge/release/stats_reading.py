@@ -11,11 +11,11 @@ import json
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 from cadforge.errors import ManifestError
 from cadforge.release.layout import MANIFEST_FILE
+from cadforge.release.storage import ReleasePath, release_path
 
 _SAMPLES_LINE = '"samples": ['
 
@@ -27,14 +27,14 @@ READ_THREADS = 4
 READ_CHUNK = 256
 
 
-def read_manifest(root: Path) -> tuple[dict[str, Any], Iterator[dict[str, Any]]]:
+def read_manifest(root: ReleasePath) -> tuple[dict[str, Any], Iterator[dict[str, Any]]]:
     """The manifest without its sample list, and an iterator over the sample entries.
 
     The packager writes the sample list one compact JSON object per line after a
     ``"samples": [`` line, so it is streamed line by line; a manifest in any other JSON layout is
     loaded whole instead.
     """
-    path = Path(root) / MANIFEST_FILE
+    path = release_path(root) / MANIFEST_FILE
     if not path.is_file():
         raise ManifestError(f"{root} holds no {MANIFEST_FILE}")
     header = _streamed_header(path)
@@ -50,10 +50,10 @@ def read_manifest(root: Path) -> tuple[dict[str, Any], Iterator[dict[str, Any]]]
     return whole, iter(samples)
 
 
-def _streamed_header(path: Path) -> dict[str, Any] | None:
+def _streamed_header(path: ReleasePath) -> dict[str, Any] | None:
     """The manifest's keys before its ``"samples": [`` line, or None when it is not laid out so."""
     head: list[str] = []
-    with open(path, encoding="utf-8") as fh:
+    with path.open("r", encoding="utf-8") as fh:
         for line in fh:
             if line.strip() == _SAMPLES_LINE:
                 break
@@ -70,8 +70,8 @@ def _streamed_header(path: Path) -> dict[str, Any] | None:
     return header if isinstance(header, dict) else None
 
 
-def _stream_samples(path: Path) -> Iterator[dict[str, Any]]:
-    with open(path, encoding="utf-8") as fh:
+def _stream_samples(path: ReleasePath) -> Iterator[dict[str, Any]]:
+    with path.open("r", encoding="utf-8") as fh:
         for line in fh:
             if line.strip() == _SAMPLES_LINE:
                 break
@@ -107,7 +107,7 @@ class SampleFigures:
         return self.level is not None
 
 
-def read_sample(root: Path, entry: dict[str, Any]) -> SampleFigures:
+def read_sample(root: ReleasePath, entry: dict[str, Any]) -> SampleFigures:
     """Only the numbers and names the statistics need, from one sample folder."""
     folder = root / entry["relpath"]
     try:
@@ -144,7 +144,7 @@ def _chunks(items: Iterator[dict[str, Any]], size: int) -> Iterator[list[dict[st
         yield chunk
 
 
-def read_samples(root: Path, entries: Iterator[dict[str, Any]], threads: int = READ_THREADS) -> Iterator[SampleFigures]:
+def read_samples(root: ReleasePath, entries: Iterator[dict[str, Any]], threads: int = READ_THREADS) -> Iterator[SampleFigures]:
     """Read sample folders with a small thread pool, in manifest order, a chunk at a time."""
     if threads <= 1:
         for entry in entries:

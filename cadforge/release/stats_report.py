@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cadforge.release.stats_compute import COMPLEXITY_MEASURES, REFERENCE, pct
+from cadforge.release.storage import ReleasePath
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -220,7 +221,7 @@ _FIGURES = ((PLOT_FILES[0], (12.0, 4.5), _draw_prevalence), (PLOT_FILES[1], (6.0
 """Each figure: its file, its size in inches and what draws it."""
 
 
-def plot_stats(root: Path, stats: dict[str, Any], out_dir: Path) -> list[Path]:
+def plot_stats(root: Path | ReleasePath, stats: dict[str, Any], out_dir: Path) -> list[Path]:
     """The four distribution figures, as PNG files in ``out_dir`` (see :data:`PLOT_FILES`).
 
     operation prevalence (bar), history depth histogram, face count histogram on logarithmic
@@ -235,7 +236,7 @@ def plot_stats(root: Path, stats: dict[str, Any], out_dir: Path) -> list[Path]:
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    name = Path(root).resolve().name
+    name = Path(root).resolve().name if isinstance(root, (str, Path)) else root.name  # a URL: its last part
     n = stats["totals"]["samples"]
     paths: list[Path] = []
     style: dict[RcKeyType, Any] = {"font.size": 8, "svg.hashsalt": "cadforge", "path.simplify": True}

@@ -16,6 +16,10 @@
 
 The result is ``{"ok", "samples", "problems" (the first 50), "problem_count", "checks"}`` where
 ``checks`` counts what was checked (files hashed, documents validated, ...).
+
+The release may be a local folder or an fsspec URL (``s3://bucket/prefix``): every read goes through path
+methods and :mod:`cadforge.release.storage`'s helpers, and a sample folder is listed once (one request on a
+bucket) for both its files' presence and the unlisted-file check.
 """
 
 from __future__ import annotations
@@ -26,13 +30,12 @@ import re
 import zipfile
 from collections import Counter
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from cadforge.fsio import file_digest, read_json
 from cadforge.release.layout import (
     CONTENT_HASH_FILES,
     CROISSANT_FILE,
@@ -47,6 +50,7 @@ from cadforge.release.layout import (
     split_table_path,
 )
 from cadforge.release.package_files import RELEASE_SCHEMAS
+from cadforge.release.storage import ReleasePath, file_digest, list_files, read_json, release_path
 
 MAX_PROBLEMS = 50
 HASH_KEYS = ("program", "tree", "ir", "step", "mesh", "pointcloud", "signature", "solid")
@@ -79,7 +83,7 @@ def _validators(schema_dir: str) -> dict[str, Any]:
 
     out = {}
     for name in ("feature_tree", "brep", "metadata", "dataset_manifest", "quality_report", "scheduler_report"):
-        path = Path(schema_dir) / f"{name}.schema.json"
+        path = release_path(schema_dir) / f"{name}.schema.json"
         try:
             schema = read_json(path)
         except (OSError, ValueError):
@@ -132,10 +136,12 @@ def check_sample(root: str, entry: dict[str, Any]) -> tuple[list[str], dict[str,
     problems: list[str] = []
     checks: Counter[str] = Counter()
     sid = entry.get("sample_id", "?")
-    folder = Path(root) / entry.get("relpath", "")
-    validators = _validators(str(Path(root) / "schema"))
+    base = release_path(root)
+    folder = base / entry.get("relpath", "")
+    validators = _validators(str(base / "schema"))
     checks["samples"] += 1
-    if not folder.is_dir():
+    present = list_files(folder)
+    if not present and not folder.is_dir():
         return [f"{sid}: sample folder {entry.get('relpath')} is missing"], dict(checks), None
     meta_path = folder / "metadata.json"
     try:
@@ -164,7 +170,7 @@ def check_sample(root: str, entry: dict[str, Any]) -> tuple[list[str], dict[str,
             problems.append(f"{sid}: metadata.json does not list {rel}")
     for rel, f in listed.items():
         path = folder / rel
-        if not path.is_file():
+        if rel not in present:
             problems.append(f"{sid}: {rel} is missing")
             continue
         digest, size = file_digest(path)
@@ -178,21 +184,19 @@ def check_sample(root: str, entry: dict[str, Any]) -> tuple[list[str], dict[str,
         if rel in listed and listed[rel]["sha256"] != (entry.get("hashes") or {}).get(key):
             problems.append(f"{sid}: the manifest's {key} hash is not the sha256 of {rel}")
     known = set(listed) | {"metadata.json"}
-    for dirpath, dirnames, filenames in os.walk(folder):
-        dirnames.sort()
-        for name in sorted(filenames):
-            rel = os.path.relpath(os.path.join(dirpath, name), folder).replace(os.sep, "/")
-            if rel not in known:
-                problems.append(f"{sid}: unlisted file {rel} (a partial write?)")
-    problems += _check_documents(folder, sid, listed, validators, checks)
+    for rel in sorted(present, key=lambda r: (r.split("/")[:-1], r)):  # os.walk's order, folders sorted
+        if rel not in known:
+            problems.append(f"{sid}: unlisted file {rel} (a partial write?)")
+    problems += _check_documents(folder, sid, listed, set(present), validators, checks)
     return problems, dict(checks), meta["hashes"].get("signature")
 
 
-def _check_documents(folder: Path, sid: str, listed: dict[str, dict[str, Any]], validators: dict[str, Any],
-                     checks: Counter[str]) -> list[str]:
+def _check_documents(folder: ReleasePath, sid: str, listed: dict[str, dict[str, Any]], present: set[str],
+                     validators: dict[str, Any], checks: Counter[str]) -> list[str]:
+    """The files of the folder (``present``) that hold documents: parsed and validated."""
     problems: list[str] = []
     for rel, schema in (("feature_tree.json", "feature_tree"), ("brep.json", "brep")):
-        if rel not in listed or not (folder / rel).is_file():
+        if rel not in listed or rel not in present:
             continue
         try:
             doc = read_json(folder / rel)
@@ -208,7 +212,7 @@ def _check_documents(folder: Path, sid: str, listed: dict[str, dict[str, Any]], 
                 if doc["counts"][key] != len(doc[key]):
                     problems.append(f"{sid}: brep.json counts.{key} != len({key})")
     text = folder / "text" / "descriptions.json"
-    if text.is_file():
+    if "text/descriptions.json" in present:
         try:
             if not isinstance(read_json(text), dict):
                 problems.append(f"{sid}: text/descriptions.json is not an object")
@@ -216,9 +220,9 @@ def _check_documents(folder: Path, sid: str, listed: dict[str, dict[str, Any]], 
         except (OSError, ValueError) as exc:
             problems.append(f"{sid}: text/descriptions.json does not parse: {exc}")
     llm = folder / "text" / "llm_descriptions.jsonl"
-    if llm.is_file():
+    if "text/llm_descriptions.jsonl" in present:
         try:
-            with open(llm, encoding="utf-8") as fh:
+            with llm.open("r", encoding="utf-8") as fh:
                 for n, line in enumerate(fh, start=1):
                     if line.strip() and not isinstance(json.loads(line), dict):
                         raise ValueError(f"line {n} is not an object")
@@ -226,9 +230,9 @@ def _check_documents(folder: Path, sid: str, listed: dict[str, dict[str, Any]], 
         except (OSError, ValueError) as exc:
             problems.append(f"{sid}: text/llm_descriptions.jsonl does not parse: {exc}")
     cloud = folder / "point_cloud.npz"
-    if cloud.is_file():
+    if "point_cloud.npz" in present:
         try:
-            with zipfile.ZipFile(cloud) as zf:
+            with cloud.open("rb") as raw, zipfile.ZipFile(raw) as zf:
                 if "points.npy" not in zf.namelist():
                     problems.append(f"{sid}: point_cloud.npz has no 'points' array")
             checks["documents_parsed"] += 1
@@ -238,8 +242,12 @@ def _check_documents(folder: Path, sid: str, listed: dict[str, dict[str, Any]], 
 
 
 # the release --------------------------------------------------------------------------------
-def _map_samples(root: Path, entries: list[dict[str, Any]],
+def _map_samples(root: ReleasePath, entries: list[dict[str, Any]],
                  workers: int) -> Iterator[tuple[list[str], dict[str, int], str | None]]:
+    if not isinstance(root, Path) and workers > 1:  # a bucket: requests overlap on threads (no fork of s3fs)
+        with ThreadPoolExecutor(max_workers=workers) as threads:
+            yield from threads.map(lambda e: check_sample(str(root), e), entries)
+        return
     if workers <= 1 or len(entries) < PARALLEL_MIN_SAMPLES:
         for e in entries:
             yield check_sample(str(root), e)
@@ -251,9 +259,9 @@ def _map_samples(root: Path, entries: list[dict[str, Any]],
         yield from pool.map(check_sample, [str(root)] * len(entries), entries, chunksize=32)
 
 
-def verify_release(root: Path, workers: int | None = None) -> dict[str, Any]:
-    """Check a packaged release; ``{"ok": bool, "samples": n, "problems": [...], "checks": {...}}``."""
-    root = Path(root)
+def verify_release(root: Path | str | ReleasePath, workers: int | None = None) -> dict[str, Any]:
+    """Check a packaged release (a folder or a URL); ``{"ok": bool, "samples": n, "problems": [...], "checks": {...}}``."""
+    root = release_path(root)
     rep = _Report()
     _validators.cache_clear()  # the schema folder may have changed since an earlier call
     validators = _validators(str(root / "schema"))
@@ -272,7 +280,7 @@ def verify_release(root: Path, workers: int | None = None) -> dict[str, Any]:
     return _result(rep, len(entries))
 
 
-def _read_manifest(root: Path, validators: dict[str, Any], rep: _Report) -> dict[str, Any] | None:
+def _read_manifest(root: ReleasePath, validators: dict[str, Any], rep: _Report) -> dict[str, Any] | None:
     """The dataset manifest, or None (with the problem recorded) when it is unreadable or invalid."""
     try:
         manifest: dict[str, Any] = read_json(root / MANIFEST_FILE)
@@ -287,7 +295,7 @@ def _read_manifest(root: Path, validators: dict[str, Any], rep: _Report) -> dict
     return manifest
 
 
-def _check_release_files(root: Path, validators: dict[str, Any], rep: _Report) -> None:
+def _check_release_files(root: ReleasePath, validators: dict[str, Any], rep: _Report) -> None:
     """The schema copies, the quality and scheduler reports, the vocabularies and the README."""
     for name in RELEASE_SCHEMAS:
         path = root / "schema" / f"{name}.schema.json"
@@ -341,7 +349,7 @@ def _check_manifest(manifest: dict[str, Any], entries: list[dict[str, Any]], rep
     return signatures
 
 
-def _check_samples(root: Path, entries: list[dict[str, Any]], workers: int | None, signatures: Counter[str],
+def _check_samples(root: ReleasePath, entries: list[dict[str, Any]], workers: int | None, signatures: Counter[str],
                    rep: _Report) -> None:
     """Every sample, in manifest order; then signatures repeated in metadata.json but not in the manifest."""
     workers = workers if workers is not None else min(8, os.cpu_count() or 1)
@@ -360,36 +368,40 @@ def _result(rep: _Report, n: int) -> dict[str, Any]:
             "checks": dict(sorted(rep.checks.items()))}
 
 
-def _check_folders(root: Path, listed: set[str], rep: _Report) -> None:
+def _check_folders(root: ReleasePath, listed: set[str], rep: _Report) -> None:
     staging = root / STAGING_DIR
     if staging.is_dir():
-        leftovers = sorted(os.listdir(staging))
+        leftovers = sorted(p.name for p in staging.iterdir())
         if leftovers:
             rep.problem(f"{STAGING_DIR} holds {len(leftovers)} leftover entr{'y' if len(leftovers) == 1 else 'ies'} "
                         f"({', '.join(leftovers[:3])})")
-    for shard in sorted(root.iterdir()):
+    shards: list[ReleasePath] = sorted(root.iterdir(), key=lambda p: p.name)
+    for shard in shards:
         if not shard.name.startswith("shard_"):
             continue
         if not shard.is_dir() or not _SHARD_RE.match(shard.name):
             rep.problem(f"{shard.name}: not a shard folder")
             continue
         rep.checks["shards"] += 1
-        for child in sorted(shard.iterdir()):
+        children: list[ReleasePath] = sorted(shard.iterdir(), key=lambda p: p.name)
+        for child in children:
             rel = f"{shard.name}/{child.name}"
             if not child.is_dir():
                 rep.problem(f"{rel}: stray file in a shard folder")
             elif rel not in listed:
-                rep.problem(f"{rel}: folder not in the manifest (a partial or unrecorded sample)")
+                if isinstance(root, Path) or list_files(child):  # a bucket's empty prefix holds nothing
+                    rep.problem(f"{rel}: folder not in the manifest (a partial or unrecorded sample)")
             else:
                 rep.checks["sample_folders"] += 1
-    for folder in (root, root / "splits", root / "parquet", root / "schema", root / "vocab"):
+    for sub in ("", "splits", "parquet", "schema", "vocab"):
+        folder = root / sub if sub else root
         if folder.is_dir():
-            for name in sorted(os.listdir(folder)):
+            for name in sorted(p.name for p in folder.iterdir()):
                 if _TMP_RE.match(name):
-                    rep.problem(f"{os.path.relpath(folder / name, root)}: leftover temporary file")
+                    rep.problem(f"{sub + '/' if sub else ''}{name}: leftover temporary file")
 
 
-def _check_splits(root: Path, entries: list[dict[str, Any]], rep: _Report) -> dict[str, set[str]]:
+def _check_splits(root: ReleasePath, entries: list[dict[str, Any]], rep: _Report) -> dict[str, set[str]]:
     sets: dict[str, set[str]] = {}
     for split in SPLITS:
         rel = split_list_path(split)
@@ -430,7 +442,7 @@ def _check_split_shares(shares: Any, split_sets: dict[str, set[str]], rep: _Repo
                         f"({split_list_path(split)} lists no sample)")
 
 
-def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) -> None:
+def _check_parquet(root: ReleasePath, split_sets: dict[str, set[str]], rep: _Report) -> None:
     import pyarrow.parquet as pq
 
     from cadforge.release.parquet_tables import parquet_schema
@@ -439,7 +451,7 @@ def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) ->
     for split in SPLITS:
         rel, listing = split_table_path(split), split_list_path(split)
         try:
-            pf = pq.ParquetFile(root / rel)
+            pf = pq.ParquetFile(root / rel if isinstance(root, Path) else (root / rel).open("rb"))
         except Exception as exc:  # noqa: BLE001 - any unreadable file is a problem to report
             rep.problem(f"{rel} cannot be read: {exc}")
             continue
@@ -459,7 +471,7 @@ def _check_parquet(root: Path, split_sets: dict[str, set[str]], rep: _Report) ->
                 rep.problem(f"{rel} has rows of another split (its split column must be {split!r})")
 
 
-def _check_croissant(path: Path, rep: _Report) -> None:
+def _check_croissant(path: ReleasePath, rep: _Report) -> None:
     from cadforge.release.croissant import check_croissant_structure
 
     try:

@@ -6,6 +6,10 @@ and it is the folder of the slot's live attempt with the signature that attempt 
 anything else without a row (a corrupt or stale folder, a stray file) is removed. Every action
 on a slot's folder happens under the slot's advisory lock, which a running worker holds, so the
 reconciler never touches an attempt in progress.
+
+The storage (``CADFORGE_STORAGE``) may be a bucket (:mod:`cadforge.release.storage`): a sample is then
+uploaded under its final key, ``metadata.json`` last, and an uploaded prefix without a row is adopted or
+removed the same way; staging folders are on each worker's local disk (there is none to clear here).
 """
 
 from __future__ import annotations
@@ -17,14 +21,14 @@ from typing import Any
 
 from sqlalchemy import Connection, Engine
 
-from cadforge.release.engine import STAGING_FOLDER_RE, Adoption, remove_path, unrecorded_folders
+from cadforge.release.engine import STAGING_FOLDER_RE, Adoption, remove_path
 from cadforge.release.engine import adopt_or_remove as adopt_folder
 from cadforge.release.layout import STAGING_DIR
+from cadforge.release.storage import LocalStorage, ReleaseStorage, list_files, storage_for
 from services.common.store.locks import slot_lock
 
 from .store import attempts as attempt_rows
 from .store.release_store import PgReleaseStore
-from .store.releases import release_dir
 
 log = logging.getLogger("cadforge.reconcile")
 RESTART_GRACE_S = 660.0
@@ -42,14 +46,16 @@ class ReconcileReport:
         return asdict(self)
 
 
-def adopt_or_remove(conn: Connection, attempt: dict[str, Any], folder: Path, worker: str = "reconciler") -> Adoption:
+def adopt_or_remove(conn: Connection, attempt: dict[str, Any], folder: Path | str, worker: str = "reconciler",
+                    storage: ReleaseStorage | None = None) -> Adoption:
     """Adopt ``folder`` for the live attempt ``attempt`` (a row) if it verifies, else remove it.
 
-    The caller holds the slot's lock on ``conn`` (outside a transaction). Returns ``"adopted"``
-    or ``"removed"`` (``"recorded"``: the slot turned out to hold a sample; nothing was touched).
+    ``folder``: a local sample folder, or with ``storage`` (the release's) its relpath there. The caller
+    holds the slot's lock on ``conn`` (outside a transaction). Returns ``"adopted"`` or ``"removed"``
+    (``"recorded"``: the slot turned out to hold a sample; nothing was touched).
     """
     done = adopt_folder(PgReleaseStore(conn, int(attempt["release_id"])), folder, int(attempt["slot"]),
-                        attempt_rows.planned_of(attempt), worker)
+                        attempt_rows.planned_of(attempt), worker, storage=storage)
     if done == "adopted":
         log.info("adopted %s (attempt %s)", folder, attempt["id"])
     elif done == "removed":
@@ -81,24 +87,26 @@ def _staging(engine: Engine, rid: int, root: Path, restart_grace_s: float, repor
             report.staging_removed += 1
 
 
-def reconcile_release(engine: Engine, release: dict[str, Any], storage: Path,
+def reconcile_release(engine: Engine, release: dict[str, Any], storage: Path | str,
                       restart_grace_s: float = RESTART_GRACE_S) -> ReconcileReport:
-    """One pass over a release folder: staging leftovers, then shard folders without a sample row.
+    """One pass over a release (a folder, or a bucket's prefix): staging leftovers, then shard entries
+    without a sample row.
 
     A staging folder of an attempt that was running when the database restarted is left alone for
     ``restart_grace_s`` (the restart freed its slot lock, but its worker may still be writing it).
     """
     report = ReconcileReport()
     rid = int(release["id"])
-    root = release_dir(storage, release["root"])
-    if not root.is_dir():
-        return report
-    _staging(engine, rid, root, restart_grace_s, report)
+    root = storage_for(storage, release["root"])
+    if isinstance(root, LocalStorage):
+        if not root.root.is_dir():
+            return report
+        _staging(engine, rid, root.root, restart_grace_s, report)
     with engine.connect() as conn:
         recorded = attempt_rows.recorded_relpaths(conn, rid)
-    for slot, folder in unrecorded_folders(root, recorded):
+    for slot, folder in root.unrecorded(recorded):
         if slot is None:
-            remove_path(folder)
+            root.remove(folder)
             report.removed += 1
             continue
         with slot_lock(engine, rid, slot) as conn:
@@ -109,22 +117,26 @@ def reconcile_release(engine: Engine, release: dict[str, Any], storage: Path,
                 has_sample, live = attempt_rows.live_attempt(conn, rid, slot)
             if has_sample:
                 continue  # recorded meanwhile
-            done = adopt_or_remove(conn, live, folder) if live is not None else None
+            done = adopt_or_remove(conn, live, folder, storage=root) if live is not None else None
             if done == "adopted":
                 report.adopted += 1
             elif done != "recorded":  # a recorded folder (a sample row appeared meanwhile) is kept
-                remove_path(folder)
+                root.remove(folder)
                 report.removed += 1
     return report
 
 
-def orphans(engine: Engine, release: dict[str, Any], storage: Path) -> dict[str, list[str]]:
-    """Partial folders (staging entries) and orphans (shard entries without a row; rows without a folder)."""
+def orphans(engine: Engine, release: dict[str, Any], storage: Path | str) -> dict[str, list[str]]:
+    """Partial folders (staging entries; on a bucket: sample prefixes without ``metadata.json``) and orphans
+    (shard entries without a row; rows without a folder)."""
     rid = int(release["id"])
-    root = release_dir(storage, release["root"])
+    root = storage_for(storage, release["root"])
     with engine.connect() as conn:
         recorded = attempt_rows.recorded_relpaths(conn, rid)
-    on_disk = {f"{f.parent.name}/{f.name}" for f in root.glob("shard_*/*")}
-    staging = root / STAGING_DIR
-    return {"partial": sorted(p.name for p in staging.iterdir()) if staging.is_dir() else [],
-            "unrecorded": sorted(on_disk - recorded), "missing": sorted(recorded - on_disk)}
+    on_disk = {f"{shard}/{name}" for shard, is_dir, children in root.shard_entries() if is_dir for name, _ in children}
+    if isinstance(root, LocalStorage):
+        staging = root.root / STAGING_DIR
+        partial = sorted(p.name for p in staging.iterdir()) if staging.is_dir() else []
+    else:
+        partial = sorted(rel for rel in on_disk if "metadata.json" not in list_files(root.path(rel)))
+    return {"partial": partial, "unrecorded": sorted(on_disk - recorded), "missing": sorted(recorded - on_disk)}

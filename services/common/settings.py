@@ -8,7 +8,10 @@ variable                    meaning                                        defau
 CADFORGE_DATABASE_URL       SQLAlchemy URL of PostgreSQL (psycopg 3)       postgresql+psycopg://postgres@127.0.0.1:5432/cadforge
 CADFORGE_BROKER_URL         Celery broker (Redis)                          redis://127.0.0.1:6379/0
 CADFORGE_QUEUE              Celery queue (a Redis list of that name)       cadforge
-CADFORGE_STORAGE            release storage, mounted on every service      ./releases
+CADFORGE_STORAGE            release storage: a folder mounted on every     ./releases
+                            service, or an fsspec URL (s3://bucket/prefix;
+                            AWS_ENDPOINT_URL, AWS_ACCESS_KEY_ID,
+                            AWS_SECRET_ACCESS_KEY, AWS_REGION)
 ==========================  =============================================  =================================
 """
 
@@ -16,7 +19,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -28,8 +31,14 @@ class CommonSettings(BaseSettings):
     database_url: str = "postgresql+psycopg://postgres@127.0.0.1:5432/cadforge"
     broker_url: str = "redis://127.0.0.1:6379/0"
     queue: str = Field(default="cadforge", pattern=r"^[A-Za-z0-9_.:\-]{1,200}$")
-    storage: Path = Path("releases")
+    storage: str = "releases"
     log_level: str = "INFO"
+
+    @field_validator("storage", mode="before")
+    @classmethod
+    def _storage_text(cls, value: object) -> object:
+        """A path (``Path``) or a URL, kept as text (``cadforge.release.storage.storage_for`` reads it)."""
+        return str(value) if isinstance(value, Path) else value
 
 
 class ApiSettings(CommonSettings):

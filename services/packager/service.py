@@ -9,6 +9,8 @@ atomically and deterministically through :mod:`cadforge.fsio`, and fsynced with 
 it returns, so nothing is marked complete before its files are durable; temporary files of a
 killed run are removed). The split of every sample is written back to its row in the transaction
 that marks the release complete. Killed at any point, a re-run gives the same files.
+On a bucket (``CADFORGE_STORAGE=s3://...``) the samples are read from it one by one and the packaged files
+are uploaded, the manifest last (:func:`~cadforge.release.packager.package_into`).
 SQL: :mod:`services.common.store.packaging`.
 """
 
@@ -20,7 +22,6 @@ import signal
 import threading
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from sqlalchemy import Connection
@@ -110,11 +111,12 @@ class Packager:
             return done
 
     def _package(self, conn: Connection, release: dict[str, Any], mark_complete: bool) -> PackagedRelease:
-        from cadforge.release.packager import package_samples
+        from cadforge.release.packager import package_into
         from cadforge.release.splits import assign_splits
+        from cadforge.release.storage import storage_for
 
         rid = int(release["id"])
-        root = store.release_dir(self.settings.storage, release["root"])
+        root = storage_for(self.settings.storage, release["root"])
         report = reconcile_release(self.engine, release, self.settings.storage)
         if report.busy:
             raise _Busy(f"{report.busy} slot(s) are still locked by a worker")
@@ -123,7 +125,7 @@ class Packager:
         attempts = [PackagedAttempt.from_row(a) for a in store.attempt_rows(self.engine, rid)]
         with conn.begin():
             targets = store.targets_of(conn, rid)
-        summary = package_samples(Path(root), spec, samples, attempts, targets, workers=self.settings.packager_threads)
+        summary = package_into(root, spec, samples, attempts, targets, workers=self.settings.packager_threads)
         done = PackagedRelease(rid, summary, report)
         with conn.begin():
             packaging.record_splits(conn, rid, assign_splits(spec, samples))
