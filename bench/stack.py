@@ -91,8 +91,9 @@ class PrivatePostgres:
     """A PostgreSQL cluster of our own: ``initdb`` into ``folder``, served on a free port by the
     ``postgres`` user (the server refuses root); ``restart`` is ``pg_ctl restart`` of this server only."""
 
-    def __init__(self, folder: Path, user: str = "postgres"):
+    def __init__(self, folder: Path, user: str = "postgres", extra_conf: str = ""):
         self.folder, self.user, self.port = Path(folder), user, free_port()
+        self.extra_conf = extra_conf  # more postgresql.conf lines (e.g. shared_preload_libraries)
         self.data = self.folder / "data"
         found = sorted(glob.glob("/usr/lib/postgresql/*/bin/initdb"))
         if not found:
@@ -126,7 +127,7 @@ class PrivatePostgres:
             with open(self.data / "postgresql.conf", "a") as conf:
                 conf.write(f"\nport = {self.port}\nlisten_addresses = '127.0.0.1'\n"
                            f"unix_socket_directories = '{self.folder}'\nmax_connections = 300\n"
-                           "fsync = off\nfull_page_writes = off\n")
+                           "fsync = off\nfull_page_writes = off\n" + self.extra_conf + "\n")
         self._pg_ctl("start")
 
     def restart(self, mode: str = "fast") -> None:
@@ -151,6 +152,21 @@ class PrivatePostgres:
         admin.dispose()
         upgrade(self.url(name))
         return self.url(name)
+
+
+_PROFILED = """import cProfile, runpy, sys, time
+out, sys.argv = sys.argv[1], sys.argv[2:]
+profile = cProfile.Profile(time.process_time)
+profile.enable()
+try:
+    runpy.run_module(sys.argv[0], run_name="__main__")
+except SystemExit:
+    pass
+finally:
+    profile.disable()
+    profile.dump_stats(out)
+"""
+"""Runs a module (argv[2:]) under cProfile counting CPU time, not wall time; the statistics go to argv[1]."""
 
 
 class Stack:
@@ -182,14 +198,18 @@ class Stack:
         self.procs[name], self._argv[name] = proc, argv
         return proc
 
-    def worker(self, name: str) -> subprocess.Popen:
-        return self._start(name, [sys.executable, "-m", "celery", "-A", "services.worker.app", "worker", "--pool",
+    def worker(self, name: str, app: str = "services.worker.app") -> subprocess.Popen:
+        """A Celery worker of concurrency 1 (``app``: the Celery app module; the benchmarks' null pipeline)."""
+        return self._start(name, [sys.executable, "-m", "celery", "-A", app, "worker", "--pool",
                                   "prefork", "--concurrency", "1", "--queues", self.queue, "--hostname",
                                   f"{name}-{self.queue}@%h", "--without-gossip", "--without-mingle",
                                   "--without-heartbeat", "--loglevel", "INFO"])
 
-    def scheduler(self, name: str = "scheduler") -> subprocess.Popen:
-        return self._start(name, [sys.executable, "-m", "services.cli", "scheduler"])
+    def scheduler(self, name: str = "scheduler", profile: Path | None = None) -> subprocess.Popen:
+        """The scheduler; with ``profile``, under cProfile (CPU time) writing its statistics there when it stops."""
+        if profile is None:
+            return self._start(name, [sys.executable, "-m", "services.cli", "scheduler"])
+        return self._start(name, [sys.executable, "-c", _PROFILED, str(profile), "services.cli", "scheduler"])
 
     def packager(self, name: str = "packager") -> subprocess.Popen:
         return self._start(name, [sys.executable, "-m", "services.cli", "packager"])

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
+import socket
 import uuid
 from typing import TYPE_CHECKING, Any
 
@@ -117,6 +119,40 @@ def _attempt_of(raw: bytes | str) -> int | None:
     except (ValueError, KeyError, TypeError, IndexError, AttributeError):
         return None
     return None
+
+
+class TaskPublisher:
+    """Publishes ``run_attempt(attempt_id)`` messages for many attempts with one Redis command.
+
+    Each message is the one Celery's ``send_task`` writes for the task (Celery's message protocol 2 in
+    kombu's Redis envelope, as :func:`waiting_attempt_ids` reads it; JSON body, no result), pushed on
+    the queue's list in the order given, so workers receive them as if sent one by one. Building them
+    here costs ~0.05 ms per message where ``send_task`` costs ~1.4 ms and a round trip each.
+    """
+
+    def __init__(self, redis_client: Redis, queue: str):
+        self.redis, self.queue = redis_client, queue
+        self.origin = f"gen{os.getpid()}@{socket.gethostname()}"
+        self.reply_to = str(uuid.uuid4())
+
+    def message(self, attempt_id: int) -> str:
+        tid = task_id(attempt_id)
+        body = json.dumps([[int(attempt_id)], {}, {"callbacks": None, "errbacks": None, "chain": None, "chord": None}])
+        headers: dict[str, Any] = {"lang": "py", "task": TASK_NAME, "id": tid, "shadow": None, "eta": None, "expires": None,
+                   "group": None, "group_index": None, "retries": 0, "timelimit": [None, None], "root_id": tid,
+                   "parent_id": None, "argsrepr": f"[{int(attempt_id)}]", "kwargsrepr": "{}", "origin": self.origin,
+                   "ignore_result": None, "replaced_task_nesting": 0, "stamped_headers": None, "stamps": {}}
+        return json.dumps({
+            "body": base64.b64encode(body.encode()).decode(), "content-encoding": "utf-8",
+            "content-type": "application/json", "headers": headers,
+            "properties": {"correlation_id": tid, "reply_to": self.reply_to, "delivery_mode": 2,
+                           "delivery_info": {"exchange": "", "routing_key": self.queue}, "priority": 0,
+                           "body_encoding": "base64", "delivery_tag": str(uuid.uuid4())}})
+
+    def publish(self, attempt_ids: list[int]) -> None:
+        """Push one message per attempt (raises the broker's error; then nothing or all of them was sent)."""
+        if attempt_ids:
+            self.redis.lpush(self.queue, *[self.message(a) for a in attempt_ids])
 
 
 def queue_length(redis_client: Redis, queue: str) -> int:

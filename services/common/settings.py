@@ -18,6 +18,7 @@ CADFORGE_STORAGE            release storage: a folder mounted on every     ./rel
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -74,6 +75,10 @@ class SchedulerSettings(CommonSettings):
     restart_grace_s: float = Field(default=660.0, gt=0, description="after a database restart (which frees every slot lock), "
                                    "an attempt running since before it counts as lost only this long after it "
                                    "(the workers' hard time limit)")
+    claim_signatures_in: Literal["worker", "scheduler"] = Field(
+        default="worker", description="where a candidate's construction signature is computed and claimed: by the "
+        "worker that runs it, holding its slot's lock (scales out with the workers; ~3 ms of Python per candidate), "
+        "or by the scheduler while it plans (a duplicate is then never dispatched)")
 
 
 class WorkerSettings(CommonSettings):

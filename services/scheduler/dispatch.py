@@ -5,61 +5,164 @@ Planning runs under the dispatch advisory lock (one transaction), pending slots 
 never dispatch one slot twice. Each slot's next viable attempt comes from the one release engine
 (:func:`cadforge.release.engine.plan_attempt`, as in ``cadforge generate``): the planner's candidate,
 its signature claimed or a ``duplicate_signature`` failure, up to the spec's ``max_attempts``.
+
+A dispatch plans a batch of slots with a few statements, not a few per slot: the first attempts'
+signatures are computed and claimed in one statement (:class:`PlanningStore` answers the engine's
+claims from it, in slot order), and the attempt rows and slot activations are written in one
+statement each.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from sqlalchemy import Connection, Engine
 
-from cadforge.release.engine import plan_attempt
-from cadforge.release.planner import planner_for
-from services.common.broker import TASK_NAME, task_id
-from services.common.store import attempts, scheduling, slots
+from cadforge.release.engine import plan_attempt, signature_of
+from cadforge.release.planner import Planner, planner_for
+from cadforge.release.records import Candidate, Planned
+from services.common.broker import TaskPublisher
+from services.common.store import attempts, scheduling, signatures, slots
 from services.common.store.release_store import PgReleaseStore
 
 log = logging.getLogger("cadforge.scheduler")
 
 
-class Dispatcher:
-    """Plans and publishes attempts for one scheduler (``name``) onto ``queue``."""
+class PlanningStore(PgReleaseStore):
+    """The release store of one dispatch, whose first-attempt signatures were claimed in bulk beforehand.
 
-    def __init__(self, engine: Engine, celery: Any, queue: str, queue_depth: int, name: str, stats: dict[str, int]):
-        self.engine, self.celery, self.queue, self.queue_depth, self.name = engine, celery, queue, queue_depth, name
-        self.stats = stats
+    ``claimed`` holds each bulk claim's answer (the holder slot), ``fresh`` the pairs the bulk statement
+    claimed. A claim made later in the dispatch (a slot's next attempt after a duplicate) that collides
+    with the fresh bulk claim of a slot planned after it takes the signature over, so the outcome is
+    that of claiming one slot after the other in slot order, as ``cadforge generate`` plans.
+    """
+
+    def __init__(self, conn: Connection, release_id: int,
+                 bulk: tuple[dict[tuple[int, str], int], set[tuple[int, str]]]):
+        super().__init__(conn, release_id)
+        self.claimed, self.fresh = bulk
+
+    def claim_signature(self, slot: int, signature: str) -> int:
+        pre = self.claimed.pop((slot, signature), None)
+        if pre is not None:
+            return pre
+        holder = super().claim_signature(slot, signature)
+        if holder != slot and (holder, signature) in self.fresh and (holder, signature) in self.claimed \
+                and signatures.transfer(self.conn, self.release_id, signature, holder, slot):
+            self.claimed[(holder, signature)] = slot  # that later slot now finds it held
+            self.fresh.discard((holder, signature))
+            return slot
+        return holder
+
+
+def _cached_signatures(candidates: list[Candidate]) -> Callable[[Candidate], str]:
+    """Every candidate's signature computed once (an exception is kept and raised again when asked)."""
+    known: dict[Candidate, str | Exception] = {}
+    for cand in candidates:
+        try:
+            known[cand] = signature_of(cand)
+        except Exception as exc:  # noqa: BLE001 - plan_attempt records it as that candidate's failure
+            known[cand] = exc
+
+    def signature(cand: Candidate) -> str:
+        got = known.get(cand)
+        if got is None:
+            return signature_of(cand)
+        if isinstance(got, Exception):
+            raise got
+        return got
+
+    return signature
+
+
+class Dispatcher:
+    """Plans and publishes attempts for one scheduler (``name``) onto ``queue``.
+
+    A dispatch plans only when at least ``batch`` tasks are missing from the queue (a quarter of its
+    depth), so each planning transaction is shared by that many samples; it republishes first the
+    queued attempts whose message was lost, under the same lock.
+    """
+
+    def __init__(self, engine: Engine, publisher: TaskPublisher, queue_depth: int, name: str, stats: dict[str, int],
+                 claim_signatures: bool = True):
+        self.engine, self.publisher, self.queue_depth, self.name = engine, publisher, queue_depth, name
+        self.stats, self.claim_signatures = stats, claim_signatures
+
+    @property
+    def batch(self) -> int:
+        return max(1, self.queue_depth // 4)
+
+    def needed(self, conn: Connection) -> bool:
+        """Whether a dispatch has work: room for a batch, or queued attempts to publish again (no lock)."""
+        unpublished, queued = scheduling.queue_state(conn)
+        return unpublished > 0 or self.queue_depth - queued >= self.batch
 
     def dispatch(self, releases: list[dict[str, Any]]) -> int:
-        """Plan and publish new attempts while fewer than ``queue_depth`` are queued."""
+        """Publish again what lost its message; plan and publish new attempts while fewer than ``queue_depth``
+        are queued (once at least ``batch`` are missing). Returns the new attempts."""
         if not releases:
             return 0
         new: list[int] = []
         with self.engine.begin() as conn:
             scheduling.lock_dispatch(conn)
+            again = scheduling.take_unpublished(conn, self.name)
             room = self.queue_depth - scheduling.queued_count(conn)
-            for r in releases:
+            for r in releases if room >= self.batch else []:
                 if room <= 0:
                     break
                 if scheduling.release_status_for_share(conn, r["id"]) != "running":
                     continue
-                for slot, next_attempt in slots.pending_for_update(conn, r["id"], room):
-                    aid = self._plan_slot(conn, int(r["id"]), r["spec_json"], slot, next_attempt)
-                    if aid is not None:
-                        new.append(aid)
-                        room -= 1
-        self.publish(new)
+                planned = self._plan(conn, int(r["id"]), r["spec_json"], room)
+                new += planned
+                room -= len(planned)
+        self.publish(again + new)
+        self.stats["republished"] += len(again)
         self.stats["dispatched"] += len(new)
         return len(new)
 
-    def _plan_slot(self, conn: Connection, rid: int, spec_json: str, slot: int, attempt: int) -> int | None:
-        """The slot's next viable attempt, queued (its id), or None when the slot is exhausted."""
-        planned = plan_attempt(PgReleaseStore(conn, rid), planner_for(spec_json), slot, attempt)
-        if planned is None:
-            return None
-        aid = attempts.insert_queued(conn, rid, planned, self.name)
-        slots.activate(conn, rid, slot, aid, planned.candidate.attempt + 1)
-        return aid
+    def _plan(self, conn: Connection, rid: int, spec_json: str, room: int) -> list[int]:
+        """Up to ``room`` pending slots' next viable attempts queued, in slot order; their attempt ids."""
+        pending = slots.pending_for_update(conn, rid, room)
+        if not pending:
+            return []
+        planner = planner_for(spec_json)
+        if not self.claim_signatures:
+            planned = self._unclaimed(PgReleaseStore(conn, rid), planner, pending)
+        else:
+            planned = self._claimed(conn, rid, planner, pending)
+        ids = attempts.insert_queued_many(conn, rid, planned, self.name)
+        slots.activate_many(conn, rid, [(p.candidate.slot, ids[p.candidate.slot], p.candidate.attempt + 1)
+                                        for p in planned])
+        return [ids[p.candidate.slot] for p in planned]
+
+    @staticmethod
+    def _unclaimed(store: PgReleaseStore, planner: Planner, pending: list[tuple[int, int]]) -> list[Planned]:
+        """The slots' next candidates, their signatures left to the worker that runs them (which claims
+        them holding the slot's lock); a slot past the spec's ``max_attempts`` is exhausted."""
+        planned = []
+        for slot, attempt in pending:
+            if attempt < planner.spec.max_attempts:
+                planned.append(Planned(planner.candidate(slot, attempt), None))
+            else:
+                store.exhaust(slot, attempt)
+        return planned
+
+    @staticmethod
+    def _claimed(conn: Connection, rid: int, planner: Planner, pending: list[tuple[int, int]]) -> list[Planned]:
+        """The slots' next viable attempts through the engine's :func:`plan_attempt`, signatures claimed here."""
+        first = [planner.candidate(slot, attempt) for slot, attempt in pending if attempt < planner.spec.max_attempts]
+        signature = _cached_signatures(first)
+        claims: list[tuple[int, str]] = []
+        for cand in first:
+            try:
+                claims.append((cand.slot, signature(cand)))
+            except Exception:  # noqa: BLE001 - plan_attempt records it
+                continue
+        store = PlanningStore(conn, rid, signatures.claim_many(conn, rid, claims))
+        return [p for slot, attempt in pending
+                if (p := plan_attempt(store, planner, slot, attempt, signature=signature)) is not None]
 
     def publish_undispatched(self) -> int:
         """Publish every queued attempt with no live message (``dispatched_at IS NULL``)."""
@@ -71,21 +174,14 @@ class Dispatcher:
         return len(ids)
 
     def publish(self, attempt_ids: list[int]) -> None:
-        """One message per attempt id; on a broker error the attempts are left for re-publishing."""
+        """One message per attempt id, all in one broker command; on a broker error the attempts are left
+        for re-publishing."""
         if not attempt_ids:
             return
         ids = [int(a) for a in attempt_ids]
-        sent: list[int] = []
         try:
-            with self.celery.producer_or_acquire() as producer:
-                for aid in ids:
-                    self.celery.send_task(TASK_NAME, args=[aid], queue=self.queue, producer=producer,
-                                          task_id=task_id(aid),
-                                          retry=True, retry_policy={"max_retries": 2, "interval_start": 0.2,
-                                                                    "interval_step": 0.5, "interval_max": 1.0})
-                    sent.append(aid)
+            self.publisher.publish(ids)
         except Exception as exc:
-            unsent = [a for a in ids if a not in set(sent)]
-            log.warning("broker error publishing %d task(s): %s; they will be re-published", len(unsent), exc)
+            log.warning("broker error publishing %d task(s): %s; they will be re-published", len(ids), exc)
             with self.engine.begin() as conn:
-                scheduling.unpublish(conn, unsent)
+                scheduling.unpublish(conn, ids)

@@ -19,9 +19,10 @@ def handoff(engine: Engine, release_id: int) -> str | None:
         if hand_off_if_quotas_met(conn, release_id):
             log.info("release %s: quotas met, handed to the packager", release_id)
             return "packaging"
-        open_, exhausted = slots.open_and_exhausted(conn, release_id)
-        if open_ == 0 and exhausted and scheduling.mark_incomplete(
-                conn, release_id, f"{exhausted} slot(s) exhausted their attempts"):
+        if slots.has_open(conn, release_id):  # an index probe: no count of a large release's slots each tick
+            return None
+        exhausted = slots.exhausted_count(conn, release_id)
+        if exhausted and scheduling.mark_incomplete(conn, release_id, f"{exhausted} slot(s) exhausted their attempts"):
             log.warning("release %s incomplete: %d slot(s) exhausted", release_id, exhausted)
             return "incomplete"
     return None

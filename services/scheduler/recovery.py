@@ -18,7 +18,6 @@ from sqlalchemy import Engine
 from services.common.broker import queue_length, waiting_attempt_ids
 from services.common.settings import SchedulerSettings
 from services.common.store import attempts, scheduling
-from services.common.store.locks import try_xact_slot_lock
 
 log = logging.getLogger("cadforge.scheduler")
 
@@ -33,13 +32,9 @@ class Recovery:
     def recover_running(self) -> int:
         """Queue again every running attempt whose worker is gone (its slot lock is free; after a
         database restart, only once ``restart_grace_s`` has passed for attempts started before it)."""
-        with self.engine.connect() as conn:
-            rows = attempts.running_attempts(conn, self.settings.restart_grace_s)
         ids = []
-        for aid, rid, slot in rows:
-            with self.engine.begin() as conn:
-                if not try_xact_slot_lock(conn, rid, slot):
-                    continue  # its worker is alive and holds it
+        with self.engine.begin() as conn:  # one statement finds them and takes their slot locks
+            for aid in attempts.lock_lost_running(conn, self.settings.restart_grace_s):
                 a = attempts.lock_attempt(conn, aid)
                 if a is None or a["status"] != "running":
                     continue  # it finished in between
@@ -58,7 +53,12 @@ class Recovery:
         broker list (a Redis restart empties it; a reserved message is started within the grace)
         is published again; if the list cannot be read, only an empty list counts. Any queued
         attempt older than ``requeue_after_s`` is published again regardless (a duplicate is harmless).
+        The broker is read only when some queued attempt is past the grace (a flowing queue: never).
         """
+        with self.engine.connect() as conn:
+            if not scheduling.any_stale_queued(conn, self.settings.lost_grace_s):
+                self._missing.clear()
+                return 0
         try:
             waiting = waiting_attempt_ids(self.redis, self.settings.queue)
             empty = queue_length(self.redis, self.settings.queue) == 0

@@ -31,11 +31,12 @@ import signal
 import socket
 import threading
 import time
+from collections import deque
 from typing import Any
 
 from cadforge.release.engine import signature_of
 from cadforge.release.records import Candidate
-from services.common.broker import make_celery, redis_client
+from services.common.broker import TaskPublisher, redis_client
 from services.common.db import engine_for
 from services.common.reconcile import reconcile_release
 from services.common.settings import SchedulerSettings
@@ -52,27 +53,68 @@ log = logging.getLogger("cadforge.scheduler")
 
 RECOVER_QUEUED_EVERY_S = 1.0
 """How often a busy scheduler reads the broker for lost messages (each read scans the queue)."""
+RECOVER_RUNNING_EVERY_S = 0.5
+"""How often a busy scheduler looks for running attempts of lost workers (one statement)."""
+HANDOFF_EVERY_S = 1.0
+"""How often a busy scheduler checks a release's hand-off (the sample meeting the last quota hands off at once)."""
+
+
+class Pace:
+    """How long a busy scheduler waits between ticks: about the time its queue takes to lose a dispatch
+    batch (from the rate it dispatched at over the last seconds), between ``floor_s`` and ``poll_s``.
+
+    Ticking at once after each dispatch made every tick plan one or two samples; at this pace a tick
+    plans a batch, and a slow release ticks every ``poll_s`` as an idle one does.
+    """
+
+    WINDOW_S = 3.0
+
+    def __init__(self, batch: int, poll_s: float, floor_s: float = 0.01):
+        self.batch, self.poll_s, self.floor_s = batch, poll_s, floor_s
+        self._events: deque[tuple[float, int]] = deque()
+
+    def dispatched(self, n: int) -> None:
+        now = time.monotonic()
+        if n:
+            self._events.append((now, n))
+        while self._events and now - self._events[0][0] > self.WINDOW_S:
+            self._events.popleft()
+
+    @property
+    def recent(self) -> bool:
+        """Whether anything was dispatched within the window."""
+        self.dispatched(0)
+        return bool(self._events)
+
+    def wait_s(self) -> float:
+        self.dispatched(0)
+        if not self._events:
+            return self.poll_s
+        span = max(time.monotonic() - self._events[0][0], 0.5)
+        rate = sum(n for _, n in self._events) / span
+        return min(self.poll_s, max(self.floor_s, self.batch / rate / 2))
 
 
 class Scheduler:
-    def __init__(self, settings: SchedulerSettings | None = None, celery_app: Any = None):
+    def __init__(self, settings: SchedulerSettings | None = None):
         self.settings = settings or SchedulerSettings()
         self.engine = engine_for(self.settings.database_url)
-        self.celery = celery_app or make_celery(self.settings)
         self.redis = redis_client(self.settings.broker_url)
         self.listener = Listener(self.settings.database_url)  # a new release wakes the idle loop at once
         self.name = f"{socket.gethostname()}:{os.getpid()}"
         self._reconciled: dict[int, float] = {}
-        self._queued_checked = 0.0
+        self._queued_checked = self._running_checked = 0.0
+        self._handed: dict[int, float] = {}
         self.stop = threading.Event()
         self.stats = {"dispatched": 0, "republished": 0, "recovered": 0, "ticks": 0}
         self.recovery = Recovery(self.engine, self.redis, self.settings, self.stats)
+        self.pace = Pace(self.dispatcher.batch, self.settings.poll_s)
 
     @property
     def dispatcher(self) -> Dispatcher:
         """Reads the settings at each use (a test may swap the queue after construction)."""
-        return Dispatcher(self.engine, self.celery, self.settings.queue, self.settings.queue_depth, self.name,
-                          self.stats)
+        return Dispatcher(self.engine, TaskPublisher(self.redis, self.settings.queue), self.settings.queue_depth,
+                          self.name, self.stats, claim_signatures=self.settings.claim_signatures_in == "scheduler")
 
     @staticmethod
     def warm() -> None:
@@ -90,8 +132,7 @@ class Scheduler:
         try:
             with self.engine.connect():
                 pass
-            with self.celery.producer_or_acquire() as producer:
-                producer.connection.ensure_connection(max_retries=1)
+            self.redis.ping()
             self.listener.open()
         except Exception as exc:  # noqa: BLE001 - the loop retries and logs a dead database or broker
             log.warning("scheduler start: %s", exc)
@@ -112,39 +153,46 @@ class Scheduler:
             except Exception:  # a dead broker or database: log, wait, try again
                 log.exception("scheduler tick failed")
                 busy = False
-            if not busy and not self.stop.is_set():
-                self.listener.wait(max(0.0, self.settings.poll_s - (time.monotonic() - started)))
+            if not self.stop.is_set():
+                pause = self.pace.wait_s() if busy or self.pace.recent else self.settings.poll_s
+                self.listener.wait(max(0.0, pause - (time.monotonic() - started)))
         self.listener.close()
         log.info("scheduler %s stopped: %s", self.name, self.stats)
 
     def tick(self) -> bool:
-        """One pass; True when it dispatched something (the loop then ticks again at once)."""
+        """One pass; True when it dispatched something."""
         self.stats["ticks"] += 1
         with self.engine.connect() as conn:
             releases = scheduling.active_releases(conn)
+            needed = self.dispatcher.needed(conn) if releases else False
         for r in releases:
             if r["status"] == "pending":
                 with self.engine.begin() as conn:
                     if start_release(conn, r["id"]):
                         log.info("release %s started: %d slots", r["id"], r["samples"])
                 r["status"] = "running"
+                needed = True
         if not releases:
             return False
-        self.recover_running()
-        if time.monotonic() - self._queued_checked >= RECOVER_QUEUED_EVERY_S:  # a lost message waits lost_grace_s anyway
-            self._queued_checked = time.monotonic()
-            self.recover_queued()
-        published = self.publish_undispatched()
-        dispatched = self.dispatch([r for r in releases if r["status"] == "running"])
         now = time.monotonic()
+        if now - self._running_checked >= RECOVER_RUNNING_EVERY_S:
+            self._running_checked = now
+            needed = self.recover_running() > 0 or needed
+        if now - self._queued_checked >= RECOVER_QUEUED_EVERY_S:  # a lost message waits lost_grace_s anyway
+            self._queued_checked = now
+            needed = self.recover_queued() > 0 or needed
+        dispatched = self.dispatch([r for r in releases if r["status"] == "running"]) if needed else 0
+        self.pace.dispatched(dispatched)
         for r in releases:
             if now - self._reconciled.get(r["id"], 0.0) >= self.settings.reconcile_s:
                 self._reconciled[r["id"]] = now
                 report = reconcile_release(self.engine, r, self.settings.storage, self.settings.restart_grace_s)
                 if report.adopted or report.removed or report.staging_removed:
                     log.info("release %s reconciled: %s", r["id"], report.as_dict())
-            self.handoff(r["id"])
-        return bool(dispatched or published)
+            if now - self._handed.get(r["id"], 0.0) >= HANDOFF_EVERY_S:  # a last sample hands off itself
+                self._handed[r["id"]] = now
+                self.handoff(r["id"])
+        return dispatched > 0
 
     # the pieces (kept as methods: tests and benchmarks call them) -------------------------------------
     def recover_running(self) -> int:

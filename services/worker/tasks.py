@@ -29,7 +29,7 @@ from celery import signals
 from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy import Connection
 
-from cadforge.release.engine import record_outcome
+from cadforge.release.engine import record_outcome, signature_of
 from cadforge.release.execution import RunningCandidate, preload_pipeline, staging_path, start_candidate
 from cadforge.release.layout import sample_relpath
 from cadforge.release.records import AttemptOutcome
@@ -38,7 +38,7 @@ from services.common.broker import TASK_NAME
 from services.common.db import engine_for
 from services.common.reconcile import adopt_or_remove
 from services.common.settings import WorkerSettings
-from services.common.store import attempts
+from services.common.store import attempts, signatures
 from services.common.store.locks import attempt_slot_lock
 from services.common.store.release_store import PgReleaseStore
 from services.common.store.releases import release_dir
@@ -123,7 +123,12 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
                                     "it (a candidate that kills its worker?)", a["worker"], None, spec.max_attempts)
             conn.commit()
             return "poison"
-        attempts.mark_running(conn, attempt_id, worker)
+        if a["signature"] is None:  # planned without it (CADFORGE_CLAIM_SIGNATURES_IN=worker): claimed here
+            failed = _claim_signature(conn, a, worker, spec.max_attempts)
+            if failed is not None:
+                conn.commit()
+                return failed
+        attempts.mark_running(conn, attempt_id, worker, a["signature"])
         conn.commit()
         root = release_dir(settings.storage, a["root"])
         final = root / sample_relpath(a["slot"])
@@ -138,6 +143,29 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
         # the slot lock and its connection go with the work; it releases them when done
         deferred.defer(partial(_record_deferred, held.pop_all(), attempt_id, record))
         return "committing"
+
+
+def _claim_signature(conn: Connection, a: dict[str, Any], worker: str, max_attempts: int) -> str | None:
+    """Compute and claim the attempt's construction signature (the caller holds the slot's lock and the
+    attempt's row); sets ``a["signature"]`` and returns None, or records the failure and returns it:
+    ``exec_error`` (the template cannot record its construction) or ``duplicate_signature`` (another slot
+    holds it; the slot moves on to its next attempt, as when the scheduler finds it)."""
+    try:
+        signature = signature_of(attempts.candidate_of(a))
+    except Exception as exc:  # noqa: BLE001 - a candidate's failure, recorded as the scheduler would
+        reason, message = "exec_error", f"{type(exc).__name__}: {exc}"
+    else:
+        holder = signatures.claim(conn, int(a["release_id"]), signature, int(a["slot"]))
+        if holder == a["slot"]:
+            a["signature"] = signature
+            return None
+        reason = "duplicate_signature"
+        message = PgReleaseStore.duplicate_message.format(short=signature[:12], holder=holder)
+    attempts.mark_running(conn, int(a["id"]), worker)  # a delivery that started it (counted), then its failure
+    attempts.record_failure(conn, a, reason, message, worker, None, max_attempts)
+    return f"failed:{reason}"
+    a["signature"] = signature
+    return None
 
 
 def _run(a: dict[str, Any], root: Path, settings: WorkerSettings, deferred: DeferredCommit | None) -> AttemptOutcome:

@@ -21,7 +21,8 @@ def scheduler(database, redis_url, tmp_path):
     from services.scheduler.service import Scheduler
 
     settings = SchedulerSettings(database_url=database, broker_url=redis_url, queue=f"cf-sched-{uuid.uuid4().hex[:8]}",
-                                 queue_depth=100, storage=tmp_path, lost_grace_s=0.05, requeue_after_s=3600.0)
+                                 queue_depth=100, storage=tmp_path, lost_grace_s=0.05, requeue_after_s=3600.0,
+                                 claim_signatures_in="scheduler")  # planning's claims are tested here
     s = Scheduler(settings)
     yield s
     purge_queue(settings.broker_url, settings.queue)

@@ -101,7 +101,7 @@ def planned(database, engine, redis_url, tmp_path):
     """A started release of 4 slots with every slot's first attempt planned (no workers)."""
     rid = create_release(engine, name="state", samples=4, seed=12, quotas=(0, 50, 50, 0),
                          templates=["drilled_plate", "spacer_bushing", "l_bracket", "circular_flange"])
-    scheduler = _scheduler(database, redis_url, queue_depth=100, storage=tmp_path)
+    scheduler = _scheduler(database, redis_url, queue_depth=100, storage=tmp_path, claim_signatures_in="scheduler")
     scheduler.tick()
     with engine.connect() as conn:
         attempts = [dict(r) for r in conn.execute(text(

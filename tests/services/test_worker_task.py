@@ -112,3 +112,31 @@ def test_a_full_quota_refuses_the_sample_and_removes_its_folder(engine, planned)
         "exhausted",)
     assert not (store.release_dir(storage, a["root"]) / sample_relpath(a["slot"])).exists()
     assert _one(engine, "SELECT count(*) FROM samples WHERE release_id = :r", r=rid) == (0,)
+
+
+def test_the_worker_claims_the_signature_or_moves_the_slot_on(engine, planned):
+    """Planned without signatures (CADFORGE_CLAIM_SIGNATURES_IN=worker, the default), the worker claims a
+    candidate's signature holding the slot's lock: one held by another slot is a ``duplicate_signature``
+    failure that moves the slot on; a claimed one is recorded on the attempt and the sample."""
+    from cadforge.release.engine import signature_of
+
+    rid, attempts, settings, _ = planned
+    dup, ran, other = attempts
+    assert dup["signature"] is None and ran["signature"] is None
+    held = signature_of(store.candidate_of(dup))
+    with engine.begin() as conn:  # the other slot holds dup's signature
+        conn.execute(text("INSERT INTO signatures (release_id, signature, slot) VALUES (:r, :s, :o)"),
+                     {"r": rid, "s": held, "o": other["slot"]})
+    assert _process(dup["id"], settings) == "failed:duplicate_signature"
+    assert _one(engine, "SELECT status, outcome, message, deliveries FROM attempts WHERE id = :id", id=dup["id"]) == (
+        "failed", "duplicate_signature", f"signature {held[:12]} already accepted (slot {other['slot']})", 1)
+    assert _one(engine, "SELECT status, next_attempt FROM slots WHERE release_id = :r AND slot = :s",
+                r=rid, s=dup["slot"]) == ("pending", 1)
+    assert _one(engine, "SELECT slot FROM signatures WHERE release_id = :r AND signature = :s", r=rid, s=held) == (
+        other["slot"],)
+    assert _process(ran["id"], settings) == "accepted"
+    sig = signature_of(store.candidate_of(ran))
+    assert _one(engine, "SELECT a.signature, s.signature FROM attempts a JOIN samples s ON s.attempt_id = a.id "
+                "WHERE a.id = :id", id=ran["id"]) == (sig, sig)
+    assert _one(engine, "SELECT slot FROM signatures WHERE release_id = :r AND signature = :s", r=rid, s=sig) == (
+        ran["slot"],)

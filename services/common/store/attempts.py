@@ -15,7 +15,6 @@ from sqlalchemy import Connection, Engine, text
 
 from cadforge.release.records import Candidate, Planned, SampleSummary
 from services.common.models import FINAL_ATTEMPT_STATUSES
-from services.common.store.releases import hand_off_if_quotas_met
 
 Row = dict[str, Any]
 
@@ -62,35 +61,42 @@ def record_accepted(conn: Connection, attempt: Row, summary: SampleSummary, work
     already, nothing changed) or ``"quota_full"`` (the level's quota is met; nothing recorded: the
     caller removes the folder).
     """
-    if attempt["slot_status"] == "done" or conn.execute(
-            text("SELECT 1 FROM samples WHERE release_id = :r AND slot = :s"),
-            {"r": attempt["release_id"], "s": attempt["slot"]}).first():
+    if attempt["slot_status"] == "done":
         return "duplicate"
-    bumped = conn.execute(text("UPDATE quotas SET accepted = accepted + 1 "
-                               "WHERE release_id = :r AND level = :l AND accepted < target RETURNING accepted"),
-                          {"r": attempt["release_id"], "l": summary.level}).first()
-    if bumped is None:
-        return "quota_full"
-    conn.execute(text(
-        "INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, attempt_id, "
-        "  seed, signature, hashes, timings, storage_path, worker, wall_s) "
-        "VALUES (:r, :s, :sid, :rel, :lvl, :tpl, :cat, :a, :aid, :seed, :sig, CAST(:hashes AS jsonb), "
-        "  CAST(:timings AS jsonb), :path, :worker, :wall)"),
-        {"r": attempt["release_id"], "s": attempt["slot"], "sid": summary.sample_id, "rel": summary.relpath,
-         "lvl": summary.level, "tpl": summary.template, "cat": summary.category, "a": attempt["attempt"],
-         "aid": attempt["id"], "seed": int(attempt["seed"]), "sig": summary.signature,
-         "hashes": json.dumps(summary.hashes, sort_keys=True), "timings": json.dumps(summary.timings),
-         "path": storage_path, "worker": worker, "wall": wall_s})
-    conn.execute(text("UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :w, "
-                      "wall_s = :wall, finished_at = now() WHERE id = :id"),
-                 {"id": attempt["id"], "w": worker, "wall": wall_s})
-    conn.execute(text("UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s"),
-                 {"r": attempt["release_id"], "s": attempt["slot"]})
-    # The sample that meets the last quota hands the release to the packager at once; when two
-    # final samples commit concurrently neither may see the other, and the scheduler's hand-off
-    # (the same call) catches it on its next tick.
-    hand_off_if_quotas_met(conn, attempt["release_id"])
-    return "accepted"
+    has, bumped = conn.execute(text(_ACCEPT), {
+        "r": attempt["release_id"], "s": attempt["slot"], "sid": summary.sample_id, "rel": summary.relpath,
+        "lvl": summary.level, "tpl": summary.template, "cat": summary.category, "a": attempt["attempt"],
+        "aid": attempt["id"], "seed": int(attempt["seed"]), "sig": summary.signature,
+        "hashes": json.dumps(summary.hashes, sort_keys=True), "timings": json.dumps(summary.timings),
+        "path": storage_path, "worker": worker, "wall": wall_s}).one()
+    if has:
+        return "duplicate"
+    return "accepted" if bumped else "quota_full"
+
+
+_ACCEPT = (
+    # One statement (one round trip) does what the accepting transaction does: every part below sees
+    # the state before the statement, and each write is conditioned on the quota's increment.
+    "WITH has AS (SELECT EXISTS (SELECT 1 FROM samples WHERE release_id = :r AND slot = :s) AS v), "
+    "bumped AS (UPDATE quotas SET accepted = accepted + 1 WHERE release_id = :r AND level = :lvl "
+    "  AND accepted < target AND NOT (SELECT v FROM has) RETURNING accepted), "
+    "ins AS (INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, attempt_id, "
+    "  seed, signature, hashes, timings, storage_path, worker, wall_s) "
+    "  SELECT CAST(:r AS bigint), CAST(:s AS integer), CAST(:sid AS text), CAST(:rel AS text), "
+    "  CAST(:lvl AS smallint), CAST(:tpl AS text), CAST(:cat AS text), CAST(:a AS integer), CAST(:aid AS bigint), "
+    "  CAST(:seed AS bigint), CAST(:sig AS text), CAST(:hashes AS jsonb), CAST(:timings AS jsonb), "
+    "  CAST(:path AS text), CAST(:worker AS text), CAST(:wall AS double precision) FROM bumped RETURNING slot), "
+    "att AS (UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :worker, "
+    "  wall_s = :wall, finished_at = now() WHERE id = :aid AND EXISTS (SELECT 1 FROM bumped) RETURNING id), "
+    "sl AS (UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s "
+    "  AND EXISTS (SELECT 1 FROM bumped) RETURNING slot), "
+    # The sample that meets the last quota hands the release to the packager at once: the quotas as
+    # they were plus this increment. A concurrent increment this snapshot misses only makes the sum
+    # smaller (never an early hand-off); the scheduler's hand-off catches that case on its next pass.
+    "handed AS (UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
+    "  WHERE id = :r AND status = 'running' AND EXISTS (SELECT 1 FROM bumped) "
+    "  AND (SELECT sum(accepted) + 1 = sum(target) FROM quotas WHERE release_id = :r) RETURNING id) "
+    "SELECT (SELECT v FROM has), EXISTS (SELECT 1 FROM bumped)")
 
 
 def record_failure(conn: Connection, attempt: Row, reason: str, message: str, worker: str | None,
@@ -136,6 +142,17 @@ def running_attempts(conn: Connection, restart_grace_s: float) -> list[tuple[int
         {"grace": float(restart_grace_s)}).all()]
 
 
+def lock_lost_running(conn: Connection, restart_grace_s: float) -> list[int]:
+    """Ids of the :func:`running_attempts` whose slot lock is free (their worker is gone), in one statement;
+    each of their slot locks is taken for the rest of the caller's transaction (the others are not touched)."""
+    return [int(aid) for (aid,) in conn.execute(text(
+        "SELECT t.id FROM (SELECT a.id, a.release_id, a.slot FROM attempts a JOIN releases r ON r.id = a.release_id "
+        "  WHERE a.status = 'running' AND r.status = 'running' AND (a.started_at >= pg_postmaster_start_time() "
+        "    OR now() >= pg_postmaster_start_time() + make_interval(secs => :grace)) ORDER BY a.id OFFSET 0) t "
+        "WHERE pg_try_advisory_xact_lock(CAST(t.release_id AS integer), t.slot)"),
+        {"grace": float(restart_grace_s)})]
+
+
 def in_doubt(conn: Connection, attempt_id: int, restart_grace_s: float) -> bool:
     """True when the attempt is running since before the database server's restart, within
     ``restart_grace_s`` of it: its free slot lock does not mean that its worker is gone."""
@@ -168,10 +185,11 @@ def _failure_row(conn: Connection, attempt: Row, reason: str, message: str, work
                   "msg": (message or "")[:2000], "w": worker, "final": final})
 
 
-def mark_running(conn: Connection, attempt_id: int, worker: str) -> None:
-    """A delivery starts the attempt (the caller holds the slot's lock)."""
+def mark_running(conn: Connection, attempt_id: int, worker: str, signature: str | None = None) -> None:
+    """A delivery starts the attempt (the caller holds the slot's lock), with the signature it claimed if any."""
     conn.execute(text("UPDATE attempts SET status = 'running', deliveries = deliveries + 1, started_at = now(), "
-                      "worker = :w WHERE id = :id"), {"id": attempt_id, "w": worker})
+                      "worker = :w, signature = coalesce(CAST(:sig AS text), signature) WHERE id = :id"),
+                 {"id": attempt_id, "w": worker, "sig": signature})
 
 
 def requeue(conn: Connection, attempt_id: int) -> None:
@@ -188,6 +206,24 @@ def insert_queued(conn: Connection, release_id: int, planned: Planned, dispatche
         "VALUES (:r, :slot, :attempt, :level, :template, :seed, :sig, 'queued', now(), 1, :me) RETURNING id"),
         {"r": release_id, "slot": c.slot, "attempt": c.attempt, "level": c.level, "template": c.template,
          "seed": c.seed, "sig": planned.signature, "me": dispatched_by}).scalar_one())
+
+
+def insert_queued_many(conn: Connection, release_id: int, planned: list[Planned], dispatched_by: str) -> dict[int, int]:
+    """:func:`insert_queued` of many planned candidates (one per slot) in one statement; returns slot -> attempt id."""
+    if not planned:
+        return {}
+    cs = [p.candidate for p in planned]
+    rows = conn.execute(text(
+        "INSERT INTO attempts (release_id, slot, attempt, level, template, seed, signature, status, "
+        "  dispatched_at, dispatches, dispatched_by) "
+        "SELECT :r, t.slot, t.attempt, t.level, t.template, t.seed, t.sig, 'queued', now(), 1, :me "
+        "FROM unnest(CAST(:slots AS integer[]), CAST(:attempts AS integer[]), CAST(:levels AS smallint[]), "
+        "  CAST(:templates AS text[]), CAST(:seeds AS bigint[]), CAST(:sigs AS text[])) WITH ORDINALITY "
+        "  AS t(slot, attempt, level, template, seed, sig, n) ORDER BY t.n RETURNING slot, id"),
+        {"r": release_id, "slots": [c.slot for c in cs], "attempts": [c.attempt for c in cs],
+         "levels": [c.level for c in cs], "templates": [c.template for c in cs], "seeds": [c.seed for c in cs],
+         "sigs": [p.signature for p in planned], "me": dispatched_by}).all()
+    return {int(slot): int(aid) for slot, aid in rows}
 
 
 def insert_unplanned_failure(conn: Connection, release_id: int, candidate: Candidate, signature: str | None,

@@ -64,8 +64,9 @@ def _session_lock(engine: Engine, statement: str, params: dict[str, int]) -> Ite
         finally:
             try:
                 conn.rollback()
-                conn.execute(text("SELECT pg_advisory_unlock_all()"))
-                conn.commit()
+                # outside a transaction (one round trip, not BEGIN + SELECT + COMMIT); the pool gives the
+                # connection back to its next user with the default isolation level again
+                conn.execution_options(isolation_level="AUTOCOMMIT").execute(text("SELECT pg_advisory_unlock_all()"))
             except Exception:  # the connection is gone: so is the lock
                 conn.invalidate()
 

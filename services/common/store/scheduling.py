@@ -36,6 +36,13 @@ def queued_count(conn: Connection) -> int:
     return int(conn.execute(text("SELECT count(*) FROM attempts WHERE status = 'queued'")).scalar_one())
 
 
+def queue_state(conn: Connection) -> tuple[int, int]:
+    """(queued attempts without a live message, queued attempts), in one index scan."""
+    unpublished, queued = conn.execute(text(
+        "SELECT count(*) FILTER (WHERE dispatched_at IS NULL), count(*) FROM attempts WHERE status = 'queued'")).one()
+    return int(unpublished), int(queued)
+
+
 def stale_queued(conn: Connection, grace_s: float, overdue_s: float) -> list[tuple[int, bool]]:
     """(attempt id, overdue) of the queued attempts published more than ``grace_s`` ago; overdue: more
     than ``overdue_s`` ago."""
@@ -44,6 +51,13 @@ def stale_queued(conn: Connection, grace_s: float, overdue_s: float) -> list[tup
         "WHERE status = 'queued' AND dispatched_at < now() - make_interval(secs => :grace)"),
         {"grace": grace_s, "after": overdue_s}).all()
     return [(int(a), bool(o)) for a, o in rows]
+
+
+def any_stale_queued(conn: Connection, grace_s: float) -> bool:
+    """Whether a queued attempt was published more than ``grace_s`` ago (an index probe)."""
+    return bool(conn.execute(text(
+        "SELECT EXISTS (SELECT 1 FROM attempts WHERE status = 'queued' "
+        "AND dispatched_at < now() - make_interval(secs => :grace))"), {"grace": grace_s}).scalar())
 
 
 def unpublish(conn: Connection, attempt_ids: list[int]) -> None:

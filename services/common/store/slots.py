@@ -25,9 +25,33 @@ def activate(conn: Connection, release_id: int, slot: int, attempt_id: int, next
                  {"aid": attempt_id, "n": next_attempt, "r": release_id, "s": slot})
 
 
+def activate_many(conn: Connection, release_id: int, activations: list[tuple[int, int, int]]) -> None:
+    """:func:`activate` of many (slot, attempt id, next attempt) in one statement."""
+    if not activations:
+        return
+    conn.execute(text("UPDATE slots s SET status = 'active', attempt_id = t.aid, next_attempt = t.n, updated_at = now() "
+                      "FROM unnest(CAST(:slots AS integer[]), CAST(:aids AS bigint[]), CAST(:ns AS integer[])) "
+                      "  AS t(slot, aid, n) "
+                      "WHERE s.release_id = :r AND s.slot = t.slot AND s.status = 'pending'"),
+                 {"r": release_id, "slots": [a[0] for a in activations], "aids": [a[1] for a in activations],
+                  "ns": [a[2] for a in activations]})
+
+
 def exhaust(conn: Connection, release_id: int, slot: int, next_attempt: int) -> None:
     conn.execute(text("UPDATE slots SET status = 'exhausted', next_attempt = :n, updated_at = now() "
                       "WHERE release_id = :r AND slot = :s"), {"n": next_attempt, "r": release_id, "s": slot})
+
+
+def has_open(conn: Connection, release_id: int) -> bool:
+    """Whether a slot of the release is still pending or active (an index probe, not a count)."""
+    return bool(conn.execute(text(
+        "SELECT EXISTS (SELECT 1 FROM slots WHERE release_id = :r AND status IN ('pending', 'active'))"),
+        {"r": release_id}).scalar())
+
+
+def exhausted_count(conn: Connection, release_id: int) -> int:
+    return int(conn.execute(text("SELECT count(*) FROM slots WHERE release_id = :r AND status = 'exhausted'"),
+                            {"r": release_id}).scalar_one())
 
 
 def open_and_exhausted(conn: Connection, release_id: int) -> tuple[int, int]:
