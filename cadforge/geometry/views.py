@@ -4,7 +4,10 @@ Eight fixed views (six axis views, two isometric views) are rendered as black-on
 PNG line drawings of the *visible* lines only: sharp edges, boundaries of smooth (G1)
 edges such as fillet boundaries, and outlines (silhouettes) of curved faces. Hidden
 lines are removed by ``HLRBRep_PolyAlgo`` (on a triangulation; default, fast and
-robust) or ``HLRBRep_Algo`` (exact; much slower on filleted/free-form parts).
+robust) or ``HLRBRep_Algo`` (exact; much slower on filleted/free-form parts). A third,
+experimental route (``route="mesh"``) finds the lines ``HLRBRep_PolyAlgo`` draws with
+vectorised point-in-triangle and depth tests on the same triangulation
+(:mod:`cadforge.geometry.view_hlr`); its views look the same, not pixel for pixel.
 
 Framing rule, identical for all views and parts: the bounding sphere (centre = centre
 of the tight axis-aligned bounding box, radius = half its diagonal) fills the frame
@@ -30,6 +33,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import zlib
 from collections import deque
 from pathlib import Path
@@ -52,12 +56,14 @@ from OCP.TopoDS import TopoDS, TopoDS_Shape
 from PIL import Image, ImageDraw
 
 from cadforge.geometry.tessellation import geometric_box, mesh_in_place, to_topods, triangulated_copy
+from cadforge.geometry.view_hlr import line_mesh, visible_polylines_of_views
 from cadforge.geometry.view_set import VIEW_NAMES, Vec3, view_directions
 
 __all__ = ["VIEW_NAMES", "view_directions", "bounding_sphere", "project_visible_edges",
            "render_views"]
 
 CURVE_REL_DEFLECTION = 0.001  # exact algorithm: curve chordal error / sphere radius
+ROUTES = ("polyalgo", "mesh")  # hidden-line removal on the triangulation (render_views(route=...))
 
 
 def _tight_box(meshed: TopoDS_Shape) -> np.ndarray:
@@ -171,8 +177,7 @@ def _segments(compound: TopoDS_Shape | None, deflection: float) -> list[list[tup
     pts = []
     explorer = TopExp_Explorer(compound, TopAbs_VERTEX)
     while explorer.More():
-        p = pnt(vertex(explorer.Current()))
-        pts.append((p.X(), p.Y()))
+        pts.append(pnt(vertex(explorer.Current())).Coord()[:2])
         explorer.Next()
     if len(pts) != 2 * compound.NbChildren():  # nested or not one segment per edge
         return [_edge_points(e, deflection) for e in _edges(compound)]
@@ -220,12 +225,18 @@ class _HLR:
     """Hidden-line removal prepared once for a shape, queried per view."""
 
     def __init__(self, shape: Any, exact: bool, deflection: float | None,
-                 meshed: TopoDS_Shape | None = None) -> None:
+                 meshed: TopoDS_Shape | None = None, route: str = "polyalgo") -> None:
+        if route not in ROUTES:
+            raise ValueError(f"route must be one of {ROUTES}")
         work, self.centre, self.radius = _prepare(shape, meshed)
         self.exact = exact
+        self.route = "exact" if exact else route
         self.deflection = deflection if deflection else CURVE_REL_DEFLECTION * self.radius
         if deflection and not exact:
             mesh_in_place(work, deflection)  # refines only if finer than the default mesh
+        if self.route == "mesh":
+            self.mesh = line_mesh(work, self.centre, self.radius)
+            return
         # Centre the copy at the origin: PolyAlgo ignores the projector origin.
         move = gp_Trsf()
         move.SetTranslation(gp_Vec(*(-float(v) for v in self.centre)))
@@ -259,6 +270,13 @@ class _HLR:
             pieces = [seg for c in compounds for seg in _segments(c, self.deflection)]
         return _chain(pieces, 1e-6 * self.radius)
 
+    def visible_views(self, views: list[tuple[Vec3, Vec3]], scale: float) -> list[list[np.ndarray]]:
+        """:meth:`visible` for several ``(direction, up)`` views; the mesh route samples every
+        ``1 / scale`` model units and does all views in one pass."""
+        if self.route != "mesh":
+            return [self.visible(direction, up) for direction, up in views]
+        return visible_polylines_of_views(self.mesh, [_view_frame(d, up) for d, up in views], scale)
+
 
 def project_visible_edges(shape: Any, direction: Vec3, up: Vec3, *, exact: bool = False,
                           deflection: float | None = None) -> list[np.ndarray]:
@@ -288,21 +306,41 @@ def project_visible_edges(shape: Any, direction: Vec3, up: Vec3, *, exact: bool 
     return [poly + offset for poly in hlr.visible(direction, up)]
 
 
+def _png_bytes(image: Image.Image) -> bytes:
+    """An 8-bit grayscale PNG without metadata: every row unfiltered, deflated with zlib's RLE strategy.
+
+    Pillow picks a filter per row by trying all five (a third of a view's time); on black lines on
+    white, unfiltered rows with RLE are as small and several times faster. Same bytes for the same
+    pixels and zlib."""
+    pixels = np.asarray(image, dtype=np.uint8)
+    height, width = pixels.shape
+    rows = np.zeros((height, width + 1), dtype=np.uint8)  # filter type 0 before each row
+    rows[:, 1:] = pixels
+    deflate = zlib.compressobj(6, zlib.DEFLATED, 15, 9, zlib.Z_RLE)
+    data = deflate.compress(rows.tobytes()) + deflate.flush()
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)  # 8-bit grayscale, no interlace
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data) + chunk(b"IEND", b"")
+
+
 def _write_png(image: Image.Image, path: Path, atomic: bool) -> None:
-    """Write a PNG without metadata; when ``atomic``, durably through :func:`cadforge.fsio.atomic_write`."""
-    options = {"compress_level": 6, "compress_type": zlib.Z_RLE}  # RLE: fastest and smallest here
+    """Write a PNG (:func:`_png_bytes`); when ``atomic``, durably through :func:`cadforge.fsio.atomic_write`."""
+    data = _png_bytes(image)
     if not atomic:
-        image.save(path, "PNG", **options)
+        path.write_bytes(data)
         return
     from cadforge.fsio import atomic_write
 
     with atomic_write(path, "wb") as fh:
-        image.save(fh, "PNG", **options)
+        fh.write(data)
 
 
 def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin: float = 0.06,
                  line_width: int = 2, *, exact: bool = False, meshed: TopoDS_Shape | None = None,
-                 atomic: bool = True) -> list[Path]:
+                 atomic: bool = True, route: str = "polyalgo") -> list[Path]:
     """Render the eight canonical line-drawing views of a shape as PNGs.
 
     Args:
@@ -317,29 +355,32 @@ def render_views(shape: Any, out_dir: str | os.PathLike, size: int = 512, margin
             already has one (the pipeline shares it with the point sampler).
         atomic: Write each PNG to a temporary file and rename it into place. The release
             pipeline passes False: its staging folder is renamed into place as a whole.
+        route: Hidden-line removal when not ``exact``: ``"polyalgo"`` (``HLRBRep_PolyAlgo``, the
+            release's) or ``"mesh"`` (:mod:`cadforge.geometry.view_hlr`; experimental).
 
     Returns:
         Paths of the PNGs in :data:`VIEW_NAMES` order: 8-bit grayscale (mode ``L``),
         black lines on white, byte-identical for the same input.
 
     Raises:
-        ValueError: For a null/degenerate shape or invalid size/margin.
+        ValueError: For a null/degenerate shape or invalid size/margin/route.
     """
     if size < 1 or not 0.0 <= margin < 0.5 or line_width < 1:
         raise ValueError("invalid size, margin or line_width")
     (out := Path(out_dir)).mkdir(parents=True, exist_ok=True)
-    hlr = _HLR(shape, exact, None, meshed)
+    hlr = _HLR(shape, exact, None, meshed, route)
     scale = size * (1.0 - 2.0 * margin) / (2.0 * hlr.radius)
     if exact:
         hlr.deflection = 0.25 / scale  # curve chordal error of ~1/4 pixel
     half = size / 2.0 - 0.5  # image centre in PIL pixel-index coordinates
     paths: list[Path] = []
-    for name, (direction, up) in view_directions().items():
+    views = view_directions()
+    for name, lines in zip(views, hlr.visible_views(list(views.values()), scale)):
         image = Image.new("L", (size, size), 255)
         draw = ImageDraw.Draw(image)
-        for poly in hlr.visible(direction, up):
+        for poly in lines:
             pix = np.column_stack([half + poly[:, 0] * scale, half - poly[:, 1] * scale])
-            draw.line([tuple(p) for p in pix.tolist()], fill=0, width=line_width, joint="curve")
+            draw.line(pix.ravel().tolist(), fill=0, width=line_width, joint="curve")
         paths.append(out / name)
         _write_png(image, paths[-1], atomic)
     return paths

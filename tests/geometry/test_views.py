@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import cadquery as cq
 import numpy as np
@@ -10,7 +12,10 @@ import pytest
 from OCP.BRep import BRep_Tool
 from OCP.TopLoc import TopLoc_Location
 from PIL import Image
+from scipy import ndimage
 
+from cadforge.geometry.step_cloud import reread_step
+from cadforge.geometry.tessellation import triangulated_copy
 from cadforge.geometry.views import (
     VIEW_NAMES,
     bounding_sphere,
@@ -18,6 +23,7 @@ from cadforge.geometry.views import (
     render_views,
     view_directions,
 )
+from cadforge.templates import get_template
 
 SIZE, MARGIN = 512, 0.06
 HOLES = [(sx * 20.0, sy * 10.0) for sx in (-1, 1) for sy in (-1, 1)]
@@ -211,3 +217,80 @@ def test_rejects_null_shape(tmp_path):
 
     with pytest.raises(ValueError):
         render_views(TopoDS_Shape(), tmp_path)
+
+
+# --- agreement with stored views of real parts ---------------------------------------------------
+# tests/geometry/data/views_reference holds the eight views of seven template parts as the pipeline
+# made them with HLRBRep_PolyAlgo before the views were sped up (parts.json says which). The default
+# route must give the same pixels; the experimental mesh route must look the same: NEAR of the ink
+# pixels of each image within RADIUS px of ink in the other (both ways), ink counts within INK_RATIO.
+REFERENCE = Path(__file__).parent / "data" / "views_reference"
+NEAR, RADIUS, INK_RATIO = 0.96, 2.0, 0.10
+
+
+def _ink_near(a: np.ndarray, b: np.ndarray) -> float:
+    """Fraction of the ink pixels of ``a`` within RADIUS px of an ink pixel of ``b``."""
+    if not a.any():
+        return 1.0
+    return float((ndimage.distance_transform_edt(~b)[a] <= RADIUS).mean())
+
+
+def _same_drawing(new: np.ndarray, ref: np.ndarray) -> bool:
+    return (_ink_near(new, ref) >= NEAR and _ink_near(ref, new) >= NEAR
+            and abs(new.sum() / max(ref.sum(), 1) - 1.0) <= INK_RATIO)
+
+
+@pytest.fixture(scope="module")
+def reference_views(tmp_path_factory):
+    """Today's views of the reference parts on both routes (re-read STEP solid and its mesh, as the
+    pipeline does): ``{route: {part: folder}}``."""
+    out = tmp_path_factory.mktemp("reference_views")
+    folders: dict[str, dict[str, Path]] = {"polyalgo": {}, "mesh": {}}
+    for part in json.loads((REFERENCE / "parts.json").read_text())["parts"]:
+        key = f"{part['template']}_{part['seed']}"
+        shape = get_template(part["template"]).generate(part["seed"]).build()
+        solid = reread_step(shape, out / f"{key}.step", product=part["template"], fsync=False)
+        meshed = triangulated_copy(solid)
+        for route, by_part in folders.items():
+            render_views(solid, out / route / key, meshed=meshed, atomic=False, route=route)
+            by_part[key] = out / route / key
+    return folders
+
+
+def test_default_views_have_the_reference_pixels(reference_views):
+    assert len(reference_views["polyalgo"]) == 7
+    for key, folder in reference_views["polyalgo"].items():
+        for name in VIEW_NAMES:
+            with Image.open(folder / name) as new, Image.open(REFERENCE / key / name) as ref:
+                assert new.mode == "L" and new.size == (SIZE, SIZE)
+                assert np.array_equal(np.asarray(new), np.asarray(ref)), f"{key}/{name}"
+
+
+def test_mesh_route_views_match_the_references(reference_views):
+    failures = []
+    for key, folder in reference_views["mesh"].items():
+        for name in VIEW_NAMES:
+            new, ref = _dark(folder / name), _dark(REFERENCE / key / name)
+            if not _same_drawing(new, ref):
+                failures.append(f"{key}/{name}: {_ink_near(new, ref):.3f} {_ink_near(ref, new):.3f} "
+                                f"ink {new.sum()}/{ref.sum()}")
+    assert not failures, failures
+
+
+def test_reference_comparison_rejects_wrong_views(reference_views):
+    """The tolerance is tight enough to catch a swapped view, a mirror image or a 3 px shift."""
+    key = "bearing_pillow_housing_0"
+    ref_top = _dark(REFERENCE / key / "04_pos_z_top.png")
+    top = _dark(reference_views["mesh"][key] / "04_pos_z_top.png")
+    assert _same_drawing(top, ref_top)
+    assert not _same_drawing(_dark(reference_views["mesh"][key] / "00_pos_x.png"), ref_top)
+    iso = "06_iso_posx_posy_posz.png"
+    bracket = _dark(reference_views["mesh"]["l_bracket_4"] / iso)
+    assert _same_drawing(bracket, _dark(REFERENCE / "l_bracket_4" / iso))
+    assert not _same_drawing(bracket[:, ::-1], _dark(REFERENCE / "l_bracket_4" / iso))
+    assert not _same_drawing(np.roll(top, 3, axis=1), ref_top)
+
+
+def test_rejects_unknown_route(tmp_path):
+    with pytest.raises(ValueError):
+        render_views(_plate(), tmp_path, route="zbuffer")
