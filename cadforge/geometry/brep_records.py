@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from OCP.BRep import BRep_Tool
-from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Curve2d, BRepAdaptor_Surface
+from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Curve2d
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepTools import BRepTools, BRepTools_WireExplorer
 from OCP.GeomAbs import GeomAbs_CurveType as _CT
@@ -42,18 +42,15 @@ from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.GProp import GProp_GProps
 from OCP.TopAbs import (
     TopAbs_EDGE,
-    TopAbs_FACE,
     TopAbs_FORWARD,
     TopAbs_REVERSED,
-    TopAbs_SHELL,
-    TopAbs_SOLID,
-    TopAbs_VERTEX,
     TopAbs_WIRE,
 )
 from OCP.TopExp import TopExp, TopExp_Explorer
-from OCP.TopoDS import TopoDS, TopoDS_Shape
+from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedMapOfShape
 
+from cadforge.geometry.face_geometry import EdgeGeometry, FaceGeometry, SolidGeometry, solid_geometry
 from cadforge.geometry.tessellation import to_topods
 
 __all__ = ["SCHEMA_VERSION", "SCHEMA_PATH", "SMOOTH_ANGLE_DEG", "brep_records",
@@ -94,25 +91,17 @@ def _xyz(v: Any) -> list[float]:
     return [0.0 if abs(c) < _SNAP else _num(c) for c in (v.X(), v.Y(), v.Z())]
 
 
-def _index_map(shape: TopoDS_Shape, kind: Any) -> TopTools_IndexedMapOfShape:
-    """Returns ``TopExp.MapShapes_s`` for one sub-shape kind (the id source)."""
-    m = TopTools_IndexedMapOfShape()
-    TopExp.MapShapes_s(shape, kind, m)
-    return m
-
-
 class _FaceGeom:
-    """Cached surface adaptor of one face for normal evaluation."""
+    """One face's shared geometry (:class:`FaceGeometry`) and its normal evaluation."""
 
-    __slots__ = ("face", "surf", "reversed", "bounds")
+    __slots__ = ("info", "face", "surf", "reversed", "bounds")
 
-    def __init__(self, face: Any) -> None:
-        self.face = face
-        self.surf = BRepAdaptor_Surface(face)
-        self.reversed = face.Orientation() == TopAbs_REVERSED
-        s = self.surf
-        self.bounds = (s.FirstUParameter(), s.LastUParameter(),
-                       s.FirstVParameter(), s.LastVParameter())
+    def __init__(self, info: FaceGeometry) -> None:
+        self.info = info
+        self.face = info.face
+        self.surf = info.adaptor
+        self.reversed = info.reversed
+        self.bounds = info.bounds
 
     def normal(self, u: float, v: float) -> gp_Vec | None:
         """Outward unit normal at ``(u, v)``; nudged inward at singular points."""
@@ -140,10 +129,8 @@ class _FaceGeom:
 # --- records ----------------------------------------
 def _face_record(fid: int, fg: _FaceGeom, loops: list[dict]) -> dict:
     """Builds the JSON record of one face."""
-    props = GProp_GProps()
-    BRepGProp.SurfaceProperties_s(fg.face, props)
     s = fg.surf
-    stype = _SURFACE_TYPES.get(s.GetType(), "other")
+    stype = _SURFACE_TYPES.get(fg.info.kind, "other")
     normal = radius = minor = axis = None
     if stype == "plane":
         n = fg.center_normal()
@@ -158,8 +145,8 @@ def _face_record(fid: int, fg: _FaceGeom, loops: list[dict]) -> dict:
             radius, minor = _num(prim.MajorRadius()), _num(prim.MinorRadius())
     elif stype == "sphere":
         radius = _num(s.Sphere().Radius())
-    return {"id": fid, "surface_type": stype, "area": _num(props.Mass()),
-            "centroid": _xyz(props.CentreOfMass()),
+    return {"id": fid, "surface_type": stype, "area": _num(fg.info.area),
+            "centroid": _xyz(fg.info.centroid),
             "orientation": "reversed" if fg.reversed else "forward",
             "normal": normal, "radius": radius, "minor_radius": minor, "axis": axis,
             "loops": loops}
@@ -235,12 +222,13 @@ def _convexity(edge: Any, use1: tuple[int, Any], use2: tuple[int, Any],
     return "convex" if cross.Dot(tan) > 0.0 else "concave"
 
 
-def _edge_record(eid: int, edge: Any, uses: list[tuple[int, Any]],
+def _edge_record(eg: EdgeGeometry, uses: list[tuple[int, Any]],
                  faces: list[_FaceGeom], vertex_map: TopTools_IndexedMapOfShape) -> dict:
     """Builds the JSON record of one edge from its uses ``(face_id, oriented_edge)``."""
+    eid, edge, degenerated = eg.index, eg.edge, eg.degenerated
     props = GProp_GProps()
-    BRepGProp.LinearProperties_s(edge, props)
-    degenerated = bool(BRep_Tool.Degenerated_s(edge))
+    if not degenerated:
+        BRepGProp.LinearProperties_s(edge, props)
     ctype = "other"  # a degenerated edge has no 3D curve
     if not degenerated:
         try:
@@ -267,13 +255,15 @@ def _edge_record(eid: int, edge: Any, uses: list[tuple[int, Any]],
             "is_degenerated": degenerated, "vertices": verts}
 
 
-def brep_records(shape: Any) -> dict:
+def brep_records(shape: Any, geometry: SolidGeometry | None = None) -> dict:
     """Builds the ``brep.json`` document of a shape.
 
     Args:
         shape: A ``TopoDS_Shape``, a cadquery ``Shape`` (anything with a
             ``.wrapped`` TopoDS_Shape) or a cadquery ``Workplane`` (its
             objects, combined into a compound when there are several).
+        geometry: The shape's :func:`cadforge.geometry.face_geometry.solid_geometry`, when the
+            caller has it (the pipeline shares it with the point sampler and the text); made here otherwise.
 
     Returns:
         A JSON-ready dict with keys ``schema_version``, ``counts``, ``faces``,
@@ -286,37 +276,24 @@ def brep_records(shape: Any) -> dict:
         ValueError: If a computed value is not finite (e.g. infinite faces).
     """
     s = to_topods(shape)
-    face_map = _index_map(s, TopAbs_FACE)
-    edge_map = _index_map(s, TopAbs_EDGE)
-    vertex_map = _index_map(s, TopAbs_VERTEX)
-    n_faces, n_edges, n_verts = face_map.Extent(), edge_map.Extent(), vertex_map.Extent()
-
-    uses: list[list[tuple[int, Any]]] = [[] for _ in range(n_edges)]
-    geoms: list[_FaceGeom] = []
-    face_recs = []
-    for i in range(n_faces):
-        face = TopoDS.Face_s(face_map.FindKey(i + 1))
-        fg = _FaceGeom(face)
-        geoms.append(fg)
-        loops = _face_loops(i, face, edge_map, uses)
-        face_recs.append(_face_record(i, fg, loops))
-
-    edge_recs = [
-        _edge_record(j, TopoDS.Edge_s(edge_map.FindKey(j + 1)), uses[j], geoms, vertex_map)
-        for j in range(n_edges)
-    ]
+    geo = geometry if geometry is not None else solid_geometry(s)
+    edge_map, vertex_map = geo.edge_map, geo.vertex_map
+    uses: list[list[tuple[int, Any]]] = [[] for _ in range(len(geo.edges))]
+    geoms = [_FaceGeom(info) for info in geo.faces]
+    face_recs = [_face_record(fg.info.index, fg, _face_loops(fg.info.index, fg.face, edge_map, uses)) for fg in geoms]
+    edge_recs = [_edge_record(eg, uses[eg.index], geoms, vertex_map) for eg in geo.edges]
     vert_recs = [
         {"id": k, "point": _xyz(BRep_Tool.Pnt_s(TopoDS.Vertex_s(vertex_map.FindKey(k + 1))))}
-        for k in range(n_verts)
+        for k in range(vertex_map.Extent())
     ]
     return {
         "schema_version": SCHEMA_VERSION,
         "counts": {
-            "faces": n_faces,
-            "edges": n_edges,
-            "vertices": n_verts,
-            "shells": _index_map(s, TopAbs_SHELL).Extent(),
-            "solids": _index_map(s, TopAbs_SOLID).Extent(),
+            "faces": len(geo.faces),
+            "edges": len(geo.edges),
+            "vertices": geo.vertices,
+            "shells": geo.shells,
+            "solids": geo.solids,
         },
         "faces": face_recs,
         "edges": edge_recs,

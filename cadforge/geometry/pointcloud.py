@@ -5,12 +5,19 @@ exact analytic/B-spline surface inside the trimmed face, and carry outward unit
 normals and the id of the face they were drawn from.
 
 Per face (``TopExp.MapShapes_s`` order): counts are allocated by exact area
-(``BRepGProp``, largest remainder, at least one point per face when possible);
+(``BRepGProp``, largest remainder, at least one point per face when possible; the areas, adaptors and
+bounds come from the shape's one pass :func:`cadforge.geometry.face_geometry.solid_geometry`, which
+the pipeline shares with the B-Rep records and the text);
 ``(u, v)`` candidates are drawn area-weighted from the UV nodes of a private,
 deterministically meshed copy of the shape (:func:`cadforge.geometry.tessellation.triangulated_copy`;
-the caller's shape and any mesh it carries are left alone), kept when ``BRepTopAdaptor_FClass2d`` says IN or ON,
-and the exact surface is evaluated there for the point and the normal (flipped
-on ``TopAbs_REVERSED`` faces; nudged off degenerate points such as poles).
+the caller's shape and any mesh it carries are left alone; its triangulations read in one kernel call,
+:mod:`cadforge.geometry.face_meshes`), and the exact surface is evaluated there for the point and the
+normal (flipped on ``TopAbs_REVERSED`` faces; nudged off degenerate points such as poles).
+A candidate can only fall outside the trimmed face in a triangle with a node on a curved ``(u, v)``
+boundary; there ``BRepTopAdaptor_FClass2d`` decides (kept when IN or ON), except that on circular
+boundaries only candidates within twice the arc's sagitta of a chord are asked (the others are inside:
+the triangulation matches the boundary up to those slivers), which leaves the classifier a few
+dozen calls per part instead of most candidates.
 Elementary surfaces are evaluated vectorized in numpy, others through
 ``BRepAdaptor_Surface.D1``.
 """
@@ -28,7 +35,7 @@ from OCP.BRepAdaptor import BRepAdaptor_Curve2d, BRepAdaptor_Surface
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepTools import BRepTools
 from OCP.BRepTopAdaptor import BRepTopAdaptor_FClass2d
-from OCP.GeomAbs import GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Line, GeomAbs_Plane, GeomAbs_Sphere, GeomAbs_Torus
+from OCP.GeomAbs import GeomAbs_Circle, GeomAbs_Cone, GeomAbs_Cylinder, GeomAbs_Line, GeomAbs_Plane, GeomAbs_Sphere, GeomAbs_Torus
 from OCP.gp import gp_Pnt, gp_Pnt2d, gp_Vec
 from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_IN, TopAbs_ON, TopAbs_REVERSED
@@ -36,8 +43,11 @@ from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS
 from OCP.TopTools import TopTools_IndexedMapOfShape
+from scipy.spatial import cKDTree
 
 from cadforge.cad.part import Part
+from cadforge.geometry.face_geometry import FaceGeometry, SolidGeometry, solid_geometry
+from cadforge.geometry.face_meshes import FaceTriangulation, face_triangulations, read_triangulation
 from cadforge.geometry.tessellation import to_topods, triangulated_copy
 
 __all__ = ["PointCloud", "face_map", "sample_surface", "write_pointcloud_npz"]
@@ -113,29 +123,88 @@ def _face_areas(faces: list) -> np.ndarray:
     return areas
 
 
-def _curved_boundary_nodes(face, tri, loc) -> np.ndarray | None:
-    """1-based triangulation nodes on edges whose curve in ``(u, v)`` is not a straight line.
+def _curved_boundary_nodes(face, tri, loc, uv: np.ndarray | None = None):
+    """1-based triangulation nodes on edges whose curve in ``(u, v)`` is not a straight line, and their chords.
 
     Straight boundaries are matched exactly by the triangulation, so a triangle with no node on
-    a curved boundary lies inside the trimmed face; only candidates in the other triangles need
-    the face classifier. None when an edge has no polygon on the triangulation (check all)."""
+    a curved boundary lies inside the trimmed face; only candidates in the other triangles may
+    need the face classifier. Returns ``(nodes, other, chords)``: ``other`` the nodes on curved
+    edges that are not circles in ``(u, v)`` (their triangles' candidates all go to the classifier);
+    ``chords`` ``(start (K, 2), end (K, 2), band (K,))``, one per pair of consecutive nodes of the
+    circular edges, ``band`` twice the arc's sagitta over the chord (a candidate farther than that from
+    every chord is inside). The whole result is None when an edge has no polygon on the
+    triangulation (check all)."""
     nodes: list[int] = []
+    other: list[int] = []
+    starts, ends, bands = [np.empty((0, 2))], [np.empty((0, 2))], [np.empty(0)]
     explorer = TopExp_Explorer(face, TopAbs_EDGE)
     while explorer.More():
         edge = TopoDS.Edge_s(explorer.Current())
         explorer.Next()
-        if BRepAdaptor_Curve2d(edge, face).GetType() == GeomAbs_Line:
+        pcurve = BRepAdaptor_Curve2d(edge, face)
+        kind = pcurve.GetType()
+        if kind == GeomAbs_Line:
             continue
         poly = BRep_Tool.PolygonOnTriangulation_s(edge, tri, loc)
         if poly is None:
             return None
         ids = poly.Nodes()
-        nodes.extend(ids.Value(i) for i in range(ids.Lower(), ids.Upper() + 1))
-    return np.unique(np.asarray(nodes, dtype=np.int64))
+        edge_nodes = [ids.Value(i) for i in range(ids.Lower(), ids.Upper() + 1)]
+        nodes.extend(edge_nodes)
+        ids0 = np.asarray(edge_nodes, dtype=np.int64) - 1
+        if kind != GeomAbs_Circle or uv is None or len(ids0) < 2 or ids0.min() < 0 or ids0.max() >= len(uv):
+            other.extend(edge_nodes)
+            continue
+        radius = pcurve.Circle().Radius()
+        a, b = uv[ids0[:-1]], uv[ids0[1:]]
+        half = 0.5 * np.linalg.norm(b - a, axis=1)
+        if not (np.isfinite(half).all() and (half < 0.5 * radius).all()):  # minor arcs under 60 degrees
+            other.extend(edge_nodes)
+            continue
+        starts.append(a)
+        ends.append(b)
+        bands.append(2.0 * (radius - np.sqrt(radius * radius - half * half)) + 1e-12 * radius)
+    chords = (np.concatenate(starts), np.concatenate(ends), np.concatenate(bands))
+    return np.unique(np.asarray(nodes, dtype=np.int64)), np.unique(np.asarray(other, dtype=np.int64)), chords
 
 
-def _uv_triangles(face, kind):
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point ``p[i]`` from the segment ``a[i] b[i]`` (row-wise)."""
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+_NEAREST_CHORDS = 8  # chords looked at per candidate (more within reach: the classifier decides)
+
+
+def _near_chords(cand: np.ndarray, chords, floor: float) -> np.ndarray:
+    """Which candidates lie within a chord's band (or ``floor``) of a circular boundary chord.
+
+    A point that close to a chord is within the chord's half length plus band of its middle, so
+    only the chords whose middles lie within the largest such reach are measured (the nearest
+    :data:`_NEAREST_CHORDS`; a candidate with more within reach counts as near)."""
+    start, end, band = chords
+    if not len(start) or not len(cand):
+        return np.zeros(len(cand), dtype=bool)
+    width = np.maximum(band, floor)
+    mid = 0.5 * (start + end)
+    reach = float((0.5 * np.linalg.norm(end - start, axis=1) + width).max()) * (1 + 1e-9) + floor
+    k = min(_NEAREST_CHORDS, len(mid))
+    dist, which = cKDTree(mid).query(cand, k=k, distance_upper_bound=reach)
+    dist, which = dist.reshape(len(cand), k), which.reshape(len(cand), k)
+    found = np.isfinite(dist)
+    j = np.where(found, which, 0)
+    d = _segment_distance(np.repeat(cand, k, axis=0), start[j.ravel()], end[j.ravel()]).reshape(len(cand), k)
+    return ((d <= width[j]) & found).any(axis=1) | found[:, -1]
+
+
+def _uv_triangles(face, kind, mesh: FaceTriangulation | None = None):
     """Return ``(uv_tris (T,3,2), weights (T,), check (T,) bool)`` of a face's triangulation, or None.
+
+    ``mesh`` is the face's triangulation already read into arrays (:mod:`cadforge.geometry.face_meshes`);
+    read here otherwise.
 
     The weights are the triangles' areas up to a factor common to the face: on planes and
     cylinders (most faces) area in ``(u, v)`` is proportional to area on the surface, so the
@@ -146,27 +215,35 @@ def _uv_triangles(face, kind):
     if tri is None or tri.NbTriangles() == 0 or not tri.HasUVNodes():
         return None
     nn = tri.NbNodes()
-    uv = np.array([tri.UVNode(i).Coord() for i in range(1, nn + 1)], dtype=np.float64).reshape(-1, 2)
-    idx = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)]) - 1
+    arrays = mesh if mesh is not None and mesh.uv is not None else read_triangulation(tri)
+    uv, idx = arrays.uv, arrays.triangles
+    if uv is None:  # HasUVNodes said otherwise: should not happen
+        return None
     u0, u1 = uv[idx[:, 1]] - uv[idx[:, 0]], uv[idx[:, 2]] - uv[idx[:, 0]]
     uv_areas = 0.5 * np.abs(u0[:, 0] * u1[:, 1] - u0[:, 1] * u1[:, 0])
     areas = uv_areas
     if kind not in (GeomAbs_Plane, GeomAbs_Cylinder):
-        xyz = np.array([tri.Node(i).Coord() for i in range(1, nn + 1)], dtype=np.float64).reshape(-1, 3)
+        xyz = arrays.nodes
         p0, p1, p2 = xyz[idx[:, 0]], xyz[idx[:, 1]], xyz[idx[:, 2]]
         areas = 0.5 * np.linalg.norm(_cross(p1 - p0, p2 - p0), axis=1)
         if not np.isfinite(areas).all() or areas.sum() <= 0:
             areas = uv_areas
     if not np.isfinite(areas).all() or areas.sum() <= 0:
         return None
-    curved = _curved_boundary_nodes(face, tri, loc)
-    if curved is None:
+    boundary = _curved_boundary_nodes(face, tri, loc, uv)
+    chords = None
+    if boundary is None:
         check = np.ones(len(idx), dtype=bool)
     else:
+        curved, other, chords = boundary
         on_curve = np.zeros(nn, dtype=bool)
         on_curve[curved[(curved >= 1) & (curved <= nn)] - 1] = True
         check = on_curve[idx].any(axis=1)
-    return uv[idx], areas, check
+        on_other = np.zeros(nn, dtype=bool)
+        on_other[other[(other >= 1) & (other <= nn)] - 1] = True
+        always = on_other[idx].any(axis=1)
+        chords = (*chords, always)
+    return uv[idx], areas, check, chords
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -180,14 +257,20 @@ def _candidates(rng, tris, count: int) -> tuple[np.ndarray, np.ndarray]:
 
     Returns the candidates and which of them the face classifier must check."""
     r = rng.random((count, 3))
-    if isinstance(tris, tuple):  # (uv triangles, areas, check)
-        uvt, areas, check = tris
+    if isinstance(tris, tuple):  # (uv triangles, areas, check, chords)
+        uvt, areas, check, chords = tris
         cum = np.cumsum(areas)
         k = np.minimum(np.searchsorted(cum, r[:, 0] * cum[-1], side="right"), len(cum) - 1)
         s = np.sqrt(r[:, 1:2])
         a, b = 1.0 - s, s * (1.0 - r[:, 2:3])
         t = uvt[k]
-        return a * t[:, 0] + b * t[:, 1] + (1.0 - a - b) * t[:, 2], check[k]
+        cand, need = a * t[:, 0] + b * t[:, 1] + (1.0 - a - b) * t[:, 2], check[k]
+        if chords is not None:  # near a circular chord or in a triangle on another curve: classify
+            lo, hi = uvt.reshape(-1, 2).min(axis=0), uvt.reshape(-1, 2).max(axis=0)
+            floor = 1e-9 * float(np.abs(hi - lo).max())
+            sel = need & ~chords[3][k]
+            need[sel] = _near_chords(cand[sel], chords[:3], floor)
+        return cand, need
     lo, hi = tris  # UV-box fallback: array [[umin, vmin], [umax, vmax]]
     return lo + r[:, :2] * (hi - lo), np.ones(count, dtype=bool)
 
@@ -235,8 +318,8 @@ def _analytic_eval(adaptor, kind, uv: np.ndarray):
 class _FaceEval:
     """Evaluates points and raw normals ``D1U x D1V`` on one face's surface."""
 
-    def __init__(self, face):
-        self.adaptor = BRepAdaptor_Surface(face, True)
+    def __init__(self, face, adaptor=None):
+        self.adaptor = BRepAdaptor_Surface(face, True) if adaptor is None else adaptor
         self.kind = self.adaptor.GetType()
         self.flip = face.Orientation() == TopAbs_REVERSED
         self._p, self._du, self._dv = gp_Pnt(), gp_Vec(), gp_Vec()
@@ -277,14 +360,17 @@ class _FaceEval:
         return np.asarray(pts, dtype=np.float64), -nrm if self.flip else nrm
 
 
-def _sample_face(rng, face, count: int):
-    """Sample ``count`` points on one (meshed) face; return ``(points, normals)``."""
-    umin, umax, vmin, vmax = BRepTools.UVBounds_s(face)
+def _sample_face(rng, face, count: int, info: FaceGeometry | None = None, mesh: FaceTriangulation | None = None):
+    """Sample ``count`` points on one (meshed) face; return ``(points, normals)``.
+
+    ``info`` is the face's shared geometry (its adaptor and bounds; the meshed copy's face has the same
+    surface and parameters), ``mesh`` its triangulation's arrays; both made here when not given."""
+    umin, umax, vmin, vmax = BRepTools.UVBounds_s(face) if info is None else info.bounds
     lo, hi = np.array([umin, vmin]), np.array([umax, vmax])
     classifier = BRepTopAdaptor_FClass2d(face, _CLASS_TOL)
     perform = classifier.Perform
-    ev = _FaceEval(face)
-    tris = _uv_triangles(face, ev.kind)
+    ev = _FaceEval(face, None if info is None else info.adaptor)
+    tris = _uv_triangles(face, ev.kind, mesh)
     sources = ([tris] if tris is not None else []) + [np.stack([lo, hi])]
     kept: list[np.ndarray] = []
     need = count
@@ -305,7 +391,8 @@ def _sample_face(rng, face, count: int):
     return ev.normals(uv, (lo + hi) / 2, hi - lo)
 
 
-def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None) -> PointCloud:
+def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None,
+                   geometry: SolidGeometry | None = None) -> PointCloud:
     """Sample points uniformly over the surface of a B-Rep shape.
 
     Args:
@@ -316,6 +403,9 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None
             byte-identical output.
         meshed: The shape's :func:`cadforge.geometry.tessellation.triangulated_copy`, when the caller
             already has one (the pipeline shares it with the views); made here otherwise.
+        geometry: The shape's :func:`cadforge.geometry.face_geometry.solid_geometry` (face areas,
+            adaptors, bounds), when the caller has it (the pipeline shares it with the B-Rep records
+            and the text); made here otherwise. Either way the cloud is the same.
 
     Returns:
         A :class:`PointCloud` ordered by face id, then by sample order.
@@ -326,19 +416,21 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None
     if point_count < 0:
         raise ValueError("point_count must be >= 0")
     src = to_topods(shape)
-    src_faces = face_map(src)
-    if not src_faces:
+    geo = geometry if geometry is not None else solid_geometry(src)
+    if not geo.faces:
         raise ValueError("shape has no faces")
-    counts = _allocate(_face_areas(src_faces), int(point_count))
-    faces = face_map(triangulated_copy(src) if meshed is None else meshed)
-    if len(faces) != len(src_faces):  # copy changed the topology: should not happen
+    counts = _allocate(np.array([abs(f.area) for f in geo.faces]), int(point_count))
+    work = to_topods(triangulated_copy(src) if meshed is None else meshed)
+    faces = face_map(work)
+    if len(faces) != len(geo.faces):  # copy changed the topology: should not happen
         raise ValueError("the meshed copy has other faces than the shape")
+    meshes = iter(face_triangulations(work, [f for f, n in zip(faces, counts) if n > 0]))
     rng = np.random.default_rng(seed)
     pts, nrm, ids = [], [], []
     for fid, (face, n) in enumerate(zip(faces, counts)):
         if n <= 0:
             continue
-        p, q = _sample_face(rng, face, int(n))
+        p, q = _sample_face(rng, face, int(n), geo.faces[fid], next(meshes))
         pts.append(p)
         nrm.append(q)
         ids.append(np.full(len(p), fid, dtype=np.int32))

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cadforge.geometry.face_geometry import SolidGeometry
 from cadforge.geometry.pointcloud import PointCloud, sample_surface, write_pointcloud_npz
 from cadforge.geometry.step import read_step, write_step
 from cadforge.geometry.tessellation import triangulated_copy
@@ -63,15 +64,18 @@ def reread_step(shape: Any, path: str | os.PathLike[str], *, product: str, fsync
 
 
 def write_surface_cloud(solid: Any, path: str | os.PathLike[str], *, point_count: int, seed: int,
-                        meshed: Any = None, atomic: bool = True) -> tuple[Any, PointCloud]:
+                        meshed: Any = None, geometry: SolidGeometry | None = None,
+                        atomic: bool = True) -> tuple[Any, PointCloud]:
     """Sample the re-read STEP ``solid`` and write the npz: ``(the mesh used, the cloud)``.
 
-    ``meshed`` is the solid's :func:`triangulated_copy` when the caller has one (made here
-    otherwise); ``atomic=False`` for a staging folder that is fsynced and renamed as a whole.
+    ``meshed`` is the solid's :func:`triangulated_copy` and ``geometry`` its
+    :func:`cadforge.geometry.face_geometry.solid_geometry` when the caller has them (made here
+    otherwise: the cloud is the same); ``atomic=False`` for a staging folder that is fsynced and
+    renamed as a whole.
     """
     if meshed is None:
         meshed = triangulated_copy(solid)
-    cloud = sample_surface(solid, point_count=point_count, seed=seed, meshed=meshed)
+    cloud = sample_surface(solid, point_count=point_count, seed=seed, meshed=meshed, geometry=geometry)
     write_pointcloud_npz(path, cloud, atomic=atomic)
     return meshed, cloud
 

@@ -145,12 +145,12 @@ def _produce(c: Candidate, spec_json: str, out: Path) -> SampleSummary:
     reread, recheck, rel = _step_roundtrip(out, shape, report, family.name)
     lap("step")
     try:
-        _exports(out, tree, program, ir, reread, recheck, spec, c, family, timings)
+        geometry = _exports(out, tree, program, ir, reread, recheck, spec, c, family, timings)
     except SampleFailure:
         raise
     except Exception as exc:
         raise SampleFailure("export_error", f"{type(exc).__name__}: {exc}") from None
-    metadata = _metadata(out, c, spec, family, tree, program, ir, reread, report, recheck, rel, timings)
+    metadata = _metadata(out, c, spec, family, tree, program, ir, geometry, report, recheck, rel, timings)
     write_text(out / "metadata.json", json.dumps(metadata, indent=2) + "\n")
     return SampleSummary(sample_id=metadata["sample_id"], relpath=metadata["relpath"], level=c.level,
                          template=family.name, category=family.category, hashes=metadata["hashes"],
@@ -158,19 +158,19 @@ def _produce(c: Candidate, spec_json: str, out: Path) -> SampleSummary:
 
 
 def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, Any], program: str, ir: str,
-              reread: Any, report: dict[str, Any], recheck: dict[str, Any], rel: float,
+              geometry: Any, report: dict[str, Any], recheck: dict[str, Any], rel: float,
               timings: dict[str, float]) -> dict[str, Any]:
-    """The ``metadata.json`` document of a sample whose other files are written."""
+    """The ``metadata.json`` document of a sample whose other files are written (``geometry``: the re-read
+    solid's :func:`cadforge.geometry.face_geometry.solid_geometry`, whose box and counts the exports shared)."""
     from cadforge.cad.coverage import parametric_coverage
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.cad.signature import construction_signature
     from cadforge.cad.training_ir import tokenize_ir
 
     clock = time.perf_counter()
-    bb = reread.BoundingBox()
+    bb = geometry.bounding_box
     size = [bb.xlen, bb.ylen, bb.zlen]
-    measures = {"volume": recheck["volume"], "area": recheck["area"], "faces": len(reread.Faces()),
-                "edges": len(reread.Edges()), "vertices": len(reread.Vertices()), "bbox_size": size}
+    measures = {"volume": recheck["volume"], "area": recheck["area"], **geometry.topology_counts(), "bbox_size": size}
     counts = construction_counts(tree)
     counts.update({"faces": measures["faces"], "edges": measures["edges"], "vertices": measures["vertices"],
                    "program_lines": program.count("\n"), "ir_tokens": len(tokenize_ir(ir))})
@@ -211,9 +211,12 @@ def _metadata(out: Path, c: Candidate, spec: Any, family: Any, tree: dict[str, A
 
 
 def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any, mass: dict[str, Any], spec: Any,
-             c: Candidate, family: Any, timings: dict[str, float]) -> None:
+             c: Candidate, family: Any, timings: dict[str, float]) -> Any:
+    """Write every file but ``metadata.json``; return the solid's one pass of face/edge geometry
+    (:func:`cadforge.geometry.face_geometry.solid_geometry`), shared by the cloud, the records, the text and the metadata."""
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.geometry.brep_records import brep_records
+    from cadforge.geometry.face_geometry import solid_geometry
     from cadforge.geometry.mesh import solid_mesh, write_glb
     from cadforge.geometry.step_cloud import write_surface_cloud
     from cadforge.geometry.tessellation import triangulated_copy
@@ -228,18 +231,21 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     # One triangulation serves the mesh, the point sampler and the views; the commit fsyncs every file.
     meshed = triangulated_copy(solid)
     lap("triangulate")
+    geometry = solid_geometry(solid)
+    lap("geometry")
     write_glb(solid_mesh(solid, mass["volume"], meshed), out / "model.glb", atomic=False)
     lap("mesh")
     write_surface_cloud(solid, out / "point_cloud.npz", point_count=spec.point_count, seed=c.seed, meshed=meshed,
-                        atomic=False)  # the one path cadforge replay takes too
+                        geometry=geometry, atomic=False)  # the one path cadforge replay takes too
     lap("pointcloud")
     render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed, atomic=False)
     lap("views")
-    write_text(out / "brep.json", json.dumps(brep_records(solid), separators=(",", ":")) + "\n")  # compact: C encoder
+    write_text(out / "brep.json", json.dumps(brep_records(solid, geometry), separators=(",", ":")) + "\n")  # compact: C encoder
     lap("brep")
     from cadforge.text.descriptions import deterministic_descriptions, record_facts, template_paraphrases, write_text_files
 
-    facts = record_facts(tree, solid, level=c.level, template=family.name, mass=mass)
+    facts = record_facts(tree, solid, level=c.level, template=family.name, mass=mass, geometry=geometry)
     write_text_files(out, deterministic_descriptions(facts, tree), [template_paraphrases(facts, tree, c.seed)],
                      fsync=False)
     lap("text")
+    return geometry

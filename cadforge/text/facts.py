@@ -25,7 +25,7 @@ from __future__ import annotations
 import re
 from collections import Counter
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cadforge.cad.expressions import parse_expression
 from cadforge.cad.registry import (
@@ -47,6 +47,9 @@ from cadforge.cad.validity import mass_properties, topology_counts
 from cadforge.cad.vocabulary import BY_METHOD
 from cadforge.errors import CadforgeError, FormatError
 from cadforge.text.phrases import CHAMFER_OPS, FILLET_OPS, HOLE_OPS, PATTERN_OPS, phrase, phrase_key
+
+if TYPE_CHECKING:
+    from cadforge.geometry.face_geometry import SolidGeometry
 
 FACTS_VERSION = 2
 
@@ -230,7 +233,7 @@ def _parameter_units(features: list[dict[str, Any]]) -> dict[str, str]:
 
 
 def record_facts(tree: dict[str, Any], shape: Any, *, level: int, template: str,
-                 mass: dict[str, Any] | None = None) -> dict[str, Any]:
+                 mass: dict[str, Any] | None = None, geometry: SolidGeometry | None = None) -> dict[str, Any]:
     """JSON-ready facts of a validated record (a feature tree and its built solid).
 
     Args:
@@ -240,6 +243,8 @@ def record_facts(tree: dict[str, Any], shape: Any, *, level: int, template: str,
         template: the family name (recorded as ``family``).
         mass: the solid's ``volume`` and ``area`` when the caller has them already
             (:func:`cadforge.cad.validity.check_solid` computes both); computed here otherwise.
+        geometry: the solid's :func:`cadforge.geometry.face_geometry.solid_geometry` when the caller has it
+            (its bounding box and counts are the ones read here from ``shape`` otherwise).
 
     Returns:
         A dict in a fixed key order: identity; bbox (0.1 mm) and its sides sorted as length/width/height; volume and
@@ -251,8 +256,10 @@ def record_facts(tree: dict[str, Any], shape: Any, *, level: int, template: str,
     semantic = {p["name"]: p["semantic_type"] for p in tree["parameters"]}
     features = [_feature_facts(i + 1, n, semantic, values) for i, n in enumerate(tree["features"])]
     units = _parameter_units(features)
-    bb = shape.BoundingBox()
+    bb = shape.BoundingBox() if geometry is None else geometry.bounding_box
     mass = mass if mass is not None else mass_properties(shape)
+    topology = topology_counts(shape) if geometry is None else geometry.topology_counts()
+    solids = len(shape.Solids()) if geometry is None else geometry.solids
     box = {"x": float(fmt_mm(bb.xlen)), "y": float(fmt_mm(bb.ylen)), "z": float(fmt_mm(bb.zlen))}
     size = sorted(box.values(), reverse=True)
     ops = dict(Counter(f["op"] for f in features))  # first-use order
@@ -267,7 +274,7 @@ def record_facts(tree: dict[str, Any], shape: Any, *, level: int, template: str,
         "size": {"length": size[0], "width": size[1], "height": size[2]},
         "volume": sig(mass["volume"]), "volume_raw": _value(mass["volume"], values),
         "surface_area": sig(mass["area"]), "surface_area_raw": _value(mass["area"], values),
-        **topology_counts(shape), "solids": len(shape.Solids()),
+        **topology, "solids": solids,
         "feature_count": len(features), "parameter_count": len(tree["parameters"]), "op_counts": ops,
         "hole_count": sum(f["holes"] for f in features), "hole_feature_count": sum(ops.get(o, 0) for o in HOLE_OPS),
         "hole_diameters": sorted(diameters), "pattern_count": sum(ops.get(o, 0) for o in PATTERN_OPS),
