@@ -34,7 +34,9 @@ def in_process(refs, point_count: int, scratch: Path) -> dict:
     from cadforge.geometry.step import read_step, write_step
 
     five = seven = 0.0
-    for ref in refs:
+    for i, ref in enumerate(refs[:1] + refs):  # the first one untimed: first-use costs, as the servers' warm-up
+        if i == 1:
+            five = seven = 0.0
         t0 = time.perf_counter()
         compile(ref.text("program"), "p.py", "exec")
         part = tree_to_part(load_program(ref.text("program")).to_tree())
@@ -58,13 +60,19 @@ def server_rate(refs, point_count: int, isolation: str) -> dict:
     t0 = time.perf_counter()
     with SandboxServer(SandboxConfig(isolation=isolation)) as server:
         start = time.perf_counter() - t0
+        evaluate_row(refs[0], refs[0].text("program"), "program", "bench", server, point_count)  # warm, untimed
+        cpu0, own0 = server.request("ping", {})["value"]["cpu_s"], time.thread_time()
         t1 = time.perf_counter()
         rows = [evaluate_row(ref, ref.text("program"), "program", "bench", server, point_count) for ref in refs]
         steady = time.perf_counter() - t1
+        own = time.thread_time() - own0
+        server_cpu = server.request("ping", {})["value"]["cpu_s"] - cpu0  # children reaped so far
         info = dict(server.info)
     ok = sum(all(r["gates"].values()) and r["chamfer"] == 0.0 for r in rows)
     return {"n": len(rows), "all_gates_and_zero_chamfer": ok, "start_s": round(start, 3),
-            "per_s_per_worker": len(rows) / steady, "mean_s": steady / len(rows), "server": info}
+            "per_s_per_worker": len(rows) / steady, "mean_s": steady / len(rows),
+            "evaluator_cpu_ms_per_prediction": round(1000 * own / len(rows), 1),
+            "server_cpu_ms_per_prediction_reaped": round(1000 * server_cpu / len(rows), 1), "server": info}
 
 
 def evaluate_rate(release: Path, refs, split: str, workers: int, out: Path) -> dict:
@@ -77,7 +85,9 @@ def evaluate_rate(release: Path, refs, split: str, workers: int, out: Path) -> d
                       config=SandboxConfig(isolation="bwrap"))
     s = result.report["summary"]
     return {"n": result.evaluated, "workers": workers, "seconds": round(result.seconds, 3),
-            "per_s_per_worker": result.per_worker_rate, "build_rate": s["gate_rates"]["build"],
+            "per_s_per_worker": result.per_worker_rate, "steady_per_s_per_worker": result.steady_per_worker_rate,
+            "steady_per_s_total": (result.steady_per_worker_rate or 0.0) * result.workers,
+            "build_rate": s["gate_rates"]["build"],
             "max_chamfer": s["chamfer"]["max"]}
 
 
@@ -110,6 +120,9 @@ def main() -> int:
     if not args.skip_bwrap and probe_sandbox()["ok"]:
         out["server_bwrap"] = server_rate(refs, point_count, "bwrap")
         out["evaluate_bwrap"] = evaluate_rate(release, refs, args.split, args.workers, tmp)
+    if "server_bwrap" in out:
+        out["bwrap_per_worker_over_in_process_seven"] = round(
+            out["server_bwrap"]["per_s_per_worker"] / out["in_process"]["seven_gates_per_s"], 3)
     machine["loadavg_after"] = os.getloadavg()
     out["real_harness_reference_per_s"] = 4.3
     print(json.dumps(out, indent=2, default=str))

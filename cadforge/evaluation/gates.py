@@ -28,6 +28,7 @@ import ast
 import base64
 import fcntl
 import json
+import mmap
 import os
 import re
 import resource
@@ -193,23 +194,50 @@ def static_gates(text: str, fmt: str = "program") -> tuple[list[str], dict[str, 
 
 _TIMES: dict[str, float] = {}
 _LAST: list[Any] = [None, 0.0]
+STAGE_BYTES = 32
+_STAGE_PAGE: list[mmap.mmap | None] = [None]
+
+
+def use_stage_page(page: mmap.mmap | None) -> None:
+    """Also record the gate in progress in ``page``, a shared anonymous mapping of the server's that
+    its forked children inherit: the server reads the gate of a timeout or crash there without
+    capturing (and so waiting for the end of) the child's output. The untrusted grandchild unmaps it
+    before the prediction runs (:func:`_confine`)."""
+    _STAGE_PAGE[0] = page
+
+
+def read_stage_page(page: mmap.mmap) -> str | None:
+    """The gate last recorded in ``page`` (None when none was)."""
+    raw = page[:STAGE_BYTES].split(b"\0", 1)[0]
+    return raw.decode("ascii", "replace") or None
 
 
 def _mark(stage: str) -> None:
-    """Record the gate in progress on stdout (captured by the server: it names the gate of a
-    timeout or crash; the prediction's own code never shares this stdout), and time it."""
+    """Record the gate in progress on stdout and in the stage page (read by the server: it names the
+    gate of a timeout or crash; the prediction's own code shares neither), and time it."""
     now = time.perf_counter()
     if _LAST[0] is not None:
         _TIMES[_LAST[0]] = _TIMES.get(_LAST[0], 0.0) + now - _LAST[1]
     _LAST[0], _LAST[1] = stage, now
+    page = _STAGE_PAGE[0]
+    if page is not None:
+        page[:STAGE_BYTES] = stage.encode("ascii", "replace")[:STAGE_BYTES].ljust(STAGE_BYTES, b"\0")
     try:
         os.write(1, f"\n{STAGE_MARK}{stage}\n".encode())
     except OSError:
         pass
 
 
+def _drop_stage_page() -> None:
+    """Unmap the stage page (in the untrusted child: the prediction must not forge the gate it failed at)."""
+    page, _STAGE_PAGE[0] = _STAGE_PAGE[0], None
+    if page is not None:
+        page.close()
+
+
 def _confine(wfd: int, cpu_seconds: int, use_seccomp: bool, supervisor: int) -> int:
     """Body of the untrusted child before the prediction runs: fds, limits, seccomp."""
+    _drop_stage_page()
     if wfd < 3:  # not expected (the supervising child's stdio is taken), but stay correct
         wfd = fcntl.fcntl(wfd, fcntl.F_DUPFD, 3)
     null = os.open(os.devnull, os.O_RDWR)

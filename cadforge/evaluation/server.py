@@ -13,6 +13,11 @@ The server is made non-dumpable (its memory and descriptors cannot be read throu
 by its children), keeps its protocol pipes off fds 0-2, and after each request, when it owns
 its pid namespace, kills every process in the sandbox except itself and the namespace's init.
 Replies are JSON, never pickles: the evaluator outside must not trust anything from here.
+
+Before serving, the server backs its memory with huge pages where the kernel can
+(:func:`collapse_heap`: cheaper forks and exits), and the children record the gate in progress
+in a shared page (:func:`cadforge.evaluation.gates.use_stage_page`; the untrusted grandchild
+unmaps it), so that a child's result is taken as soon as it is written, its exit not waited for.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import ctypes
 import importlib
 import json
+import mmap
 import os
 import resource
 import shutil
@@ -35,6 +41,7 @@ PRELOAD = ("numpy", "cadquery", "cadforge", "cadforge.cad.program", "cadforge.ca
            "cadforge.evaluation.editability_eval")
 MAX_REQUEST_BYTES = 64 << 20
 _PROTO: tuple[int, int] | None = None
+_STAGE_PAGE: list[mmap.mmap | None] = [None]
 
 
 def close_protocol_fds() -> None:
@@ -257,9 +264,16 @@ def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, An
     payload["exec_budget_s"] = min(20.0, max(1.0, timeout / 2))
     limits = Limits(address_space_mb=int(req.get("memory_mb", 4096)), cpu_seconds=int(timeout * 2) + 5,
                     file_size_mb=512, open_files=256, wall_seconds=timeout, max_result_mb=64)
-    outcome = run_isolated(_child_entry, fn, payload, limits=limits, capture_output=True)
+    page = _STAGE_PAGE[0]
+    if page is not None:  # the gate in progress is read from the shared page: the child's output is not
+        page[:] = bytes(len(page))  # captured, and its result is taken without waiting for its exit
+        outcome = run_isolated(_child_entry, fn, payload, limits=limits)
+        stage = gates.read_stage_page(page)
+    else:
+        outcome = run_isolated(_child_entry, fn, payload, limits=limits, capture_output=True)
+        stage = _stage(outcome.output)
     reply = {"id": rid, "status": outcome.status, "error_type": outcome.error_type,
-             "message": (outcome.message or "")[:1000], "stage": _stage(outcome.output),
+             "message": (outcome.message or "")[:1000], "stage": stage,
              "wall_s": round(outcome.wall_s, 4), "max_rss_mb": outcome.max_rss_mb}
     if outcome.status == "ok":
         reply["value"] = outcome.value
@@ -314,6 +328,11 @@ def main(argv: list[str] | None = None) -> int:
         errors["scratch"] = f"{scratch} cannot be emptied"
     seccomp_problem = _probe_seccomp()
     huge_pages = collapse_heap() if "--small-pages" not in argv else 0
+    if "--capture-stage" not in argv:
+        from cadforge.evaluation import gates
+
+        _STAGE_PAGE[0] = mmap.mmap(-1, gates.STAGE_BYTES)  # shared and anonymous: inherited by every fork
+        gates.use_stage_page(_STAGE_PAGE[0])
     _write(proto_out, {"ready": True, "huge_pages": huge_pages, "warm_up": warm_problem, "threads": _threads(), "pid": os.getpid(),
                        "uid": os.getuid(), "seccomp": seccomp_problem is None, "seccomp_problem": seccomp_problem, "preload_errors": errors,
                        "import_s": round(time.perf_counter() - t0, 3), "python": sys.version.split()[0],
