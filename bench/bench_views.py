@@ -3,9 +3,10 @@
 Usage: python bench/bench_views.py [--parts 12] [--seed 0] [--repeats 3] [--baseline REV]
 
 For N planned candidates of the release planner (the pipeline's template mix), re-reads each
-part's STEP file and meshes it as the pipeline does, then times ``render_views`` (CPU time,
-``time.process_time``; median of the repeats per part) and splits it into: framing (tight box),
-line mesh (triangles, edges, adjacency), hidden-line removal of the eight views, drawing and PNG
+part's STEP file and meshes it as the pipeline does, then times ``render_views`` on both routes
+(``polyalgo``, the default, and the experimental ``mesh``; CPU time, ``time.process_time``, median
+of the repeats per part, interleaved) and splits the mesh route into: framing (tight box), line
+mesh (triangles, edges, adjacency), hidden-line removal of the eight views, drawing and PNG
 encoding. With ``--baseline REV`` (a git revision, e.g. 67bbc5d) the views module of that revision
 is loaded from ``git show`` and timed interleaved on the same shapes, for a before/after figure.
 """
@@ -93,31 +94,34 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp())
     parts = _parts(args.parts, args.seed, tmp)
     old = _baseline(args.baseline) if args.baseline else None
-    now_ms, old_ms = [], []
+    ms: dict[str, list[float]] = {"polyalgo": [], "mesh": [], "baseline": []}
     stages: dict[str, list[float]] = {}
     for name, solid, meshed in parts:
-        runs, base = [], []
-        for _ in range(args.repeats):  # interleaved: before, after, before, after ...
+        runs: dict[str, list[float]] = {key: [] for key in ms}
+        for _ in range(args.repeats):  # interleaved: baseline, polyalgo, mesh, baseline, ...
             if old is not None:
                 t = time.process_time()
                 old.render_views(solid, tmp / "old", meshed=meshed, atomic=False)
-                base.append(time.process_time() - t)
-            t = time.process_time()
-            views.render_views(solid, tmp / "new", meshed=meshed, atomic=False)
-            runs.append(time.process_time() - t)
+                runs["baseline"].append(time.process_time() - t)
+            for route in ("polyalgo", "mesh"):
+                t = time.process_time()
+                views.render_views(solid, tmp / route, meshed=meshed, atomic=False, route=route)
+                runs[route].append(time.process_time() - t)
         split = _split(solid, meshed)
         for key, value in split.items():
             stages.setdefault(key, []).append(value)
-        now_ms.append(1e3 * statistics.median(runs))
-        line = f"{name:40s} now {now_ms[-1]:7.1f} ms"
-        if base:
-            old_ms.append(1e3 * statistics.median(base))
-            line += f"   baseline {old_ms[-1]:7.1f} ms"
-        print(line, flush=True)
+        line = f"{name:40s}"
+        for key, values in runs.items():
+            if values:
+                ms[key].append(1e3 * statistics.median(values))
+                line += f"  {key} {ms[key][-1]:7.1f}"
+        print(line + "  ms", flush=True)
     print(f"\n{len(parts)} parts, CPU ms per part (median over parts of the per-part median):")
-    print(f"  render_views now      {statistics.median(now_ms):7.1f}  (mean {statistics.mean(now_ms):.1f})")
-    if old_ms:
-        print(f"  render_views {args.baseline:9s} {statistics.median(old_ms):7.1f}  (mean {statistics.mean(old_ms):.1f})")
+    for key, values in ms.items():
+        if values:
+            label = f"{key} ({args.baseline})" if key == "baseline" else key
+            print(f"  render_views {label:20s} {statistics.median(values):7.1f}  (mean {statistics.mean(values):.1f})")
+    print("  mesh route split:")
     for key, values in stages.items():
         print(f"  - {key:18s} {1e3 * statistics.median(values):7.2f}  (mean {1e3 * statistics.mean(values):.2f})")
 
