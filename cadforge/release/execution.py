@@ -15,7 +15,7 @@ from cadforge.fsio import fsync_tree, make_dirs, replace_folder
 from cadforge.release.layout import STAGING_DIR, sample_id, sample_relpath
 from cadforge.release.records import AttemptOutcome, Candidate
 from cadforge.release.sample import produce_sample
-from cadforge.release.sandbox import Limits, start_isolated
+from cadforge.release.sandbox import Limits, prepare_fork_image, start_isolated
 from cadforge.release.spec import ReleaseSpec
 
 Producer = Callable[[Candidate, str, str], AttemptOutcome]
@@ -40,7 +40,8 @@ def preload_pipeline(warm: bool = True) -> None:
     Measured per candidate: importing the export modules in each child cost ~80 ms, and a cold
     child spent ~25 ms more in the point cloud and ~10 ms more in the views than a warm one.
     The warm-up runs one small candidate in-process into a temporary folder (~0.5 s, once);
-    it never raises and leaves no file behind.
+    it never raises and leaves no file behind. Then :func:`~cadforge.release.sandbox.prepare_fork_image`
+    makes the warm image cheaper to fork (huge pages, a frozen collector).
     """
     import cadquery  # noqa: F401
 
@@ -59,6 +60,7 @@ def preload_pipeline(warm: bool = True) -> None:
         candidate = Candidate(slot=1, attempt=0, level=3, template="circular_flange", seed=0)
         with tempfile.TemporaryDirectory(prefix="cadforge-warm-") as tmp, suppress(Exception):
             produce_sample(candidate, spec.canonical_json(), str(Path(tmp) / "sample"))
+        prepare_fork_image()
 
 
 _WARM = False

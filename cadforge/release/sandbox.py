@@ -33,7 +33,9 @@ _CHUNK, _HDR, _PAGE_MB = 1 << 20, 8, os.sysconf("SC_PAGE_SIZE") / 2**20
 _OOM_RE = re.compile(r"Standard_OutOfMemory|bad_alloc|out of memory|OutOfMemory", re.I)
 _OOM_FALLBACK = pickle.dumps(("err", "MemoryError", "out of memory (while reporting)", "", True, None))
 _OOM_FALLBACK = len(_OOM_FALLBACK).to_bytes(_HDR, "little") + _OOM_FALLBACK  # pre-built
-_prctl = getattr(ctypes.CDLL(None), "prctl", None)  # Linux; None elsewhere
+_LIBC = ctypes.CDLL(None, use_errno=True)
+_prctl = getattr(_LIBC, "prctl", None)  # Linux; None elsewhere
+_MADV_COLLAPSE, _HUGE = 25, 2 << 20  # Linux >= 6.1: make a range transparent huge pages, now
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,74 @@ class Limits:
     open_files: int | None = 256
     wall_seconds: float = 60.0
     max_result_mb: int | None = 1024
+
+
+@dataclass(frozen=True)
+class ForkImage:
+    """What :func:`prepare_fork_image` did to the process that forks candidates.
+
+    Attributes:
+        frozen_objects: Objects moved to the collector's permanent generation.
+        anonymous_mb: Anonymous memory of the process (what a fork copies the page tables of).
+        huge_mb: Of it, what 2 MiB pages map (one page-table entry each instead of 512).
+        seconds: Time the preparation took.
+    """
+
+    frozen_objects: int
+    anonymous_mb: int
+    huge_mb: int
+    seconds: float
+
+
+def prepare_fork_image(min_resident: float = 0.9) -> ForkImage:
+    """Make this warm process cheaper to fork; call it once, after the last import and warm-up.
+
+    A fork copies one page-table entry per resident page of private memory and the child's exit
+    tears them down again, so both cost in proportion to the parent's anonymous memory (~235 MB
+    after :func:`~cadforge.release.execution.preload_pipeline`). Here, best effort (Linux):
+
+    * ``gc.collect()`` then ``gc.freeze()``: the parent's own collections no longer walk (and write)
+      the objects its children share with it;
+    * ``malloc_trim(0)``: free heap pages go back to the kernel instead of being copied;
+    * ``MADV_COLLAPSE`` on each 2 MiB-aligned chunk of private anonymous memory (the heap included)
+      that is at least ``min_resident`` resident: such a chunk is then one huge page, copied by
+      fork as one entry instead of 512. A child's first write to it splits it and copies 4 KiB,
+      as before. Measured on the 2-core VM: fork 27 -> 15 ms CPU, the child's exit 29 -> 16 ms.
+    """
+    start = time.perf_counter()
+    gc.collect()
+    gc.freeze()
+    with suppress(AttributeError, OSError):
+        _LIBC.malloc_trim(0)
+    with suppress(AttributeError, OSError):
+        _collapse_anonymous(min_resident)
+    mem = {"Anonymous:": 0, "AnonHugePages:": 0}
+    with suppress(OSError), open("/proc/self/smaps_rollup") as fh:
+        for key, kib, *_ in (line.split() for line in fh):
+            if key in mem:
+                mem[key] = int(kib) >> 10
+    return ForkImage(gc.get_freeze_count(), mem["Anonymous:"], mem["AnonHugePages:"],
+                     round(time.perf_counter() - start, 3))
+
+
+def _collapse_anonymous(min_resident: float) -> None:
+    """MADV_COLLAPSE the 2 MiB chunks of private anonymous mappings that are at least ``min_resident`` resident."""
+    madvise, mincore = _LIBC.madvise, _LIBC.mincore
+    madvise.argtypes = mincore.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+    page = os.sysconf("SC_PAGE_SIZE")
+    vec = ctypes.create_string_buffer(_HUGE // page)
+    need = int(min_resident * (_HUGE // page))
+    with open("/proc/self/maps") as fh:
+        regions = [line.split() for line in fh]
+    for fields in regions:
+        if fields[1] != "rw-p" or (len(fields) > 5 and fields[5] != "[heap]"):
+            continue  # only private anonymous memory (file-backed data stays as it is)
+        lo, hi = (int(x, 16) for x in fields[0].split("-"))
+        chunk = -(-lo // _HUGE) * _HUGE
+        while chunk + _HUGE <= hi:
+            if mincore(chunk, _HUGE, vec) == 0 and sum(b & 1 for b in vec.raw) >= need:
+                madvise(chunk, _HUGE, _MADV_COLLAPSE)  # fails harmlessly (EAGAIN, ENOMEM, EINVAL: old kernel)
+            chunk += _HUGE
 
 
 @dataclass

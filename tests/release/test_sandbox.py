@@ -12,7 +12,16 @@ import time
 
 import pytest
 
-from cadforge.release.sandbox import OUTPUT_TAIL_BYTES, IsolatedRunner, Limits, Outcome, reap_all, run_isolated
+from cadforge.release.sandbox import (
+    OUTPUT_TAIL_BYTES,
+    ForkImage,
+    IsolatedRunner,
+    Limits,
+    Outcome,
+    prepare_fork_image,
+    reap_all,
+    run_isolated,
+)
 
 cq = pytest.importorskip("cadquery")  # the parent is pre-imported, like a real worker
 
@@ -361,3 +370,37 @@ def test_fork_after_in_process_booleans_does_not_hang():
     for _ in range(3):
         outcome = run_isolated(build_all, limits=Limits(wall_seconds=30))
         assert outcome.status == "ok" and outcome.value == "built", (outcome.status, outcome.message)
+
+
+def _prepared_then_forks():
+    """In a child (the test process keeps its collector and pages): prepare, then fork candidates from it."""
+    big = bytearray(16 << 20)  # 16 MiB of resident anonymous memory, touched page by page
+    for i in range(0, len(big), 4096):
+        big[i] = 1
+    image = prepare_fork_image()
+    outcomes = [run_isolated(_add, i, 1, limits=FAST) for i in range(3)]
+    crash = run_isolated(ctypes.string_at, 0, limits=FAST)
+    reap_all()
+    return image, [o.value for o in outcomes], crash.status, len(big)
+
+
+def _thp_collapse_available() -> bool:
+    try:
+        with open("/sys/kernel/mm/transparent_hugepage/enabled") as fh:
+            enabled = "[never]" not in fh.read()
+    except OSError:
+        return False
+    release = tuple(int(x) for x in os.uname().release.split(".")[:2] if x.isdigit())
+    return enabled and release >= (6, 1)
+
+
+def test_prepared_fork_image_keeps_children_working():
+    out = run_isolated(_prepared_then_forks, limits=Limits(wall_seconds=60))
+    assert out.status == "ok", out
+    image, values, crash, _ = out.value
+    assert isinstance(image, ForkImage)
+    assert values == [1, 2, 3] and crash == "crash"  # forks, results and crash classification unchanged
+    assert image.frozen_objects > 10_000  # the imported modules' objects left the collector's generations
+    assert 16 <= image.anonymous_mb and 0 <= image.huge_mb <= image.anonymous_mb
+    if _thp_collapse_available():
+        assert image.huge_mb >= 8, image  # the 16 MiB buffer (and the heap) are huge pages now
