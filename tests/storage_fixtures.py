@@ -32,6 +32,14 @@ def unavailable(message: str) -> None:
     pytest.skip(message)
 
 
+def _die_with_parent() -> None:
+    """In the server's child process: SIGTERM when the test process dies (a killed pytest leaves no server)."""
+    import ctypes
+    import signal
+
+    ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -67,7 +75,7 @@ class S3Server:
         self.data.mkdir(parents=True, exist_ok=True)
         with open(self.log, "ab") as log:
             self.process = subprocess.Popen(self.command(), stdout=log, stderr=subprocess.STDOUT, cwd=self.data,
-                                            start_new_session=True)
+                                            start_new_session=True, preexec_fn=_die_with_parent)
         self.wait_ready(timeout)
 
     def wait_ready(self, timeout: float) -> None:
