@@ -34,6 +34,7 @@ from cadforge.release.execution import RunningCandidate, preload_pipeline, stagi
 from cadforge.release.layout import sample_relpath
 from cadforge.release.records import AttemptOutcome
 from cadforge.release.spec import ReleaseSpec
+from cadforge.release.storage import is_url
 from services.common.broker import TASK_NAME
 from services.common.db import engine_for
 from services.common.reconcile import adopt_or_remove
@@ -54,6 +55,10 @@ def preload() -> None:
     """Import the kernel and every pipeline module once, before the pool forks."""
     preload_pipeline()
 
+
+if is_url(_settings.storage):  # the scheduler's reconciler, the packager and the API read a bucket already
+    raise SystemExit(f"CADFORGE_STORAGE={_settings.storage}: the worker commits to a mounted folder only; "
+                     "committing to object storage from the worker is not wired yet")
 
 if os.environ.get("CADFORGE_WORKER_PRELOAD", "1") != "0":
     preload()
@@ -130,7 +135,7 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
                 return failed
         attempts.mark_running(conn, attempt_id, worker, a["signature"])
         conn.commit()
-        root = release_dir(settings.storage, a["root"])
+        root = release_dir(Path(settings.storage), a["root"])
         final = root / sample_relpath(a["slot"])
         if final.exists() and adopt_or_remove(conn, a, final, "reconciler") == "adopted":
             return "adopted"  # committed by a delivery that died before recording it
