@@ -11,7 +11,9 @@ CADFORGE_QUEUE              Celery queue (a Redis list of that name)       cadfo
 CADFORGE_STORAGE            release storage: a folder mounted on every     ./releases
                             service, or an fsspec URL (s3://bucket/prefix;
                             AWS_ENDPOINT_URL, AWS_ACCESS_KEY_ID,
-                            AWS_SECRET_ACCESS_KEY, AWS_REGION)
+                            AWS_SECRET_ACCESS_KEY, AWS_REGION) for the
+                            scheduler, packager and API (the worker
+                            refuses a URL: its bucket commit is not wired)
 ==========================  =============================================  =================================
 """
 
