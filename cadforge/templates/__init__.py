@@ -97,14 +97,21 @@ class Sampler:
         return self.rng.random() < p
 
 
+_FAMILIES_LOADED = False
+
+
 def _load_families() -> None:
-    """Import every ``families_*`` module of this package (each registers its families)."""
+    """Import every ``families_*`` module of this package (each registers its families), once per process."""
+    global _FAMILIES_LOADED
+    if _FAMILIES_LOADED:  # the package scan cost 0.15 ms a call, on every get_template
+        return
     import importlib
     import pkgutil
 
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("families_"):
             importlib.import_module(f"{__name__}.{info.name}")
+    _FAMILIES_LOADED = True  # not set when an import raised: the next call tries again
 
 
 def get_template(name: str) -> Template:
