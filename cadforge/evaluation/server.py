@@ -15,7 +15,7 @@ its pid namespace, kills every process in the sandbox except itself and the name
 Replies are JSON, never pickles: the evaluator outside must not trust anything from here.
 
 Before serving, the server backs its memory with huge pages where the kernel can
-(:func:`collapse_heap`: cheaper forks and exits), and the children record the gate in progress
+(:func:`cadforge.release.sandbox.prepare_fork_image`: cheaper forks and exits), and the children record the gate in progress
 in a shared page (:func:`cadforge.evaluation.gates.use_stage_page`; the untrusted grandchild
 unmaps it), so that a child's result is taken as soon as it is written, its exit not waited for.
 """
@@ -169,45 +169,6 @@ def _warm_up(scratch: str) -> str | None:
     return None if after == before else f"warm-up changed the thread count {before} -> {after}"
 
 
-_HUGE = 1 << 21
-_MADV_HUGEPAGE, _MADV_COLLAPSE = 14, 25
-
-
-def collapse_heap() -> int:
-    """Back the server's anonymous memory with 2 MiB pages where the kernel can (``MADV_COLLAPSE``,
-    Linux 6.1+); returns the number of huge pages made (0 where unsupported).
-
-    Every request forks the server (and its child forks again): with huge pages a fork copies one
-    entry per 2 MiB instead of 512 and an exit tears down as few, which measured 30-50 ms of CPU less
-    per prediction. Only the layout of the server's own memory changes; the children share nothing
-    more than before (copy-on-write, as with small pages).
-    """
-    import gc
-
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        madvise = libc.madvise
-        madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
-        gc.collect()
-        gc.freeze()  # the objects of the imports stay put (and out of the children's collections)
-        with open("/proc/self/maps") as fh:
-            lines = fh.readlines()
-    except (OSError, AttributeError):
-        return 0
-    made = 0
-    for line in lines:
-        fields = line.split()
-        if len(fields) < 5 or not fields[1].startswith("rw") or (len(fields) > 5 and fields[5] != "[heap]"):
-            continue
-        lo, hi = (int(x, 16) for x in fields[0].split("-"))
-        lo, hi = (lo + _HUGE - 1) & ~(_HUGE - 1), hi & ~(_HUGE - 1)
-        if hi - lo >= _HUGE:
-            madvise(lo, hi - lo, _MADV_HUGEPAGE)
-            if madvise(lo, hi - lo, _MADV_COLLAPSE) == 0:
-                made += (hi - lo) // _HUGE
-    return made
-
-
 def _sweep(own_namespace: bool) -> int:
     """Kill strays left by a request (only where the sandbox has its own pid namespace)."""
     killed = 0
@@ -327,7 +288,9 @@ def main(argv: list[str] | None = None) -> int:
     if not empty_scratch(scratch):  # from here on each request empties it after itself
         errors["scratch"] = f"{scratch} cannot be emptied"
     seccomp_problem = _probe_seccomp()
-    huge_pages = collapse_heap() if "--small-pages" not in argv else 0
+    from cadforge.release.sandbox import prepare_fork_image  # preloaded above
+
+    huge_pages = prepare_fork_image().huge_mb // 2 if "--small-pages" not in argv else 0  # cheaper forks and exits
     if "--capture-stage" not in argv:
         from cadforge.evaluation import gates
 
