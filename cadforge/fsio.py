@@ -34,6 +34,8 @@ from typing import IO, Any
 from cadforge.crashpoint import crash_point
 
 StrPath = str | os.PathLike[str]
+ReadablePath = StrPath | Any
+"""A local path, or a path object with its own ``open`` (a UPath of an object store)."""
 """A path as the functions here take it."""
 
 __all__ = ["atomic_write", "clean_text", "exchange_paths", "file_digest", "fsync_path", "fsync_tree", "make_dirs", "read_json",
@@ -285,11 +287,17 @@ def remove_stale_temps(folder: StrPath, names: set[str] | None = None) -> list[s
 
 
 # reading and hashing ------------------------------------------------------------------------------
-def file_digest(path: StrPath) -> tuple[str, int]:
-    """The SHA-256 (hex) and the size in bytes of a file, read in 1 MiB blocks."""
+def _open(path: ReadablePath, mode: str, **kwargs: Any) -> IO[Any]:
+    """Open a local path, or any path object with its own ``open`` (a UPath of an object store)."""
+    opener = getattr(path, "open", None)
+    return opener(mode, **kwargs) if callable(opener) else open(path, mode, **kwargs)  # noqa: SIM115
+
+
+def file_digest(path: ReadablePath) -> tuple[str, int]:
+    """The SHA-256 (hex) and the size in bytes of a file (a local path or a UPath), read in 1 MiB blocks."""
     h = hashlib.sha256()
     size = 0
-    with open(path, "rb") as fh:
+    with _open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
             size += len(block)
@@ -306,7 +314,7 @@ def sha256_text(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def read_json(path: StrPath) -> Any:
-    """The JSON document in a UTF-8 file (``OSError`` / ``ValueError`` when unreadable)."""
-    with open(path, encoding="utf-8") as fh:
+def read_json(path: ReadablePath) -> Any:
+    """The JSON document in a UTF-8 file, local or a UPath (``OSError`` / ``ValueError`` when unreadable)."""
+    with _open(path, "r", encoding="utf-8") as fh:
         return json.load(fh)

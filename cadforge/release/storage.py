@@ -24,7 +24,6 @@ credentials of ``s3://`` come from the standard AWS environment that s3fs and bo
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import re
 import shutil
@@ -34,6 +33,8 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Union
 
 from cadforge.crashpoint import crash_point
+from cadforge.fsio import file_digest as file_digest  # local paths and UPaths alike
+from cadforge.fsio import read_json as read_json
 from cadforge.release.layout import MANIFEST_FILE, SAMPLE_PREFIX, sample_relpath
 
 if TYPE_CHECKING:
@@ -75,12 +76,6 @@ def _upath(url: str) -> UPath:
 
 
 # reading helpers (either path kind) -----------------------------------------------------------------
-def read_json(path: ReleasePath) -> Any:
-    """The JSON document in a UTF-8 file (``OSError`` / ``ValueError`` when unreadable)."""
-    with path.open("r", encoding="utf-8") as fh:
-        return json.load(fh)
-
-
 def read_text(path: ReleasePath) -> str | None:
     """A file's text exactly as stored (no newline translation); None when it cannot be read as UTF-8."""
     try:
@@ -88,17 +83,6 @@ def read_text(path: ReleasePath) -> str | None:
             return bytes(fh.read()).decode("utf-8")
     except (OSError, UnicodeDecodeError):
         return None
-
-
-def file_digest(path: ReleasePath) -> tuple[str, int]:
-    """The SHA-256 (hex) and the size in bytes of a file, read in 1 MiB blocks."""
-    h = hashlib.sha256()
-    size = 0
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(_BLOCK), b""):
-            h.update(block)
-            size += len(block)
-    return h.hexdigest(), size
 
 
 def list_files(folder: ReleasePath) -> dict[str, int]:
