@@ -44,6 +44,7 @@ from OCP.BRep import BRep_Tool
 from OCP.TopAbs import TopAbs_REVERSED
 from OCP.TopLoc import TopLoc_Location
 
+from cadforge.geometry.face_meshes import FaceTriangulation, face_triangulations
 from cadforge.geometry.tessellation import MESH_ANG_DEFLECTION, MESH_REL_DEFLECTION, geometric_box, to_topods
 
 __all__ = ["FACE_ID_ATTRIBUTE", "MESH_UNITS", "VOLUME_TOLERANCE", "WELD_TOLERANCE", "TriangleMesh", "glb_bytes", "mesh_from_triangulation",
@@ -95,18 +96,18 @@ class TriangleMesh:
         return float(np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2])).sum() / 6.0)
 
 
-def _face_arrays(face: Any) -> tuple[np.ndarray, np.ndarray] | None:
+def _face_arrays(face: Any, tri: FaceTriangulation | None) -> tuple[np.ndarray, np.ndarray] | None:
     """One face's nodes (``float64`` ``(n, 3)``, located) and outward triangles (0-based), or None."""
-    loc = TopLoc_Location()
-    tri = BRep_Tool.Triangulation_s(face, loc)
-    if tri is None or tri.NbTriangles() == 0:
+    if tri is None or len(tri.triangles) == 0:
         return None
-    nodes = np.array([tri.Node(i).Coord() for i in range(1, tri.NbNodes() + 1)], dtype=np.float64).reshape(-1, 3)
+    loc = TopLoc_Location()
+    BRep_Tool.Triangulation_s(face, loc)  # the face's location (the arrays are in its local frame)
+    nodes = tri.nodes
     if not loc.IsIdentity():
         trsf = loc.Transformation()
         matrix = np.array([[trsf.Value(r, c) for c in range(1, 5)] for r in range(1, 4)])
         nodes = nodes @ matrix[:, :3].T + matrix[:, 3]
-    triangles = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)], dtype=np.int64) - 1
+    triangles = tri.triangles
     if face.Orientation() == TopAbs_REVERSED:
         triangles = triangles[:, [0, 2, 1]]
     stored = nodes.astype(np.float32)[triangles]  # (t, 3 corners, 3)
@@ -133,13 +134,14 @@ def mesh_from_triangulation(meshed: Any) -> TriangleMesh:
     """
     from cadforge.geometry.pointcloud import face_map
 
-    faces = face_map(to_topods(meshed))
+    topo = to_topods(meshed)
+    faces = face_map(topo)
     if len(faces) >= _MAX_FACE_ID:
         raise ValueError(f"{len(faces)} faces: more than a float32 face id holds exactly ({_MAX_FACE_ID})")
     vertices, triangles, tri_ids, vert_ids = [], [], [], []
     offset = 0
-    for face_id, face in enumerate(faces):
-        arrays = _face_arrays(face)
+    for face_id, (face, tri) in enumerate(zip(faces, face_triangulations(topo, faces), strict=True)):
+        arrays = _face_arrays(face, tri)
         if arrays is None:
             continue
         nodes, tris = arrays
