@@ -10,6 +10,10 @@ not touch the kernel.
 
 __version__ = "0.1.0"
 
+from cadforge._deferred_vtk import defer_vtk_import as _defer_vtk_import
+
+_defer_vtk_import()  # before anything imports cadquery: its `import vtk` would load all of VTK
+
 _LAZY = {
     "Part": ("cadforge.cad.part", "Part"),
     "Parameters": ("cadforge.cad.parameters", "Parameters"),

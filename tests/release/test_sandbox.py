@@ -404,3 +404,34 @@ def test_prepared_fork_image_keeps_children_working():
     assert 16 <= image.anonymous_mb and 0 <= image.huge_mb <= image.anonymous_mb
     if _thp_collapse_available():
         assert image.huge_mb >= 8, image  # the 16 MiB buffer (and the heap) are huge pages now
+
+
+_VTK_PROBE = """
+import json, sys
+import cadforge, cadquery
+from OCP.IVtkOCC import IVtkOCC_Shape  # what cadquery imports: its `import vtk` got the stand-in
+loaded_early = sum(m.startswith("vtkmodules.vtk") for m in sys.modules)
+with open("/proc/self/maps") as fh:
+    maps_deferred = sum(1 for _ in fh)
+points = cadquery.Workplane().box(1, 2, 3).val().toVtkPolyData().GetNumberOfPoints()  # cadquery's own VTK use
+import vtk
+sphere = vtk.vtkSphereSource  # first use: the real package
+print(json.dumps({"early": loaded_early, "maps": maps_deferred, "points": points, "sphere": sphere.__name__,
+                  "real": sys.modules["vtk"].__name__, "stub_filled": "vtkSphereSource" in vars(vtk)}))
+"""
+
+
+@pytest.mark.parametrize("eager", ["0", "1"])
+def test_vtk_is_imported_on_first_use_only(eager):
+    """A pipeline process does not map all of VTK (every fork copies its mappings), yet `vtk` still works."""
+    import json
+    import subprocess
+
+    env = {**os.environ, "CADFORGE_EAGER_VTK": eager}
+    done = subprocess.run([sys.executable, "-c", _VTK_PROBE], capture_output=True, text=True, env=env, check=True)
+    probe = json.loads(done.stdout.strip().splitlines()[-1])
+    assert probe["points"] > 0 and probe["sphere"] == "vtkSphereSource" and probe["stub_filled"]
+    if eager == "0":
+        assert probe["early"] < 60, probe  # cadquery's own ~20 VTK modules, not all ~150
+    else:
+        assert probe["early"] > 100, probe  # CADFORGE_EAGER_VTK=1 imports VTK in full, as before
