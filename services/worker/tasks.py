@@ -39,8 +39,8 @@ from services.common.broker import TASK_NAME
 from services.common.db import engine_for
 from services.common.reconcile import adopt_or_remove
 from services.common.settings import WorkerSettings
-from services.common.store import attempts, signatures
-from services.common.store.locks import attempt_slot_lock
+from services.common.store import attempts
+from services.common.store.locks import autocommit, delivery_lock
 from services.common.store.release_store import PgReleaseStore
 from services.common.store.releases import release_dir
 
@@ -89,7 +89,7 @@ def run_attempt(self: Any, attempt_id: int) -> str:
     return outcome
 
 
-def _refusal(conn: Connection, a: dict[str, Any] | None, settings: WorkerSettings) -> str | None:
+def _refusal(a: dict[str, Any] | None) -> str | None:
     """Why this delivery does nothing (the attempt is gone, final, stale, inactive, or maybe running), or None."""
     if a is None:
         return "missing"
@@ -99,7 +99,7 @@ def _refusal(conn: Connection, a: dict[str, Any] | None, settings: WorkerSetting
         return "stale"
     if a["release_status"] != "running":
         return "inactive"
-    if a["status"] == "running" and attempts.in_doubt(conn, a["id"], settings.time_limit_s):
+    if a["in_doubt"]:
         return "busy"  # running when the database restarted (which freed its lock): its worker may be alive
     return None
 
@@ -114,27 +114,20 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
     """
     engine = engine_for(settings.database_url)
     with ExitStack() as held:
-        conn = held.enter_context(attempt_slot_lock(engine, attempt_id))
+        conn, a = held.enter_context(delivery_lock(engine, attempt_id, settings.time_limit_s))  # one statement
         if conn is None or conn is False:
             return "missing" if conn is None else "busy"  # busy: another delivery runs this slot and records it
         assert isinstance(conn, Connection)
-        a = attempts.lock_attempt(conn, attempt_id)  # in the lock's transaction: one round trip less
-        refused = _refusal(conn, a, settings)
+        refused = _refusal(a)
         if refused is not None or a is None:
             return refused or "missing"
         spec = ReleaseSpec.model_validate_json(a["spec_json"])
         if a["deliveries"] >= settings.max_deliveries:
-            attempts.record_failure(conn, a, "crash", f"its worker was lost {a['deliveries']} time(s) while running "
-                                    "it (a candidate that kills its worker?)", a["worker"], None, spec.max_attempts)
-            conn.commit()
-            return "poison"
-        if a["signature"] is None:  # planned without it (CADFORGE_CLAIM_SIGNATURES_IN=worker): claimed here
-            failed = _claim_signature(conn, a, worker, spec.max_attempts)
-            if failed is not None:
-                conn.commit()
-                return failed
-        attempts.mark_running(conn, attempt_id, worker, a["signature"])
-        conn.commit()
+            return _refuse_start(conn, a, a["worker"], "crash", f"its worker was lost {a['deliveries']} time(s) while "
+                                 "running it (a candidate that kills its worker?)", spec.max_attempts, counted=False)
+        not_started = _start(conn, a, worker, spec.max_attempts)
+        if not_started is not None:
+            return not_started
         root = release_dir(Path(settings.storage), a["root"])
         final = root / sample_relpath(a["slot"])
         if final.exists() and adopt_or_remove(conn, a, final, "reconciler") == "adopted":
@@ -150,27 +143,43 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
         return "committing"
 
 
-def _claim_signature(conn: Connection, a: dict[str, Any], worker: str, max_attempts: int) -> str | None:
-    """Compute and claim the attempt's construction signature (the caller holds the slot's lock and the
-    attempt's row); sets ``a["signature"]`` and returns None, or records the failure and returns it:
-    ``exec_error`` (the template cannot record its construction) or ``duplicate_signature`` (another slot
-    holds it; the slot moves on to its next attempt, as when the scheduler finds it)."""
-    try:
-        signature = signature_of(attempts.candidate_of(a))
-    except Exception as exc:  # noqa: BLE001 - a candidate's failure, recorded as the scheduler would
-        reason, message = "exec_error", f"{type(exc).__name__}: {exc}"
-    else:
-        holder = signatures.claim(conn, int(a["release_id"]), signature, int(a["slot"]))
-        if holder == a["slot"]:
-            a["signature"] = signature
-            return None
-        reason = "duplicate_signature"
-        message = PgReleaseStore.duplicate_message.format(short=signature[:12], holder=holder)
-    attempts.mark_running(conn, int(a["id"]), worker)  # a delivery that started it (counted), then its failure
-    attempts.record_failure(conn, a, reason, message, worker, None, max_attempts)
-    return f"failed:{reason}"
+def _start(conn: Connection, a: dict[str, Any], worker: str, max_attempts: int) -> str | None:
+    """Claim the attempt's construction signature for its slot and mark it running, in one statement (the
+    caller holds the slot's lock); sets ``a["signature"]`` and returns None, or returns why it did not start:
+    ``final`` (cancelled meanwhile), or the failure it recorded: ``exec_error`` (the template cannot record
+    its construction) or ``duplicate_signature`` (another slot holds it; the slot moves on to its next
+    attempt, as when the scheduler finds it). Planned without it (CADFORGE_CLAIM_SIGNATURES_IN=worker, the
+    default), the signature is computed here; planned with it, the statement finds it held by the slot."""
+    signature = a["signature"]
+    if signature is None:
+        try:
+            signature = signature_of(attempts.candidate_of(a))
+        except Exception as exc:  # noqa: BLE001 - a candidate's failure, recorded as the scheduler would
+            return _refuse_start(conn, a, worker, "exec_error", f"{type(exc).__name__}: {exc}", max_attempts)
+    with autocommit(conn):
+        holder = attempts.start(conn, a, signature, worker)
+    if holder is None:
+        return "final"
+    if holder != a["slot"]:
+        return _refuse_start(conn, a, worker, "duplicate_signature",
+                             PgReleaseStore.duplicate_message.format(short=signature[:12], holder=holder), max_attempts)
     a["signature"] = signature
     return None
+
+
+def _refuse_start(conn: Connection, a: dict[str, Any], worker: str | None, reason: str, message: str,
+                  max_attempts: int, counted: bool = True) -> str:
+    """Record the failure of an attempt that does not start (one transaction, its rows locked); ``counted``:
+    as a delivery that started it first. Returns ``failed:<reason>`` (``poison`` for a crash), or ``final``
+    when it turned final meanwhile."""
+    with conn.begin():
+        locked = attempts.lock_attempt(conn, int(a["id"]))
+        if locked is None or attempts.is_final(locked):
+            return "final"
+        if counted:
+            attempts.mark_running(conn, int(a["id"]), worker or "")
+        attempts.record_failure(conn, locked, reason, message, worker, None, max_attempts)
+    return "poison" if reason == "crash" else f"failed:{reason}"
 
 
 def _run(a: dict[str, Any], root: Path, settings: WorkerSettings, deferred: DeferredCommit | None) -> AttemptOutcome:

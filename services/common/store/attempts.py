@@ -18,16 +18,79 @@ from services.common.models import FINAL_ATTEMPT_STATUSES
 
 Row = dict[str, Any]
 
-_LOCKED = ("SELECT a.*, s.status AS slot_status, s.attempt_id AS live_attempt_id, r.status AS release_status, "
-           "       r.spec_json, r.root "
+_JOINED = ("SELECT a.*, s.status AS slot_status, s.attempt_id AS live_attempt_id, r.status AS release_status, "
+           "       r.spec_json, r.root{extra} "
            "FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
-           "JOIN releases r ON r.id = a.release_id WHERE {where} FOR UPDATE OF a, s")
+           "JOIN releases r ON r.id = a.release_id WHERE {where}")
+_LOCKED = _JOINED.replace("{extra}", "") + " FOR UPDATE OF a, s"
 
 
 def lock_attempt(conn: Connection, attempt_id: int) -> Row | None:
     """The attempt row joined with its release and slot, locked (FOR UPDATE of the attempt and slot)."""
     row = conn.execute(text(_LOCKED.format(where="a.id = :id")), {"id": attempt_id}).mappings().first()
     return dict(row) if row else None
+
+
+_IN_DOUBT = ("a.status = 'running' AND a.started_at < pg_postmaster_start_time() "
+             "AND now() < pg_postmaster_start_time() + make_interval(secs => :grace)")
+"""True when the attempt is running since before the database server's restart, within ``:grace`` seconds
+of it: its free slot lock does not mean that its worker is gone (see :func:`running_attempts`)."""
+
+
+DELIVERY = _JOINED.format(where="a.id = :id", extra=f", ({_IN_DOUBT}) AS in_doubt").replace(
+    "SELECT a.*", "SELECT pg_try_advisory_lock(CAST(a.release_id AS integer), a.slot) AS locked, a.*", 1)
+"""A delivery's first statement (:func:`~services.common.store.locks.delivery_lock`): the attempt's slot lock
+taken, and the row it decides on: the attempt joined with its slot and release as :func:`lock_attempt` reads
+it, plus ``in_doubt`` (:data:`_IN_DOUBT`); parameters ``id`` and ``grace``.
+
+The row is as of the statement's start, which may precede the release of the lock by a delivery that
+finished meanwhile: only the refusals are decided on it. :func:`start` locks the attempt and its slot and
+starts it only while it is still live (a cancel or a finished delivery leaves nothing to start).
+"""
+
+
+_START = (
+    # One statement starts a delivery: the attempt and slot rows locked while the attempt is still live
+    # (a cancel or another delivery's outcome committed meanwhile leaves nothing to start), the signature claimed for the slot unless held
+    # (by this slot already: a re-delivery, or planned by the scheduler), and the attempt marked running
+    # only when the slot holds the signature. ``holder`` is 0 when a concurrent claim by another slot
+    # committed after this statement's snapshot (never this slot's: the caller holds the slot's lock).
+    "WITH live AS (SELECT a.id FROM attempts a JOIN slots s ON s.release_id = a.release_id AND s.slot = a.slot "
+    "  JOIN releases r ON r.id = a.release_id WHERE a.id = :id AND a.status IN ('queued', 'running') "
+    "  AND s.status = 'active' AND s.attempt_id = a.id AND r.status = 'running' FOR UPDATE OF a, s), "
+    "claimed AS (INSERT INTO signatures (release_id, signature, slot) SELECT :r, :sig, :s FROM live "
+    "  ON CONFLICT ON CONSTRAINT uq_signatures_release_signature DO NOTHING RETURNING slot), "
+    "holder AS (SELECT coalesce((SELECT slot FROM claimed), "
+    "  (SELECT slot FROM signatures WHERE release_id = :r AND signature = :sig), 0) AS slot), "
+    "started AS (UPDATE attempts SET status = 'running', deliveries = deliveries + 1, started_at = now(), "
+    "  worker = :w, signature = :sig WHERE id IN (SELECT id FROM live) AND (SELECT slot FROM holder) = :s "
+    "  RETURNING id) "
+    "SELECT EXISTS (SELECT 1 FROM live), (SELECT slot FROM holder)")
+
+
+def start(conn: Connection, attempt: Row, signature: str, worker: str) -> int | None:
+    """Claim ``signature`` for the attempt's slot and mark the attempt running, in one statement (the caller
+    holds the slot's lock). Returns the slot holding the signature (the attempt's own: it started; another,
+    or 0: it did not, the caller records the duplicate), or None when the attempt is no longer startable."""
+    live, holder = conn.execute(text(_START), {"id": attempt["id"], "r": attempt["release_id"], "s": attempt["slot"],
+                                               "sig": signature, "w": worker}).one()
+    return int(holder) if live else None
+
+
+def accept(conn: Connection, release_id: int, candidate: Candidate, summary: SampleSummary, worker: str | None,
+           wall_s: float | None) -> str:
+    """Record a committed sample in one statement (the caller holds the slot's lock): :func:`record_accepted`
+    of the attempt (release, slot, attempt number) locked by the statement itself while it is live and its
+    slot is not done. ``"accepted"``, ``"duplicate"`` (final already, or the slot holds a sample; nothing
+    changed) or ``"quota_full"``; raises IntegrityError when another sample holds the signature."""
+    live, has, bumped = conn.execute(text(_ACCEPT_LIVE), {
+        "r": release_id, "s": candidate.slot, "a": candidate.attempt, "sid": summary.sample_id,
+        "rel": summary.relpath, "lvl": summary.level, "tpl": summary.template, "cat": summary.category,
+        "sig": summary.signature, "hashes": json.dumps(summary.hashes, sort_keys=True),
+        "timings": json.dumps(summary.timings), "worker": worker, "wall": wall_s}).one()
+    if not live or has:
+        return "duplicate"
+    return "accepted" if bumped else "quota_full"
 
 
 def lock_attempt_at(conn: Connection, release_id: int, slot: int, attempt: int) -> Row | None:
@@ -74,29 +137,49 @@ def record_accepted(conn: Connection, attempt: Row, summary: SampleSummary, work
     return "accepted" if bumped else "quota_full"
 
 
-_ACCEPT = (
-    # One statement (one round trip) does what the accepting transaction does: every part below sees
-    # the state before the statement, and each write is conditioned on the quota's increment.
-    "WITH has AS (SELECT EXISTS (SELECT 1 FROM samples WHERE release_id = :r AND slot = :s) AS v), "
-    "bumped AS (UPDATE quotas SET accepted = accepted + 1 WHERE release_id = :r AND level = :lvl "
-    "  AND accepted < target AND NOT (SELECT v FROM has) RETURNING accepted), "
-    "ins AS (INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, attempt_id, "
-    "  seed, signature, hashes, timings, storage_path, worker, wall_s) "
-    "  SELECT CAST(:r AS bigint), CAST(:s AS integer), CAST(:sid AS text), CAST(:rel AS text), "
-    "  CAST(:lvl AS smallint), CAST(:tpl AS text), CAST(:cat AS text), CAST(:a AS integer), CAST(:aid AS bigint), "
-    "  CAST(:seed AS bigint), CAST(:sig AS text), CAST(:hashes AS jsonb), CAST(:timings AS jsonb), "
-    "  CAST(:path AS text), CAST(:worker AS text), CAST(:wall AS double precision) FROM bumped RETURNING slot), "
-    "att AS (UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :worker, "
-    "  wall_s = :wall, finished_at = now() WHERE id = :aid AND EXISTS (SELECT 1 FROM bumped) RETURNING id), "
-    "sl AS (UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s "
-    "  AND EXISTS (SELECT 1 FROM bumped) RETURNING slot), "
-    # The sample that meets the last quota hands the release to the packager at once: the quotas as
-    # they were plus this increment. A concurrent increment this snapshot misses only makes the sum
-    # smaller (never an early hand-off); the scheduler's hand-off catches that case on its next pass.
-    "handed AS (UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
-    "  WHERE id = :r AND status = 'running' AND EXISTS (SELECT 1 FROM bumped) "
-    "  AND (SELECT sum(accepted) + 1 = sum(target) FROM quotas WHERE release_id = :r) RETURNING id) "
-    "SELECT (SELECT v FROM has), EXISTS (SELECT 1 FROM bumped)")
+def _accept_statement(live: bool) -> str:
+    """The accepting statement. One statement (one round trip) does what the accepting transaction does:
+    every part sees the state before the statement, and each write is conditioned on the quota's increment.
+
+    ``live``: the statement finds the attempt (release, slot, attempt number) itself and locks it with its
+    slot while it is live (not final, the slot not done); that gates the increment, and the sample's attempt
+    id, seed and storage path come from it. Else the caller locked the attempt and passes them.
+    """
+    gate = "AND EXISTS (SELECT 1 FROM live) " if live else ""
+    return (
+        ("WITH live AS (SELECT a.id, a.seed, r.root FROM attempts a JOIN slots s ON s.release_id = a.release_id "
+         "  AND s.slot = a.slot JOIN releases r ON r.id = a.release_id WHERE a.release_id = :r AND a.slot = :s "
+         "  AND a.attempt = :a AND a.status NOT IN ('accepted', 'failed', 'cancelled') AND s.status <> 'done' "
+         "  FOR UPDATE OF a, s), " if live else "WITH ")
+        + "has AS (SELECT EXISTS (SELECT 1 FROM samples WHERE release_id = :r AND slot = :s) AS v), "
+        "bumped AS (UPDATE quotas SET accepted = accepted + 1 WHERE release_id = :r AND level = :lvl "
+        f"  AND accepted < target {gate}AND NOT (SELECT v FROM has) RETURNING accepted), "
+        "ins AS (INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, "
+        "  attempt_id, seed, signature, hashes, timings, storage_path, worker, wall_s) "
+        "  SELECT CAST(:r AS bigint), CAST(:s AS integer), CAST(:sid AS text), CAST(:rel AS text), "
+        "  CAST(:lvl AS smallint), CAST(:tpl AS text), CAST(:cat AS text), CAST(:a AS integer), "
+        + ("live.id, live.seed, " if live else "CAST(:aid AS bigint), CAST(:seed AS bigint), ")
+        + "  CAST(:sig AS text), CAST(:hashes AS jsonb), CAST(:timings AS jsonb), "
+        + ("live.root || '/' || CAST(:rel AS text), " if live else "CAST(:path AS text), ")
+        + "  CAST(:worker AS text), CAST(:wall AS double precision) FROM bumped"
+        + (", live" if live else "") + " RETURNING slot), "
+        "att AS (UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :worker, "
+        "  wall_s = :wall, finished_at = now() WHERE id = "
+        + ("(SELECT id FROM live)" if live else ":aid") + " AND EXISTS (SELECT 1 FROM bumped) RETURNING id), "
+        "sl AS (UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s "
+        "  AND EXISTS (SELECT 1 FROM bumped) RETURNING slot), "
+        # The sample that meets the last quota hands the release to the packager at once: the quotas as
+        # they were plus this increment. A concurrent increment this snapshot misses only makes the sum
+        # smaller (never an early hand-off); the scheduler's hand-off catches that case on its next pass.
+        "handed AS (UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
+        "  WHERE id = :r AND status = 'running' AND EXISTS (SELECT 1 FROM bumped) "
+        "  AND (SELECT sum(accepted) + 1 = sum(target) FROM quotas WHERE release_id = :r) RETURNING id) "
+        + ("SELECT EXISTS (SELECT 1 FROM live), " if live else "SELECT ")
+        + "(SELECT v FROM has), EXISTS (SELECT 1 FROM bumped)")
+
+
+_ACCEPT = _accept_statement(live=False)
+_ACCEPT_LIVE = _accept_statement(live=True)
 
 
 def record_failure(conn: Connection, attempt: Row, reason: str, message: str, worker: str | None,
@@ -151,15 +234,6 @@ def lock_lost_running(conn: Connection, restart_grace_s: float) -> list[int]:
         "    OR now() >= pg_postmaster_start_time() + make_interval(secs => :grace)) ORDER BY a.id OFFSET 0) t "
         "WHERE pg_try_advisory_xact_lock(CAST(t.release_id AS integer), t.slot)"),
         {"grace": float(restart_grace_s)})]
-
-
-def in_doubt(conn: Connection, attempt_id: int, restart_grace_s: float) -> bool:
-    """True when the attempt is running since before the database server's restart, within
-    ``restart_grace_s`` of it: its free slot lock does not mean that its worker is gone."""
-    return bool(conn.execute(text(
-        "SELECT status = 'running' AND started_at < pg_postmaster_start_time() "
-        "AND now() < pg_postmaster_start_time() + make_interval(secs => :grace) FROM attempts WHERE id = :id"),
-        {"id": attempt_id, "grace": float(restart_grace_s)}).scalar())
 
 
 def slots_in_doubt(conn: Connection, release_id: int, restart_grace_s: float) -> set[int]:

@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import Connection, Engine, make_url, text
 
+from services.common.store.attempts import DELIVERY
+
 if TYPE_CHECKING:
     import psycopg
 
@@ -30,19 +32,15 @@ def slot_lock(engine: Engine, release_id: int, slot: int) -> Iterator[Connection
     a lost task).
     """
     with _session_lock(engine, "SELECT pg_try_advisory_lock(:r, :s)", {"r": int(release_id), "s": int(slot)}) as conn:
-        if not isinstance(conn, Connection):
-            yield None
-            return
-        conn.commit()
-        yield conn
+        yield conn if isinstance(conn, Connection) else None
 
 
 @contextmanager
 def attempt_slot_lock(engine: Engine, attempt_id: int) -> Iterator[Connection | bool | None]:
     """:func:`slot_lock` of an attempt's slot, found and taken in one statement (the worker's hot path).
 
-    Yields the connection with its transaction still open (the caller continues it and commits),
-    False when another session holds the lock, None when there is no such attempt.
+    Yields the connection (outside a transaction, as :func:`slot_lock`), False when another session holds
+    the lock, None when there is no such attempt.
     """
     with _session_lock(engine, "SELECT pg_try_advisory_lock(CAST(release_id AS integer), slot) FROM attempts WHERE id = :id",
                        {"id": int(attempt_id)}) as conn:
@@ -50,13 +48,30 @@ def attempt_slot_lock(engine: Engine, attempt_id: int) -> Iterator[Connection | 
 
 
 @contextmanager
-def _session_lock(engine: Engine, statement: str, params: dict[str, int]) -> Iterator[Connection | bool | None]:
-    """Run ``statement`` (a ``pg_try_advisory_lock`` query); yield the connection if it took the lock,
-    else its result (False: held elsewhere; None: no row). Every session lock is released at exit."""
+def delivery_lock(engine: Engine, attempt_id: int, restart_grace_s: float
+                  ) -> Iterator[tuple[Connection | bool | None, dict[str, Any] | None]]:
+    """:func:`attempt_slot_lock` and the attempt's row, in one statement (:data:`attempts.DELIVERY`, whose
+    docstring says what the row may miss): yields (the connection, False or None as there), the row)."""
+    row: dict[str, Any] = {}
+    with _session_lock(engine, DELIVERY, {"id": int(attempt_id), "grace": float(restart_grace_s)}, row) as conn:
+        yield conn, (row or None)
+
+
+@contextmanager
+def _session_lock(engine: Engine, statement: str, params: dict[str, int | float],
+                  row: dict[str, Any] | None = None) -> Iterator[Connection | bool | None]:
+    """Run ``statement`` (a ``pg_try_advisory_lock`` query, outside a transaction: one round trip; the lock's
+    result first, the rest of its one row copied into ``row``); yield the connection, outside a transaction,
+    if it took the lock, else its result (False: held elsewhere; None: no row). Every session lock is
+    released at exit (one round trip)."""
     with engine.connect() as conn:
-        got: bool | None = conn.execute(text(statement), params).scalar()
+        with autocommit(conn):
+            found = conn.execute(text(statement), params).mappings().first()
+        got: bool | None = None if found is None else next(iter(found.values()))
+        if row is not None and found is not None:
+            row.update(found)
+            row.pop(next(iter(found.keys())))
         if not got:
-            conn.rollback()
             yield got
             return
         try:
@@ -64,11 +79,23 @@ def _session_lock(engine: Engine, statement: str, params: dict[str, int]) -> Ite
         finally:
             try:
                 conn.rollback()
-                # outside a transaction (one round trip, not BEGIN + SELECT + COMMIT); the pool gives the
-                # connection back to its next user with the default isolation level again
-                conn.execution_options(isolation_level="AUTOCOMMIT").execute(text("SELECT pg_advisory_unlock_all()"))
+                with autocommit(conn):
+                    conn.execute(text("SELECT pg_advisory_unlock_all()"))
             except Exception:  # the connection is gone: so is the lock
                 conn.invalidate()
+
+
+@contextmanager
+def autocommit(conn: Connection) -> Iterator[Connection]:
+    """Each statement of the block is a transaction of its own, with no BEGIN and COMMIT round trips (for
+    work that is one statement). ``conn`` must be outside a transaction; it leaves the block outside one,
+    with its isolation level as before (both switches are client-side: no round trip)."""
+    conn.execution_options(isolation_level="AUTOCOMMIT")
+    try:
+        yield conn
+    finally:
+        conn.rollback()  # ends the block's autobegun transaction (nothing is sent in autocommit)
+        conn.execution_options(isolation_level=conn.default_isolation_level or "READ COMMITTED")
 
 
 def notify_release(conn: Connection, release_id: int) -> None:

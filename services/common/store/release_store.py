@@ -19,6 +19,7 @@ from cadforge.release.planner import planner_for
 from cadforge.release.records import Candidate, SampleSummary
 from cadforge.release.store import Recorded
 from services.common.store import attempts, signatures, slots
+from services.common.store.locks import autocommit
 
 
 class PgReleaseStore:
@@ -59,17 +60,24 @@ class PgReleaseStore:
 
     def record_sample(self, candidate: Candidate, summary: SampleSummary, wall_s: float | None,
                       worker: str | None) -> Recorded:
-        with self._transaction() as conn:
-            a = attempts.lock_attempt_at(conn, self.release_id, candidate.slot, candidate.attempt)
-            if a is None or attempts.is_final(a):
-                return "duplicate"
-            try:
-                with conn.begin_nested():
-                    outcome = attempts.record_accepted(conn, a, summary, worker, wall_s, f"{a['root']}/{summary.relpath}")
-            except IntegrityError as exc:  # the signature is held by another sample: never two of one construction
+        """One statement (:func:`attempts.accept`), outside a transaction when the connection has none (a
+        worker's hot path: no BEGIN and COMMIT); a signature held by another sample is recorded as that
+        attempt's ``duplicate_signature`` failure."""
+        try:
+            if self.conn.in_transaction():
+                with self.conn.begin_nested():
+                    outcome = attempts.accept(self.conn, self.release_id, candidate, summary, worker, wall_s)
+            else:
+                with autocommit(self.conn):
+                    outcome = attempts.accept(self.conn, self.release_id, candidate, summary, worker, wall_s)
+        except IntegrityError as exc:  # the signature is held by another sample: never two of one construction
+            with self._transaction() as conn:
+                a = attempts.lock_attempt_at(conn, self.release_id, candidate.slot, candidate.attempt)
+                if a is None or attempts.is_final(a):
+                    return "duplicate"
                 attempts.record_failure(conn, a, "duplicate_signature", f"at record time: {exc.orig}", worker, wall_s,
                                         planner_for(a["spec_json"]).spec.max_attempts)
-                return "duplicate_signature"
+            return "duplicate_signature"
         if outcome == "accepted":
             return "accepted"
         return "quota_full" if outcome == "quota_full" else "duplicate"
