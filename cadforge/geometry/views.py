@@ -55,6 +55,7 @@ from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Shape
 from PIL import Image, ImageDraw
 
+from cadforge.geometry.hlr_segments import segment_points
 from cadforge.geometry.tessellation import geometric_box, mesh_in_place, to_topods, triangulated_copy
 from cadforge.geometry.view_hlr import line_mesh, visible_polylines_of_views
 from cadforge.geometry.view_set import VIEW_NAMES, Vec3, view_directions
@@ -169,10 +170,14 @@ def _edges(compound: TopoDS_Shape | None) -> list[TopoDS_Shape]:
 def _segments(compound: TopoDS_Shape | None, deflection: float) -> list[list[tuple[float, float]]]:
     """End points of the straight edges of a PolyAlgo result compound.
 
-    Exploring the compound's vertices (two per edge, in edge order) is faster in
-    Python than visiting every edge."""
+    The compound's vertices (two per edge, in edge order) are read in bulk from its binary
+    form (:func:`cadforge.geometry.hlr_segments.segment_points`); where that layout does not
+    apply they are explored one by one, which is faster in Python than visiting every edge."""
     if compound is None or compound.IsNull():
         return []
+    bulk = segment_points(compound)
+    if bulk is not None:
+        return [[(a, b), (c, d)] for (a, b), (c, d) in bulk.tolist()]
     pnt, vertex = BRep_Tool.Pnt_s, TopoDS.Vertex_s
     pts = []
     explorer = TopExp_Explorer(compound, TopAbs_VERTEX)
