@@ -6,7 +6,8 @@ is one dictionary look-up. With ``CADFORGE_CRASH_AT=commit.renamed:3`` the proce
 SIGKILL the third time it reaches ``commit.renamed``: no handler, no ``finally``, no flush runs,
 as in a power cut of the process (the page cache survives; ``tests/release/test_crash_points.py``
 checks the fsyncs separately). Several points may be given, comma-separated. The variable is read
-once, here, when the first point is reached, and only the importing process (not its forks) obeys it.
+once, here, when the first point is reached, and only the importing process (not its forks) obeys it,
+or the process that called :func:`rearm` (a Celery worker's pool child, where the distributed worker commits).
 
 The points: ``commit.staged`` (a sample's staging folder is written), ``commit.fsynced`` (its files
 and folders are fsynced), ``commit.aside`` (an old folder at the slot's path is renamed aside),
@@ -44,6 +45,14 @@ def parse(value: str) -> dict[str, int]:
             raise ValueError(f"{ENV}: {item!r} is not <point>:<n> with n >= 1")
         out[name] = count
     return out
+
+
+def rearm() -> None:
+    """Make the calling process the one under test, its counts from zero: a Celery pool child, which commits
+    the worker's samples but is a fork of the process that imported this module (called at its start)."""
+    global _PID, _targets
+    _PID, _targets = os.getpid(), None
+    _counts.clear()
 
 
 def crash_point(name: str) -> None:

@@ -24,13 +24,15 @@ credentials of ``s3://`` come from the standard AWS environment that s3fs and bo
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import re
 import shutil
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, Union
+from typing import IO, TYPE_CHECKING, Any, TypeVar, Union
 
 from cadforge.crashpoint import crash_point
 from cadforge.fsio import file_digest as file_digest  # local paths and UPaths alike
@@ -47,6 +49,11 @@ SAMPLE_FOLDER_RE = re.compile(rf"^{re.escape(SAMPLE_PREFIX)}_(\d{{7,}})$")
 """The name of a sample folder in a shard (its slot in the group)."""
 _URL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9+.\-]*://")
 _BLOCK = 1 << 20
+_T = TypeVar("_T")
+_PERMANENT = (FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError, NotADirectoryError)
+log = logging.getLogger("cadforge.storage")
+RETRY_S = 120.0
+"""How long :class:`ObjectStorage` retries a write (or a check before one) that fails for want of the server."""
 
 
 def is_url(location: object) -> bool:
@@ -108,15 +115,20 @@ def list_files(folder: ReleasePath) -> dict[str, int]:
             if key.startswith(base + "/") and info.get("type") != "directory"}
 
 
-def verified_metadata(folder: ReleasePath) -> dict[str, Any] | None:
-    """The metadata of a committed sample folder whose every listed file hash verifies, else None."""
+def verified_metadata(folder: ReleasePath, raise_transient: bool = False) -> dict[str, Any] | None:
+    """The metadata of a committed sample folder whose every listed file hash verifies, else None.
+
+    ``raise_transient``: a read that fails :func:`transient`-ly (a bucket's server away) raises instead of
+    counting as a folder that does not verify (which its caller would remove)."""
     try:
         meta = read_json(folder / "metadata.json")
         for entry in meta["files"]:
             if file_digest(folder / entry["path"])[0] != entry["sha256"]:
                 return None
         return meta if isinstance(meta, dict) else None
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        if raise_transient and transient(exc):
+            raise
         return None
 
 
@@ -262,14 +274,42 @@ class LocalStorage(ReleaseStorage):
         return True
 
 
-class ObjectStorage(ReleaseStorage):
-    """A release under an fsspec URL (``s3://bucket/prefix``): one object per file, no folders, no renames."""
+def transient(exc: BaseException) -> bool:
+    """Whether a storage call's failure may pass (a connection refused or reset, a timeout, a 5xx or throttling
+    reply: s3fs raises OSError or botocore/aiohttp errors), unlike a missing key or a refused permission."""
+    if isinstance(exc, _PERMANENT):
+        return False
+    if isinstance(exc, (OSError, TimeoutError)):
+        return True
+    return type(exc).__module__.split(".")[0] in ("botocore", "aiobotocore", "aiohttp")
 
-    def __init__(self, url: str) -> None:
+
+class ObjectStorage(ReleaseStorage):
+    """A release under an fsspec URL (``s3://bucket/prefix``): one object per file, no folders, no renames.
+
+    Writes (and the checks a commit makes first) are retried while their failure is :func:`transient`, for
+    ``retry_s`` at most (a server restarting, a network blip): a sample is not lost for an outage that short.
+    """
+
+    def __init__(self, url: str, retry_s: float = RETRY_S) -> None:
         self.location = url.rstrip("/")
         self.root: UPath = _upath(self.location)
         self.fs: Any = self.root.fs
         self.base: str = self.root.path.rstrip("/")
+        self.retry_s = retry_s
+
+    def _retry(self, call: Callable[..., _T], *args: Any) -> _T:
+        """``call(*args)``, again after a short pause while it fails transiently and ``retry_s`` is not spent."""
+        deadline, pause = time.monotonic() + self.retry_s, 0.2
+        while True:
+            try:
+                return call(*args)
+            except Exception as exc:
+                if not transient(exc) or time.monotonic() + pause > deadline:
+                    raise
+                log.warning("%s: %s; retrying in %.1f s", self.location, exc, pause)
+            time.sleep(pause)
+            pause = min(pause * 2, 5.0)
 
     @property
     def is_local(self) -> bool:
@@ -289,36 +329,41 @@ class ObjectStorage(ReleaseStorage):
         if "metadata.json" not in files:
             raise ValueError(f"{staging} holds no metadata.json (not a finished sample)")
         target = self.key(relpath)
-        old = set(list_files(self.root / relpath))
+        old = set(self._retry(list_files, self.root / relpath))
         if "metadata.json" in old:
-            self.fs.rm_file(f"{target}/metadata.json")
+            self._retry(self.fs.rm_file, f"{target}/metadata.json")
         rest = [f for f in files if f != "metadata.json"]
         if rest:
-            self.fs.put([str(staging / f) for f in rest], [f"{target}/{f}" for f in rest])
+            self._retry(self.fs.put, [str(staging / f) for f in rest], [f"{target}/{f}" for f in rest])
         crash_point("commit.uploaded")
-        self.fs.put_file(str(staging / "metadata.json"), f"{target}/metadata.json")
+        self._retry(self.fs.put_file, str(staging / "metadata.json"), f"{target}/metadata.json")
         crash_point("commit.synced")
         stale = sorted(old - set(files))
         if stale:
-            self.fs.rm([f"{target}/{f}" for f in stale])
+            self._retry(self.fs.rm, [f"{target}/{f}" for f in stale])
         self.fs.invalidate_cache(target)
         shutil.rmtree(staging, ignore_errors=True)
 
     def remove(self, relpath: str) -> None:
         key = self.key(relpath)
-        keys = [f"{key}/{f}" for f in list_files(self.root / relpath)]
+        keys = [f"{key}/{f}" for f in self._retry(list_files, self.root / relpath)]
         try:
-            if self.fs.isfile(key):
+            if self._retry(self.fs.isfile, key):
                 keys.append(key)
         except FileNotFoundError:
             pass
         if keys:
-            self.fs.rm(keys)
+            self._retry(self.fs.rm, keys)
         self.fs.invalidate_cache(key)
+
+    def verified_metadata(self, relpath: str) -> dict[str, Any] | None:
+        """As for a folder, reads retried: a server away for a while is not a sample that fails to verify."""
+        self.fs.invalidate_cache(self.key(relpath))
+        return self._retry(verified_metadata, self.path(relpath), True)
 
     def exists(self, relpath: str) -> bool:
         self.fs.invalidate_cache(self.key(relpath))
-        return bool(self.fs.exists(self.key(relpath)))
+        return bool(self._retry(self.fs.exists, self.key(relpath)))
 
     def _ls(self, key: str) -> list[tuple[str, bool | None]]:
         try:
@@ -346,7 +391,7 @@ class ObjectStorage(ReleaseStorage):
             yield (name, True, self._ls(self.key(name))) if is_dir else (name, False, [])
 
     def upload(self, local: Path, relpath: str) -> None:
-        self.fs.put_file(str(local), self.key(relpath))
+        self._retry(self.fs.put_file, str(local), self.key(relpath))
         self.fs.invalidate_cache(self.key(relpath))
 
     def download(self, relpath: str, local: Path) -> bool:

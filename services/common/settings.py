@@ -11,9 +11,8 @@ CADFORGE_QUEUE              Celery queue (a Redis list of that name)       cadfo
 CADFORGE_STORAGE            release storage: a folder mounted on every     ./releases
                             service, or an fsspec URL (s3://bucket/prefix;
                             AWS_ENDPOINT_URL, AWS_ACCESS_KEY_ID,
-                            AWS_SECRET_ACCESS_KEY, AWS_REGION) for the
-                            scheduler, packager and API (the worker
-                            refuses a URL: its bucket commit is not wired)
+                            AWS_SECRET_ACCESS_KEY, AWS_REGION): workers
+                            then upload samples, no shared mount
 ==========================  =============================================  =================================
 """
 
@@ -94,6 +93,8 @@ class WorkerSettings(CommonSettings):
     max_deliveries: int = Field(default=3, ge=1, le=100, description="deliveries of one attempt before it counts as a crash")
     commit_delay_s: float = Field(default=0.05, ge=0, le=10, description="an accepted sample waits this long at most for the "
                                   "worker's next candidate, committed while that runs; 0: commit inside the task")
+    work_dir: str = Field(default="", description="local folder of the candidates' staging when CADFORGE_STORAGE is a URL "
+                          "(a folder per worker process, stale ones removed at start); empty: <tmp>/cadforge-work")
 
     @model_validator(mode="after")
     def _limits_ordered(self) -> WorkerSettings:

@@ -22,19 +22,18 @@ import os
 import shutil
 from contextlib import ExitStack, nullcontext
 from functools import partial
-from pathlib import Path
 from typing import Any
 
 from celery import signals
 from celery.exceptions import SoftTimeLimitExceeded
 from sqlalchemy import Connection
 
+from cadforge.crashpoint import rearm as _rearm_crash_points
 from cadforge.release.engine import record_outcome, signature_of
-from cadforge.release.execution import RunningCandidate, preload_pipeline, staging_path, start_candidate
+from cadforge.release.execution import RunningCandidate, preload_pipeline, start_candidate
 from cadforge.release.layout import sample_relpath
 from cadforge.release.records import AttemptOutcome
 from cadforge.release.spec import ReleaseSpec
-from cadforge.release.storage import is_url
 from services.common.broker import TASK_NAME
 from services.common.db import engine_for
 from services.common.reconcile import adopt_or_remove
@@ -42,10 +41,10 @@ from services.common.settings import WorkerSettings
 from services.common.store import attempts
 from services.common.store.locks import autocommit, delivery_lock
 from services.common.store.release_store import PgReleaseStore
-from services.common.store.releases import release_dir
 
 from .app import app
 from .app import settings as _settings
+from .commit_target import CommitTarget, commit_target
 from .deferred_commit import DeferredCommit
 
 log = logging.getLogger("cadforge.worker")
@@ -56,10 +55,6 @@ def preload() -> None:
     preload_pipeline()
 
 
-if is_url(_settings.storage):  # the scheduler's reconciler, the packager and the API read a bucket already
-    raise SystemExit(f"CADFORGE_STORAGE={_settings.storage}: the worker commits to a mounted folder only; "
-                     "committing to object storage from the worker is not wired yet")
-
 if os.environ.get("CADFORGE_WORKER_PRELOAD", "1") != "0":
     preload()
 
@@ -69,6 +64,7 @@ DEFERRED = DeferredCommit(_settings.commit_delay_s)
 
 @signals.worker_process_init.connect
 def _connect_on_start(**_kwargs: Any) -> None:  # a pool child's first task then finds its database connection open
+    _rearm_crash_points()  # tests' CADFORGE_CRASH_AT: the pool child is the process that commits
     try:
         with engine_for(_settings.database_url).connect():
             pass
@@ -128,14 +124,14 @@ def process_attempt(attempt_id: int, worker: str, settings: WorkerSettings,
         not_started = _start(conn, a, worker, spec.max_attempts)
         if not_started is not None:
             return not_started
-        root = release_dir(Path(settings.storage), a["root"])
-        final = root / sample_relpath(a["slot"])
-        if final.exists() and adopt_or_remove(conn, a, final, "reconciler") == "adopted":
+        target = commit_target(settings.storage, a["root"], settings.work_dir)  # a folder, or a bucket's prefix
+        if target.committed(a["slot"]) and adopt_or_remove(conn, a, sample_relpath(a["slot"]), "reconciler",
+                                                           storage=target.storage) == "adopted":
             return "adopted"  # committed by a delivery that died before recording it
-        ran = _run(a, root, settings, deferred)
+        ran = _run(a, target, settings, deferred)
         outcome = ran.ran(ran.wall_s, worker, ran.staging)  # recorded as this task's worker
         store = PgReleaseStore(conn, int(a["release_id"]))
-        record = partial(record_outcome, store, root, attempts.planned_of(a), outcome, spec.max_attempts)
+        record = partial(record_outcome, store, target.storage, attempts.planned_of(a), outcome, spec.max_attempts)
         if not outcome.accepted or deferred is None:
             return record()
         # the slot lock and its connection go with the work; it releases them when done
@@ -182,12 +178,14 @@ def _refuse_start(conn: Connection, a: dict[str, Any], worker: str | None, reaso
     return "poison" if reason == "crash" else f"failed:{reason}"
 
 
-def _run(a: dict[str, Any], root: Path, settings: WorkerSettings, deferred: DeferredCommit | None) -> AttemptOutcome:
-    """Fork the attempt's child, finish the previous deferred sample while it computes, and wait for it."""
+def _run(a: dict[str, Any], target: CommitTarget, settings: WorkerSettings,
+         deferred: DeferredCommit | None) -> AttemptOutcome:
+    """Fork the attempt's child (staging on ``target``'s local folder), finish the previous deferred sample
+    while it computes, and wait for it."""
     running: RunningCandidate | None = None
     try:
         with deferred.forking() if deferred is not None else nullcontext() as previous:
-            running = start_candidate(attempts.candidate_of(a), a["spec_json"], str(root))
+            running = start_candidate(attempts.candidate_of(a), a["spec_json"], str(target.staging_root))
         if previous is not None:
             previous()  # the last task's sample, committed while this candidate computes
         return running.result()
@@ -195,7 +193,7 @@ def _run(a: dict[str, Any], root: Path, settings: WorkerSettings, deferred: Defe
         if running is not None:
             running.abandon()  # kills the child and removes its staging folder
         else:
-            shutil.rmtree(staging_path(root, a["slot"], a["attempt"]), ignore_errors=True)
+            shutil.rmtree(target.staging(a["slot"], a["attempt"]), ignore_errors=True)
         return AttemptOutcome.failed("timeout", f"exceeded the worker's soft time limit of {settings.soft_time_limit_s:g} s",
                                      wall_s=settings.soft_time_limit_s)
     except BaseException:

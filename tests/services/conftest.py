@@ -133,8 +133,10 @@ def wait_complete(engine, rid: int, stack: Stack, timeout: float = 240) -> None:
     wait_for(done, timeout, f"release {rid} to complete", stack, interval=0.5)
 
 
-def check_release_invariants(engine, rid: int, storage: Path) -> dict:
-    """Exactly the quota per level, no duplicate signature, no partial folder, no orphan, verify clean."""
+def check_release_invariants(engine, rid: int, storage: Path | str) -> dict:
+    """Exactly the quota per level, no duplicate signature, no partial folder, no orphan, verify clean
+    (``storage``: a folder, or a URL; ``root`` is then the release's URL)."""
+    from cadforge.release.storage import is_url, storage_for
     from cadforge.release.verify import verify_release
     from services.common import store
     from services.common.reconcile import orphans
@@ -156,7 +158,8 @@ def check_release_invariants(engine, rid: int, storage: Path) -> dict:
     assert set(accepted_attempts.values()) <= {1} and len(accepted_attempts) == release["samples"]
     left = orphans(engine, release, storage)
     assert left == {"partial": [], "unrecorded": [], "missing": []}, left
-    root = store.release_dir(storage, release["root"])
+    root = (storage_for(storage, release["root"]).location if is_url(storage)
+            else store.release_dir(Path(storage), release["root"]))
     report = verify_release(root, workers=2)
     assert report["ok"], json.dumps(report["problems"][:10], indent=1)
     return {"release": release, "root": root, "verify": report}

@@ -1,12 +1,17 @@
 """docker-compose.yml, the Dockerfile and the Kubernetes manifests of deploy/ cannot run here (no
 Docker engine, no cluster): they parse, and every service, port, environment variable, command and
-module they name exists in the code."""
+module they name exists in the code. The object-storage variants (docker-compose.s3.yml, the kustomize
+overlay deploy/overlays/object-storage/) mount no shared volume in any cadforge service and set the bucket's
+URL and the AWS environment."""
 
 from __future__ import annotations
 
+import copy
 import importlib
 import re
 import shlex
+import shutil
+import subprocess
 
 import yaml
 
@@ -21,11 +26,15 @@ def _compose() -> dict:
     return yaml.safe_load((ROOT / "docker-compose.yml").read_text())
 
 
+BASE = ROOT / "deploy" / "base"
+OVERLAY = ROOT / "deploy" / "overlays" / "object-storage"
+
+
 def _manifests() -> list[dict]:
-    kustomization = yaml.safe_load((ROOT / "deploy" / "kustomization.yaml").read_text())
+    kustomization = yaml.safe_load((BASE / "kustomization.yaml").read_text())
     docs = []
     for name in kustomization["resources"]:
-        docs += [d for d in yaml.safe_load_all((ROOT / "deploy" / name).read_text()) if d]
+        docs += [d for d in yaml.safe_load_all((BASE / name).read_text()) if d]
     return docs
 
 
@@ -116,7 +125,8 @@ def test_every_environment_variable_exists_in_the_settings():
     from services.common.settings import environment_variables
 
     known = environment_variables()
-    for path in [ROOT / "docker-compose.yml", ROOT / "Dockerfile", *sorted((ROOT / "deploy").glob("*.yaml"))]:
+    for path in [ROOT / "docker-compose.yml", ROOT / "docker-compose.s3.yml", ROOT / "Dockerfile",
+                 *sorted((ROOT / "deploy").rglob("*.yaml"))]:
         unknown = _env_names(path.read_text()) - known
         assert not unknown, f"{path.name} names variables no service reads: {sorted(unknown)}"
     for required in ("CADFORGE_DATABASE_URL", "CADFORGE_BROKER_URL", "CADFORGE_QUEUE", "CADFORGE_STORAGE",
@@ -198,8 +208,9 @@ def test_kubernetes_manifests():
 
     WorkerSettings(soft_time_limit_s=config["CADFORGE_SOFT_TIME_LIMIT_S"], time_limit_s=config["CADFORGE_TIME_LIMIT_S"],
                    visibility_timeout_s=config["CADFORGE_VISIBILITY_TIMEOUT_S"])  # the limits are ordered
-    listed = set(yaml.safe_load((ROOT / "deploy" / "kustomization.yaml").read_text())["resources"])
-    assert listed == {p.name for p in (ROOT / "deploy").glob("*.yaml")} - {"kustomization.yaml"}
+    listed = set(yaml.safe_load((BASE / "kustomization.yaml").read_text())["resources"])
+    assert listed == {p.name for p in BASE.glob("*.yaml")} - {"kustomization.yaml"}
+    assert yaml.safe_load((ROOT / "deploy" / "kustomization.yaml").read_text())["resources"] == ["base"]
 
 
 def test_the_one_cli_registers_the_service_commands_through_the_entry_point():
@@ -230,3 +241,138 @@ def test_the_one_cli_registers_the_service_commands_through_the_entry_point():
     for path in sorted((ROOT / "bench").glob("*.py")):  # the benchmarks start services with python -m services.cli
         used |= set(re.findall(r'"-m", "services\.cli", "(\w+)"', path.read_text(encoding="utf-8")))
     assert used and used <= set(COMMANDS), used
+
+
+# the object-storage variants -------------------------------------------------------------------------
+class _Reset(list):
+    """Compose's ``!reset`` value: the override replaces the base's value instead of merging with it."""
+
+
+def _compose_loader() -> type[yaml.SafeLoader]:
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_constructor("!reset", lambda loader, node: _Reset(loader.construct_sequence(node))
+                           if isinstance(node, yaml.SequenceNode) else _Reset())
+    return Loader
+
+
+def _merge_compose(base: dict, override: dict) -> dict:
+    """``docker compose -f base -f override`` for what these files use: mappings merge, ``!reset`` replaces,
+    other values replace (volumes and ports of a service would merge by target; the override only resets them)."""
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, _Reset):
+            out[key] = list(value)
+        elif isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge_compose(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def test_compose_object_storage_override_mounts_no_shared_volume():
+    override = yaml.load((ROOT / "docker-compose.s3.yml").read_text(), Loader=_compose_loader())
+    compose = _merge_compose(_compose(), override)
+    services = compose["services"]
+    assert {"seaweedfs", "bucket"} <= set(services) and "s3data" in compose["volumes"]
+    bucket = services["bucket"]
+    _check_command(bucket["command"], "compose s3 bucket")
+    assert bucket["restart"] == "no" and "mkdir('cadforge')" in bucket["command"][-1]
+    endpoint = bucket["environment"]["AWS_ENDPOINT_URL"]
+    host, port = endpoint.removeprefix("http://").split(":")
+    assert host == "seaweedfs" and f"-s3.port={port}" in services["seaweedfs"]["command"]
+    for name in CADFORGE_SERVICES:
+        svc = services[name]
+        assert svc["volumes"] == [], name  # the shared releases volume is gone
+        env = svc["environment"]
+        assert env["CADFORGE_STORAGE"].startswith("s3://cadforge/"), name
+        assert env["AWS_ENDPOINT_URL"] == endpoint and env["AWS_REGION"], name
+        assert env["AWS_ACCESS_KEY_ID"] and env["AWS_SECRET_ACCESS_KEY"], name
+        assert env["CADFORGE_DATABASE_URL"].startswith("postgresql+psycopg://"), name  # the base's, merged
+        assert svc["depends_on"]["bucket"]["condition"] == "service_completed_successfully", name
+        assert svc["depends_on"]["migrations"]["condition"] == "service_completed_successfully", name
+    from services.common.settings import WorkerSettings
+
+    assert WorkerSettings(storage=services["worker"]["environment"]["CADFORGE_STORAGE"]).storage.startswith("s3://")
+
+
+def _json_patch(doc: dict, ops: list[dict]) -> None:
+    """The RFC 6902 operations the overlay uses (replace, remove, add) on ``doc``, in place."""
+    for op in ops:
+        *parents, last = [int(p) if p.isdigit() else p for p in op["path"].lstrip("/").split("/")]
+        node = doc
+        for part in parents:
+            node = node[part]
+        if op["op"] == "remove":
+            del node[last]
+        elif op["op"] in ("replace", "add"):
+            assert op["op"] == "add" or last in node or isinstance(node, list), op["path"]
+            node[last] = copy.deepcopy(op["value"])
+        else:
+            raise AssertionError(f"unsupported op {op}")
+
+
+def _overlay_manifests() -> list[dict]:
+    """``kubectl kustomize deploy/overlays/object-storage`` for what the overlay uses: strategic-merge patches of a
+    ConfigMap/Secret (data merged) or a ``$patch: delete``, and JSON 6902 patches on a target name pattern."""
+    kustomization = yaml.safe_load((OVERLAY / "kustomization.yaml").read_text())
+    assert kustomization["resources"] == ["../../base"]
+    docs = _manifests()
+    for patch in kustomization["patches"]:
+        body = yaml.safe_load((OVERLAY / patch["path"]).read_text())
+        if "target" in patch:
+            target = patch["target"]
+            matched = [d for d in docs if d["kind"] == target["kind"]
+                       and re.fullmatch(target["name"], d["metadata"]["name"])]
+            assert matched, patch
+            for doc in matched:
+                _json_patch(doc, body)
+            continue
+        key = (body["kind"], body["metadata"]["name"])
+        (doc,) = [d for d in docs if (d["kind"], d["metadata"]["name"]) == key]
+        if body.get("$patch") == "delete":
+            docs.remove(doc)
+        else:
+            for field in ("data", "stringData"):
+                if field in body:
+                    doc.setdefault(field, {}).update(body[field])
+    return docs
+
+
+def _pod_volumes(doc: dict) -> tuple[list[dict], list[dict]]:
+    pod = doc["spec"]["template"]["spec"]
+    return pod.get("volumes", []), [m for c in pod["containers"] for m in c.get("volumeMounts", [])]
+
+
+def test_kustomize_object_storage_overlay_removes_the_shared_volume():
+    docs = _overlay_manifests()
+    by = {(d["kind"], d["metadata"]["name"]): d for d in docs}
+    assert not [d for d in docs if d["kind"] == "PersistentVolumeClaim" and d["metadata"]["name"] == "cadforge-releases"]
+    config = by[("ConfigMap", "cadforge-config")]["data"]
+    secret = by[("Secret", "cadforge-secrets")]["stringData"]
+    assert config["CADFORGE_STORAGE"].startswith("s3://") and config["AWS_ENDPOINT_URL"].startswith("http")
+    assert config["AWS_REGION"] and secret["AWS_ACCESS_KEY_ID"] and secret["AWS_SECRET_ACCESS_KEY"]
+    assert "CADFORGE_DATABASE_URL" in secret and config["CADFORGE_QUEUE"] == "cadforge"  # the base's, merged
+    for name in CADFORGE_SERVICES:
+        volumes, mounts = _pod_volumes(by[("Deployment", f"cadforge-{name}")])
+        assert not any("persistentVolumeClaim" in v for v in volumes), name
+        assert all(m["mountPath"] != STORAGE for m in mounts), name
+        container = by[("Deployment", f"cadforge-{name}")]["spec"]["template"]["spec"]["containers"][0]
+        assert {r[k]["name"] for r in container["envFrom"] for k in r} == {"cadforge-config", "cadforge-secrets"}
+    volumes, mounts = _pod_volumes(by[("Deployment", "cadforge-worker")])
+    assert volumes == [{"name": "work", "emptyDir": {"sizeLimit": "20Gi"}}]
+    assert mounts == [{"name": "work", "mountPath": config["CADFORGE_WORK_DIR"]}]  # staging on the pod's own disk
+    kubectl = shutil.which("kubectl")
+    if kubectl is None:
+        return  # the rendering above is the check; where kubectl is installed it must agree
+    done = subprocess.run([kubectl, "kustomize", str(OVERLAY)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    rendered = {(d["kind"], d["metadata"]["name"]): d for d in yaml.safe_load_all(done.stdout) if d}
+    assert set(rendered) == set(by)
+    for key, doc in by.items():
+        if key[0] in ("Deployment", "StatefulSet", "Job"):
+            assert _pod_volumes(rendered[key]) == _pod_volumes(doc), key
+        elif key[0] in ("ConfigMap", "Secret"):
+            field = "data" if key[0] == "ConfigMap" else "stringData"
+            assert rendered[key][field] == doc[field], key
