@@ -28,7 +28,7 @@ from pathlib import Path
 
 from cadforge.release.execution import staging_path
 from cadforge.release.layout import sample_relpath
-from cadforge.release.storage import LocalStorage, ReleaseStorage, storage_for
+from cadforge.release.storage import LocalStorage, ReleaseStorage, is_url, storage_for
 
 log = logging.getLogger("cadforge.worker")
 
@@ -51,6 +51,14 @@ class CommitTarget:
     def committed(self, slot: int) -> bool:
         """Whether the slot's sample folder (or prefix) is in the storage already."""
         return self.storage.exists(sample_relpath(slot))
+
+
+def preload_storage(storage: str) -> None:
+    """Import the bucket's client libraries (s3fs, aiobotocore, universal-pathlib: ~0.65 s of CPU) in the worker's
+    main process, before the pool forks, instead of in every pool child; no connection or thread is made."""
+    if is_url(storage):
+        import s3fs  # noqa: F401
+        import upath  # noqa: F401
 
 
 def default_work_dir() -> Path:

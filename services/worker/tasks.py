@@ -44,15 +44,16 @@ from services.common.store.release_store import PgReleaseStore
 
 from .app import app
 from .app import settings as _settings
-from .commit_target import CommitTarget, commit_target
+from .commit_target import CommitTarget, commit_target, preload_storage
 from .deferred_commit import DeferredCommit
 
 log = logging.getLogger("cadforge.worker")
 
 
 def preload() -> None:
-    """Import the kernel and every pipeline module once, before the pool forks."""
+    """Import the kernel and every pipeline module once, before the pool forks (and s3fs for a bucket)."""
     preload_pipeline()
+    preload_storage(_settings.storage)
 
 
 if os.environ.get("CADFORGE_WORKER_PRELOAD", "1") != "0":
