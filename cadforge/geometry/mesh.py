@@ -117,13 +117,15 @@ def _face_arrays(face: Any, tri: FaceTriangulation | None) -> tuple[np.ndarray, 
     return (nodes, triangles) if len(triangles) else None
 
 
-def mesh_from_triangulation(meshed: Any) -> TriangleMesh:
+def mesh_from_triangulation(meshed: Any, triangulations: list[FaceTriangulation | None] | None = None) -> TriangleMesh:
     """Collect the triangulation of every face of ``meshed`` into one :class:`TriangleMesh`.
 
     Args:
         meshed: A triangulated shape, normally the pipeline's
             :func:`cadforge.geometry.tessellation.triangulated_copy` of the sample's solid (its
             faces keep the solid's ``TopExp`` order, so face ids are the point cloud's).
+        triangulations: ``face_triangulations(meshed, face_map(meshed))`` when the caller has read them
+            (the pipeline shares them with the point sampler); read here otherwise.
 
     Returns:
         The mesh; a face without triangulation (degenerate) contributes no triangle.
@@ -138,9 +140,13 @@ def mesh_from_triangulation(meshed: Any) -> TriangleMesh:
     faces = face_map(topo)
     if len(faces) >= _MAX_FACE_ID:
         raise ValueError(f"{len(faces)} faces: more than a float32 face id holds exactly ({_MAX_FACE_ID})")
+    if triangulations is None:
+        triangulations = face_triangulations(topo, faces)
+    elif len(triangulations) != len(faces):
+        raise ValueError(f"{len(triangulations)} triangulations for {len(faces)} faces")
     vertices, triangles, tri_ids, vert_ids = [], [], [], []
     offset = 0
-    for face_id, (face, tri) in enumerate(zip(faces, face_triangulations(topo, faces), strict=True)):
+    for face_id, (face, tri) in enumerate(zip(faces, triangulations, strict=True)):
         arrays = _face_arrays(face, tri)
         if arrays is None:
             continue
@@ -195,7 +201,8 @@ def _bounding_radius(topo: Any) -> float:
     return 0.5 * float(np.linalg.norm([xmax - xmin, ymax - ymin, zmax - zmin]))
 
 
-def solid_mesh(solid: Any, volume: float, meshed: Any | None = None) -> TriangleMesh:
+def solid_mesh(solid: Any, volume: float, meshed: Any | None = None,
+               triangulations: list[FaceTriangulation | None] | None = None) -> TriangleMesh:
     """The mesh of a sample's ``model.glb``: the shared triangulation, refined where it is too coarse.
 
     Args:
@@ -203,6 +210,8 @@ def solid_mesh(solid: Any, volume: float, meshed: Any | None = None) -> Triangle
         volume: The solid's exact volume (mm^3).
         meshed: Its :func:`cadforge.geometry.tessellation.triangulated_copy`, shared with the point
             sampler and the views; made here when None.
+        triangulations: ``meshed``'s face triangulations when the caller has read them (see
+            :func:`mesh_from_triangulation`); only used with ``meshed``.
 
     Returns:
         ``meshed``'s mesh when its volume is within :data:`VOLUME_TOLERANCE` of ``volume`` (most parts);
@@ -223,7 +232,7 @@ def solid_mesh(solid: Any, volume: float, meshed: Any | None = None) -> Triangle
             chordal, angular = chordal / 2.0, angular / 2.0
             work = BRepBuilderAPI_Copy(topo, True, False).Shape()
             BRepMesh_IncrementalMesh(work, chordal, False, angular, False)  # sequential: deterministic
-        mesh = mesh_from_triangulation(work)
+        mesh = mesh_from_triangulation(work, triangulations if meshed is not None and not refinement else None)
         if abs(mesh.volume - volume) <= VOLUME_TOLERANCE * abs(volume):
             break
     return TriangleMesh(mesh.vertices, mesh.triangles, mesh.face_ids, mesh.vertex_face_ids,

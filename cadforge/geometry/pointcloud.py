@@ -367,8 +367,7 @@ def _sample_face(rng, face, count: int, info: FaceGeometry | None = None, mesh: 
     surface and parameters), ``mesh`` its triangulation's arrays; both made here when not given."""
     umin, umax, vmin, vmax = BRepTools.UVBounds_s(face) if info is None else info.bounds
     lo, hi = np.array([umin, vmin]), np.array([umax, vmax])
-    classifier = BRepTopAdaptor_FClass2d(face, _CLASS_TOL)
-    perform = classifier.Perform
+    classifier = None  # made on first need: most faces never ask it
     ev = _FaceEval(face, None if info is None else info.adaptor)
     tris = _uv_triangles(face, ev.kind, mesh)
     sources = ([tris] if tris is not None else []) + [np.stack([lo, hi])]
@@ -380,7 +379,11 @@ def _sample_face(rng, face, count: int, info: FaceGeometry | None = None, mesh: 
                 break
             cand, check = _candidates(rng, src, max(8, int(need * 1.2) + 4))
             ok = ~check
-            ok[check] = [perform(gp_Pnt2d(u, v)) in (TopAbs_IN, TopAbs_ON) for u, v in cand[check].tolist()]
+            if check.any():
+                if classifier is None:
+                    classifier = BRepTopAdaptor_FClass2d(face, _CLASS_TOL)
+                perform = classifier.Perform
+                ok[check] = [perform(gp_Pnt2d(u, v)) in (TopAbs_IN, TopAbs_ON) for u, v in cand[check].tolist()]
             good = cand[ok][:need]
             kept.append(good)
             need -= len(good)
@@ -392,7 +395,8 @@ def _sample_face(rng, face, count: int, info: FaceGeometry | None = None, mesh: 
 
 
 def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None,
-                   geometry: SolidGeometry | None = None) -> PointCloud:
+                   geometry: SolidGeometry | None = None,
+                   triangulations: list[FaceTriangulation | None] | None = None) -> PointCloud:
     """Sample points uniformly over the surface of a B-Rep shape.
 
     Args:
@@ -406,6 +410,8 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None
         geometry: The shape's :func:`cadforge.geometry.face_geometry.solid_geometry` (face areas,
             adaptors, bounds), when the caller has it (the pipeline shares it with the B-Rep records
             and the text); made here otherwise. Either way the cloud is the same.
+        triangulations: ``face_triangulations(meshed, face_map(meshed))``, when the caller has read them
+            with ``meshed`` (the pipeline shares them with the mesh); read here otherwise.
 
     Returns:
         A :class:`PointCloud` ordered by face id, then by sample order.
@@ -424,7 +430,12 @@ def sample_surface(shape, point_count: int = 2048, seed: int = 0, *, meshed=None
     faces = face_map(work)
     if len(faces) != len(geo.faces):  # copy changed the topology: should not happen
         raise ValueError("the meshed copy has other faces than the shape")
-    meshes = iter(face_triangulations(work, [f for f, n in zip(faces, counts) if n > 0]))
+    if triangulations is None:
+        meshes = iter(face_triangulations(work, [f for f, n in zip(faces, counts) if n > 0]))
+    elif len(triangulations) != len(faces):
+        raise ValueError(f"{len(triangulations)} triangulations for {len(faces)} faces")
+    else:  # a face's triangulation does not depend on which other faces are read with it
+        meshes = iter([t for t, n in zip(triangulations, counts) if n > 0])
     rng = np.random.default_rng(seed)
     pts, nrm, ids = [], [], []
     for fid, (face, n) in enumerate(zip(faces, counts)):

@@ -65,17 +65,19 @@ def reread_step(shape: Any, path: str | os.PathLike[str], *, product: str, fsync
 
 def write_surface_cloud(solid: Any, path: str | os.PathLike[str], *, point_count: int, seed: int,
                         meshed: Any = None, geometry: SolidGeometry | None = None,
-                        atomic: bool = True) -> tuple[Any, PointCloud]:
+                        atomic: bool = True, triangulations: list[Any] | None = None) -> tuple[Any, PointCloud]:
     """Sample the re-read STEP ``solid`` and write the npz: ``(the mesh used, the cloud)``.
 
     ``meshed`` is the solid's :func:`triangulated_copy` and ``geometry`` its
     :func:`cadforge.geometry.face_geometry.solid_geometry` when the caller has them (made here
     otherwise: the cloud is the same); ``atomic=False`` for a staging folder that is fsynced and
-    renamed as a whole.
+    renamed as a whole. ``triangulations``: ``meshed``'s face triangulations, read once and shared
+    with the mesh (:func:`cadforge.geometry.pointcloud.sample_surface`); only used with ``meshed``.
     """
     if meshed is None:
-        meshed = triangulated_copy(solid)
-    cloud = sample_surface(solid, point_count=point_count, seed=seed, meshed=meshed, geometry=geometry)
+        meshed, triangulations = triangulated_copy(solid), None
+    cloud = sample_surface(solid, point_count=point_count, seed=seed, meshed=meshed, geometry=geometry,
+                           triangulations=triangulations)
     write_pointcloud_npz(path, cloud, atomic=atomic)
     return meshed, cloud
 

@@ -205,24 +205,30 @@ def _chain(pieces: list[list[tuple[float, float]]], tol: float) -> list[np.ndarr
     """Join consecutive pieces that share an end point into polylines.
 
     HLR returns polygonal results as one edge per segment, consecutive but in
-    arbitrary orientation; joining them gives clean line joints when drawing.
+    arbitrary orientation; joining them gives clean line joints when drawing. Each piece
+    is compared with the ends of the line before it only (in this order: its tail to the
+    piece's first point, to its last point; its head to the piece's last, to its first).
     """
-    def near(a: tuple[float, float], b: tuple[float, float]) -> bool:
-        return abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol
-
     lines: list[deque] = []
+    hx = hy = tx = ty = math.inf  # head and tail of the last line (none yet: nothing is near)
     for pts in pieces:
-        prev = lines[-1] if lines else deque([(math.inf, math.inf)])
-        if near(prev[-1], pts[0]):
-            prev.extend(pts[1:])
-        elif near(prev[-1], pts[-1]):
-            prev.extend(reversed(pts[:-1]))
-        elif near(prev[0], pts[-1]):
-            prev.extendleft(reversed(pts[:-1]))
-        elif near(prev[0], pts[0]):
-            prev.extendleft(pts[1:])
+        (ax, ay), (bx, by) = pts[0], pts[-1]
+        if abs(tx - ax) <= tol and abs(ty - ay) <= tol:
+            line = lines[-1]
+            line.extend(pts[1:])
+        elif abs(tx - bx) <= tol and abs(ty - by) <= tol:
+            line = lines[-1]
+            line.extend(reversed(pts[:-1]))
+        elif abs(hx - bx) <= tol and abs(hy - by) <= tol:
+            line = lines[-1]
+            line.extendleft(reversed(pts[:-1]))
+        elif abs(hx - ax) <= tol and abs(hy - ay) <= tol:
+            line = lines[-1]
+            line.extendleft(pts[1:])
         else:
-            lines.append(deque(pts))
+            line = deque(pts)
+            lines.append(line)
+        (hx, hy), (tx, ty) = line[0], line[-1]
     return [np.asarray(line, dtype=float) for line in lines]
 
 

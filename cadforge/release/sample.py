@@ -217,7 +217,9 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     from cadforge.cad.feature_tree import dumps_tree
     from cadforge.geometry.brep_records import brep_records
     from cadforge.geometry.face_geometry import solid_geometry
+    from cadforge.geometry.face_meshes import face_triangulations
     from cadforge.geometry.mesh import solid_mesh, write_glb
+    from cadforge.geometry.pointcloud import face_map
     from cadforge.geometry.step_cloud import write_surface_cloud
     from cadforge.geometry.tessellation import triangulated_copy
     from cadforge.geometry.views import render_views
@@ -228,15 +230,17 @@ def _exports(out: Path, tree: dict[str, Any], program: str, ir: str, solid: Any,
     write_text(out / "training_ir.txt", ir)
     lap("code")
     # Sample the re-read STEP solid, so face_ids index the STEP file's faces in TopExp order.
-    # One triangulation serves the mesh, the point sampler and the views; the commit fsyncs every file.
+    # One triangulation serves the mesh, the point sampler and the views (its faces' arrays read once for
+    # the first two); the commit fsyncs every file.
     meshed = triangulated_copy(solid)
+    triangulations = face_triangulations(meshed, face_map(meshed))
     lap("triangulate")
     geometry = solid_geometry(solid)
     lap("geometry")
-    write_glb(solid_mesh(solid, mass["volume"], meshed), out / "model.glb", atomic=False)
+    write_glb(solid_mesh(solid, mass["volume"], meshed, triangulations), out / "model.glb", atomic=False)
     lap("mesh")
     write_surface_cloud(solid, out / "point_cloud.npz", point_count=spec.point_count, seed=c.seed, meshed=meshed,
-                        geometry=geometry, atomic=False)  # the one path cadforge replay takes too
+                        geometry=geometry, atomic=False, triangulations=triangulations)  # as cadforge replay does
     lap("pointcloud")
     render_views(solid, out / "images" / "canonical", size=spec.image_size, meshed=meshed, atomic=False)
     lap("views")
