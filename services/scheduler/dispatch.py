@@ -8,8 +8,9 @@ its signature claimed or a ``duplicate_signature`` failure, up to the spec's ``m
 
 A dispatch plans a batch of slots with a few statements, not a few per slot: the first attempts'
 signatures are computed and claimed in one statement (:class:`PlanningStore` answers the engine's
-claims from it, in slot order), and the attempt rows and slot activations are written in one
-statement each.
+claims from it, in slot order), and the attempt rows are written with their slots' activation in one
+statement; the dispatch lock, the re-publishing with the queue's count, and each release's pending slots
+(with the release's status) take one statement each.
 """
 
 from __future__ import annotations
@@ -80,8 +81,8 @@ def _cached_signatures(candidates: list[Candidate]) -> Callable[[Candidate], str
 class Dispatcher:
     """Plans and publishes attempts for one scheduler (``name``) onto ``queue``.
 
-    A dispatch plans only when at least ``batch`` tasks are missing from the queue (a quarter of its
-    depth), so each planning transaction is shared by that many samples; it republishes first the
+    A dispatch plans only when at least ``batch`` tasks are missing from the queue (half its depth), so
+    each planning transaction is shared by that many samples; it republishes first the
     queued attempts whose message was lost, under the same lock.
     """
 
@@ -92,12 +93,7 @@ class Dispatcher:
 
     @property
     def batch(self) -> int:
-        return max(1, self.queue_depth // 4)
-
-    def needed(self, conn: Connection) -> bool:
-        """Whether a dispatch has work: room for a batch, or queued attempts to publish again (no lock)."""
-        unpublished, queued = scheduling.queue_state(conn)
-        return unpublished > 0 or self.queue_depth - queued >= self.batch
+        return max(1, self.queue_depth // 2)
 
     def dispatch(self, releases: list[dict[str, Any]]) -> int:
         """Publish again what lost its message; plan and publish new attempts while fewer than ``queue_depth``
@@ -107,13 +103,11 @@ class Dispatcher:
         new: list[int] = []
         with self.engine.begin() as conn:
             scheduling.lock_dispatch(conn)
-            again = scheduling.take_unpublished(conn, self.name)
-            room = self.queue_depth - scheduling.queued_count(conn)
+            again, queued = scheduling.take_unpublished(conn, self.name)
+            room = self.queue_depth - queued
             for r in releases if room >= self.batch else []:
                 if room <= 0:
                     break
-                if scheduling.release_status_for_share(conn, r["id"]) != "running":
-                    continue
                 planned = self._plan(conn, int(r["id"]), r["spec_json"], room)
                 new += planned
                 room -= len(planned)
@@ -124,7 +118,7 @@ class Dispatcher:
 
     def _plan(self, conn: Connection, rid: int, spec_json: str, room: int) -> list[int]:
         """Up to ``room`` pending slots' next viable attempts queued, in slot order; their attempt ids."""
-        pending = slots.pending_for_update(conn, rid, room)
+        pending = slots.pending_for_update(conn, rid, room)  # none unless the release is running (share-locked)
         if not pending:
             return []
         planner = planner_for(spec_json)
@@ -132,9 +126,7 @@ class Dispatcher:
             planned = self._unclaimed(PgReleaseStore(conn, rid), planner, pending)
         else:
             planned = self._claimed(conn, rid, planner, pending)
-        ids = attempts.insert_queued_many(conn, rid, planned, self.name)
-        slots.activate_many(conn, rid, [(p.candidate.slot, ids[p.candidate.slot], p.candidate.attempt + 1)
-                                        for p in planned])
+        ids = attempts.queue_planned(conn, rid, planned, self.name)
         return [ids[p.candidate.slot] for p in planned]
 
     @staticmethod
@@ -168,7 +160,7 @@ class Dispatcher:
         """Publish every queued attempt with no live message (``dispatched_at IS NULL``)."""
         with self.engine.begin() as conn:
             scheduling.lock_dispatch(conn)
-            ids = scheduling.take_unpublished(conn, self.name)
+            ids, _queued = scheduling.take_unpublished(conn, self.name)
         self.publish(ids)
         self.stats["republished"] += len(ids)
         return len(ids)

@@ -34,6 +34,8 @@ import time
 from collections import deque
 from typing import Any
 
+from sqlalchemy import Connection
+
 from cadforge.release.engine import signature_of
 from cadforge.release.records import Candidate
 from services.common.broker import TaskPublisher, redis_client
@@ -60,11 +62,13 @@ HANDOFF_EVERY_S = 1.0
 
 
 class Pace:
-    """How long a busy scheduler waits between ticks: about the time its queue takes to lose a dispatch
-    batch (from the rate it dispatched at over the last seconds), between ``floor_s`` and ``poll_s``.
+    """How long a busy scheduler waits between ticks: about the time its queue takes to lose the tasks still
+    missing for a dispatch batch to fit (a batch after a dispatch), at the rate it dispatched at over the
+    last seconds, between ``floor_s`` and ``poll_s``.
 
     Ticking at once after each dispatch made every tick plan one or two samples; at this pace a tick
-    plans a batch, and a slow release ticks every ``poll_s`` as an idle one does.
+    plans a batch, a full queue is not read again before it can take one, and a slow release ticks every
+    ``poll_s`` as an idle one does.
     """
 
     WINDOW_S = 3.0
@@ -86,13 +90,15 @@ class Pace:
         self.dispatched(0)
         return bool(self._events)
 
-    def wait_s(self) -> float:
+    def wait_s(self, missing: int | None = None) -> float:
+        """``missing``: tasks to be taken from the queue before a batch fits (None: a batch)."""
         self.dispatched(0)
         if not self._events:
             return self.poll_s
         span = max(time.monotonic() - self._events[0][0], 0.5)
         rate = sum(n for _, n in self._events) / span
-        return min(self.poll_s, max(self.floor_s, self.batch / rate / 2))
+        need = self.batch if missing is None else max(1, missing)
+        return min(self.poll_s, max(self.floor_s, need / rate))
 
 
 class Scheduler:
@@ -108,13 +114,20 @@ class Scheduler:
         self.stop = threading.Event()
         self.stats = {"dispatched": 0, "republished": 0, "recovered": 0, "ticks": 0}
         self.recovery = Recovery(self.engine, self.redis, self.settings, self.stats)
+        self._conn: Connection | None = None  # the tick's reads (see _state)
+        self._missing: int | None = None  # tasks to be taken before a dispatch batch fits, at the last tick
+        self._dispatcher: tuple[tuple[str, int, str], Dispatcher] | None = None
         self.pace = Pace(self.dispatcher.batch, self.settings.poll_s)
 
     @property
     def dispatcher(self) -> Dispatcher:
-        """Reads the settings at each use (a test may swap the queue after construction)."""
-        return Dispatcher(self.engine, TaskPublisher(self.redis, self.settings.queue), self.settings.queue_depth,
-                          self.name, self.stats, claim_signatures=self.settings.claim_signatures_in == "scheduler")
+        """Follows the settings (a test may swap the queue after construction); built again when they change."""
+        key = (self.settings.queue, self.settings.queue_depth, self.settings.claim_signatures_in)
+        if self._dispatcher is None or self._dispatcher[0] != key:
+            self._dispatcher = key, Dispatcher(self.engine, TaskPublisher(self.redis, self.settings.queue),
+                                               self.settings.queue_depth, self.name, self.stats,
+                                               claim_signatures=self.settings.claim_signatures_in == "scheduler")
+        return self._dispatcher[1]
 
     @staticmethod
     def warm() -> None:
@@ -154,31 +167,46 @@ class Scheduler:
                 log.exception("scheduler tick failed")
                 busy = False
             if not self.stop.is_set():
-                pause = self.pace.wait_s() if busy or self.pace.recent else self.settings.poll_s
+                pause = self.pace.wait_s(None if busy else self._missing) if busy or self.pace.recent \
+                    else self.settings.poll_s
                 self.listener.wait(max(0.0, pause - (time.monotonic() - started)))
         self.listener.close()
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
         log.info("scheduler %s stopped: %s", self.name, self.stats)
 
     def tick(self) -> bool:
-        """One pass; True when it dispatched something."""
+        """One pass; True when it dispatched something.
+
+        One statement (:func:`scheduling.tick_state`, on the scheduler's own connection) reads what the pass
+        decides on; a steady pass with a full queue does nothing else. The other statements run only when
+        they have work: starting a pending release, recovering lost running attempts (looked for every
+        ``RECOVER_RUNNING_EVERY_S``) or queued ones (once some was published a lost grace ago), dispatching
+        (room for a batch, or attempts to publish again), reconciling (every ``reconcile_s``), handing off
+        (quotas met, or no open slot left).
+        """
         self.stats["ticks"] += 1
-        with self.engine.connect() as conn:
-            releases = scheduling.active_releases(conn)
-            needed = self.dispatcher.needed(conn) if releases else False
+        now = time.monotonic()
+        check_running = now - self._running_checked >= RECOVER_RUNNING_EVERY_S
+        state = self._state(check_running)
+        releases = state.releases
+        if not releases:
+            return False
+        self._missing = self.dispatcher.batch - (self.settings.queue_depth - state.queued)
+        needed = state.unpublished > 0 or self._missing <= 0
         for r in releases:
             if r["status"] == "pending":
                 with self.engine.begin() as conn:
                     if start_release(conn, r["id"]):
                         log.info("release %s started: %d slots", r["id"], r["samples"])
-                r["status"] = "running"
+                r["status"], r["open"] = "running", True
                 needed = True
-        if not releases:
-            return False
-        now = time.monotonic()
-        if now - self._running_checked >= RECOVER_RUNNING_EVERY_S:
+        if check_running:
             self._running_checked = now
-            needed = self.recover_running() > 0 or needed
-        if now - self._queued_checked >= RECOVER_QUEUED_EVERY_S:  # a lost message waits lost_grace_s anyway
+            if any(r["lost"] for r in releases):
+                needed = self.recover_running() > 0 or needed
+        if state.stale and now - self._queued_checked >= RECOVER_QUEUED_EVERY_S:  # a lost message waits lost_grace_s anyway
             self._queued_checked = now
             needed = self.recover_queued() > 0 or needed
         dispatched = self.dispatch([r for r in releases if r["status"] == "running"]) if needed else 0
@@ -189,10 +217,26 @@ class Scheduler:
                 report = reconcile_release(self.engine, r, self.settings.storage, self.settings.restart_grace_s)
                 if report.adopted or report.removed or report.staging_removed:
                     log.info("release %s reconciled: %s", r["id"], report.as_dict())
-            if now - self._handed.get(r["id"], 0.0) >= HANDOFF_EVERY_S:  # a last sample hands off itself
-                self._handed[r["id"]] = now
+            if (r["met"] or not r["open"]) and now - self._handed.get(r["id"], 0.0) >= HANDOFF_EVERY_S:
+                self._handed[r["id"]] = now  # the sample meeting the last quota hands off itself: this catches the rest
                 self.handoff(r["id"])
         return dispatched > 0
+
+    def _state(self, lost: bool) -> scheduling.TickState:
+        """:func:`scheduling.tick_state` on the scheduler's own connection (autocommit: one round trip, no
+        pool check-out or ping); a failed connection is dropped and opened again on the next tick."""
+        if self._conn is None:
+            self._conn = self.engine.connect().execution_options(isolation_level="AUTOCOMMIT")
+        try:
+            return scheduling.tick_state(self._conn, self.settings.lost_grace_s, self.settings.restart_grace_s, lost)
+        except Exception:
+            conn, self._conn = self._conn, None
+            try:
+                conn.invalidate()
+                conn.close()
+            except Exception:  # noqa: BLE001 - it is gone either way
+                pass
+            raise
 
     # the pieces (kept as methods: tests and benchmarks call them) -------------------------------------
     def recover_running(self) -> int:

@@ -271,29 +271,24 @@ def requeue(conn: Connection, attempt_id: int) -> None:
     conn.execute(text("UPDATE attempts SET status = 'queued', dispatched_at = NULL WHERE id = :id"), {"id": attempt_id})
 
 
-def insert_queued(conn: Connection, release_id: int, planned: Planned, dispatched_by: str) -> int:
-    """The attempt row of a planned candidate, queued and counted as published once; returns its id."""
-    c = planned.candidate
-    return int(conn.execute(text(
-        "INSERT INTO attempts (release_id, slot, attempt, level, template, seed, signature, status, "
-        "  dispatched_at, dispatches, dispatched_by) "
-        "VALUES (:r, :slot, :attempt, :level, :template, :seed, :sig, 'queued', now(), 1, :me) RETURNING id"),
-        {"r": release_id, "slot": c.slot, "attempt": c.attempt, "level": c.level, "template": c.template,
-         "seed": c.seed, "sig": planned.signature, "me": dispatched_by}).scalar_one())
-
-
-def insert_queued_many(conn: Connection, release_id: int, planned: list[Planned], dispatched_by: str) -> dict[int, int]:
-    """:func:`insert_queued` of many planned candidates (one per slot) in one statement; returns slot -> attempt id."""
+def queue_planned(conn: Connection, release_id: int, planned: list[Planned], dispatched_by: str) -> dict[int, int]:
+    """The attempt rows of planned candidates (one per pending slot), queued and counted as published once,
+    and their slots activated with them as live attempts (a slot no longer pending is left alone), in one
+    statement; returns slot -> attempt id."""
     if not planned:
         return {}
     cs = [p.candidate for p in planned]
     rows = conn.execute(text(
-        "INSERT INTO attempts (release_id, slot, attempt, level, template, seed, signature, status, "
+        "WITH ins AS (INSERT INTO attempts (release_id, slot, attempt, level, template, seed, signature, status, "
         "  dispatched_at, dispatches, dispatched_by) "
         "SELECT :r, t.slot, t.attempt, t.level, t.template, t.seed, t.sig, 'queued', now(), 1, :me "
         "FROM unnest(CAST(:slots AS integer[]), CAST(:attempts AS integer[]), CAST(:levels AS smallint[]), "
         "  CAST(:templates AS text[]), CAST(:seeds AS bigint[]), CAST(:sigs AS text[])) WITH ORDINALITY "
-        "  AS t(slot, attempt, level, template, seed, sig, n) ORDER BY t.n RETURNING slot, id"),
+        "  AS t(slot, attempt, level, template, seed, sig, n) ORDER BY t.n RETURNING slot, attempt, id), "
+        "act AS (UPDATE slots s SET status = 'active', attempt_id = ins.id, next_attempt = ins.attempt + 1, "
+        "  updated_at = now() FROM ins WHERE s.release_id = :r AND s.slot = ins.slot AND s.status = 'pending' "
+        "  RETURNING s.slot) "
+        "SELECT slot, id FROM ins"),
         {"r": release_id, "slots": [c.slot for c in cs], "attempts": [c.attempt for c in cs],
          "levels": [c.level for c in cs], "templates": [c.template for c in cs], "seeds": [c.seed for c in cs],
          "sigs": [p.signature for p in planned], "me": dispatched_by}).all()

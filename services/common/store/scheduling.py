@@ -7,6 +7,7 @@ Every statement that changes the publishing state runs under :data:`~services.co
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 from sqlalchemy import Connection, text
@@ -26,21 +27,55 @@ def active_releases(conn: Connection) -> list[dict[str, Any]]:
         "ORDER BY id")).mappings()]
 
 
-def release_status_for_share(conn: Connection, release_id: int) -> str | None:
-    """The release's status, its row share-locked (a concurrent cancel waits for this transaction)."""
-    status = conn.execute(text("SELECT status FROM releases WHERE id = :id FOR SHARE"), {"id": release_id}).scalar()
-    return None if status is None else str(status)
+@dataclass
+class TickState:
+    """What one scheduler tick decides on, read by :func:`tick_state` in one statement."""
+
+    releases: list[dict[str, Any]] = field(default_factory=list)
+    """Pending and running releases in id order: id, status, spec_json, root, samples; ``met`` (every quota
+    met), ``open`` (a slot still pending or active), ``lost`` (running attempts whose slot lock is free, when
+    asked for; else None)."""
+    unpublished: int = 0
+    """Queued attempts without a live message (``dispatched_at IS NULL``)."""
+    queued: int = 0
+    stale: bool = False
+    """Whether a queued attempt was published more than the lost grace ago (:func:`any_stale_queued`)."""
 
 
-def queued_count(conn: Connection) -> int:
-    return int(conn.execute(text("SELECT count(*) FROM attempts WHERE status = 'queued'")).scalar_one())
+_TICK = (
+    "SELECT r.id, r.status, r.spec_json, r.root, r.samples, "
+    "  coalesce((SELECT sum(accepted) = sum(target) AND sum(target) > 0 FROM quotas q WHERE q.release_id = r.id), "
+    "    false) AS met, "
+    "  EXISTS (SELECT 1 FROM slots s WHERE s.release_id = r.id AND s.status IN ('pending', 'active')) AS open, "
+    "  CASE WHEN CAST(%(lost)s AS boolean) THEN (SELECT count(*) FROM (SELECT a.release_id, a.slot FROM attempts a "
+    "    WHERE a.release_id = r.id AND a.status = 'running' AND r.status = 'running' "
+    "    AND (a.started_at >= pg_postmaster_start_time() "
+    "      OR now() >= pg_postmaster_start_time() + make_interval(secs => %(restart)s)) OFFSET 0) t "
+    "    WHERE pg_try_advisory_xact_lock(CAST(t.release_id AS integer), t.slot)) END AS lost, "
+    "  q.unpublished, q.queued, q.stale "
+    "FROM releases r, (SELECT count(*) FILTER (WHERE dispatched_at IS NULL) AS unpublished, count(*) AS queued, "
+    "  coalesce(bool_or(dispatched_at < now() - make_interval(secs => %(grace)s)), false) AS stale "
+    "  FROM attempts WHERE status = 'queued') q "
+    "WHERE r.status IN ('pending', 'running') ORDER BY r.id")
 
 
-def queue_state(conn: Connection) -> tuple[int, int]:
-    """(queued attempts without a live message, queued attempts), in one index scan."""
-    unpublished, queued = conn.execute(text(
-        "SELECT count(*) FILTER (WHERE dispatched_at IS NULL), count(*) FROM attempts WHERE status = 'queued'")).one()
-    return int(unpublished), int(queued)
+def tick_state(conn: Connection, lost_grace_s: float, restart_grace_s: float, lost: bool) -> TickState:
+    """The active releases with their hand-off state, the queue's state and, with ``lost``, each release's
+    count of running attempts whose worker is gone (their slot lock is free, as :func:`attempts.lock_lost_running`
+    finds them; each lock is taken only for the statement): one statement, the scheduler's tick.
+
+    ``conn`` must be in autocommit. The statement runs on its driver connection: SQLAlchemy's result set-up
+    costs the scheduler more CPU than the round trip itself (~0.8 vs ~0.2 ms), several times a second."""
+    from psycopg.rows import dict_row
+
+    with conn.connection.driver_connection.cursor(row_factory=dict_row) as cur:  # type: ignore[union-attr]
+        cur.execute(_TICK, {"grace": float(lost_grace_s), "restart": float(restart_grace_s), "lost": bool(lost)})
+        rows = cur.fetchall()
+    if not rows:
+        return TickState()
+    first = rows[0]
+    return TickState([{k: v for k, v in r.items() if k not in ("unpublished", "queued", "stale")} for r in rows],
+                     int(first["unpublished"]), int(first["queued"]), bool(first["stale"]))
 
 
 def stale_queued(conn: Connection, grace_s: float, overdue_s: float) -> list[tuple[int, bool]]:
@@ -66,11 +101,15 @@ def unpublish(conn: Connection, attempt_ids: list[int]) -> None:
                  {"ids": attempt_ids})
 
 
-def take_unpublished(conn: Connection, dispatched_by: str) -> list[int]:
-    """Mark every queued attempt without a live message as published now; returns their ids."""
-    return [int(r[0]) for r in conn.execute(text(
-        "UPDATE attempts SET dispatched_at = now(), dispatches = dispatches + 1, dispatched_by = :me "
-        "WHERE status = 'queued' AND dispatched_at IS NULL RETURNING id"), {"me": dispatched_by})]
+def take_unpublished(conn: Connection, dispatched_by: str) -> tuple[list[int], int]:
+    """Mark every queued attempt without a live message as published now; returns their ids and the count of
+    queued attempts (one statement)."""
+    rows = conn.execute(text(
+        "WITH taken AS (UPDATE attempts SET dispatched_at = now(), dispatches = dispatches + 1, dispatched_by = :me "
+        "  WHERE status = 'queued' AND dispatched_at IS NULL RETURNING id) "
+        "SELECT (SELECT count(*) FROM attempts WHERE status = 'queued'), "
+        "  coalesce((SELECT array_agg(id ORDER BY id) FROM taken), '{}')"), {"me": dispatched_by}).one()
+    return [int(a) for a in rows[1]], int(rows[0])
 
 
 def mark_incomplete(conn: Connection, release_id: int, error: str) -> bool:

@@ -11,30 +11,14 @@ from sqlalchemy import Connection, text
 
 def pending_for_update(conn: Connection, release_id: int, limit: int) -> list[tuple[int, int]]:
     """(slot, next_attempt) of up to ``limit`` pending slots in slot order, locked; slots another
-    transaction holds are skipped."""
+    transaction holds are skipped; none while the release is not running, whose row is share-locked (a
+    concurrent cancel waits for the caller's transaction). One statement."""
     rows = conn.execute(text(
+        "WITH r AS (SELECT status FROM releases WHERE id = :r FOR SHARE) "
         "SELECT slot, next_attempt FROM slots WHERE release_id = :r AND status = 'pending' "
-        "ORDER BY slot LIMIT :n FOR UPDATE SKIP LOCKED"), {"r": release_id, "n": limit}).all()
+        "AND (SELECT status FROM r) = 'running' ORDER BY slot LIMIT :n FOR UPDATE SKIP LOCKED"),
+        {"r": release_id, "n": limit}).all()
     return [(int(s), int(n)) for s, n in rows]
-
-
-def activate(conn: Connection, release_id: int, slot: int, attempt_id: int, next_attempt: int) -> None:
-    """A pending slot's attempt is queued: the slot is active with that live attempt."""
-    conn.execute(text("UPDATE slots SET status = 'active', attempt_id = :aid, next_attempt = :n, "
-                      "updated_at = now() WHERE release_id = :r AND slot = :s AND status = 'pending'"),
-                 {"aid": attempt_id, "n": next_attempt, "r": release_id, "s": slot})
-
-
-def activate_many(conn: Connection, release_id: int, activations: list[tuple[int, int, int]]) -> None:
-    """:func:`activate` of many (slot, attempt id, next attempt) in one statement."""
-    if not activations:
-        return
-    conn.execute(text("UPDATE slots s SET status = 'active', attempt_id = t.aid, next_attempt = t.n, updated_at = now() "
-                      "FROM unnest(CAST(:slots AS integer[]), CAST(:aids AS bigint[]), CAST(:ns AS integer[])) "
-                      "  AS t(slot, aid, n) "
-                      "WHERE s.release_id = :r AND s.slot = t.slot AND s.status = 'pending'"),
-                 {"r": release_id, "slots": [a[0] for a in activations], "aids": [a[1] for a in activations],
-                  "ns": [a[2] for a in activations]})
 
 
 def exhaust(conn: Connection, release_id: int, slot: int, next_attempt: int) -> None:
