@@ -102,8 +102,12 @@ def _bound(value: float | None) -> float:
     return value
 
 
-def probe_edits(part: Part, fractions: Sequence[float] = EDIT_FRACTIONS) -> EditReport:
-    """Run the editability probe on a part (its parameters are restored afterwards)."""
+def probe_edits(part: Part, fractions: Sequence[float] = EDIT_FRACTIONS, until_moved: bool = False) -> EditReport:
+    """Run the editability probe on a part (its parameters are restored afterwards).
+
+    ``until_moved``: stop probing a parameter at its first ``moved`` edit. The dead parameters are the
+    same (a parameter is dead when no edit moved it); the counts then cover only the edits made.
+    """
     reference = geometry_fingerprint(part.build())
     report = EditReport()
     saved = part.params.snapshot()
@@ -128,4 +132,6 @@ def probe_edits(part: Part, fractions: Sequence[float] = EDIT_FRACTIONS) -> Edit
             finally:
                 part.params.restore(saved)
             report.edits.append(EditResult(param.name, frac, original, new, outcome, message))
+            if until_moved and outcome == "moved":
+                break
     return report

@@ -49,3 +49,6 @@ def test_dead_parameter_is_reported():
     report = probe_edits(part)
     assert report.dead_parameters == ["unused"]
     assert report.count("no_change") == 4
+    short = probe_edits(part, until_moved=True)  # stops at each parameter's first moved edit
+    assert short.dead_parameters == ["unused"]
+    assert [(e.parameter, e.outcome) for e in short.edits] == [("size", "moved")] + [("unused", "no_change")] * 4

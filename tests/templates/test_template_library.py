@@ -67,7 +67,7 @@ def test_family_has_no_dead_parameters(family):
         part = family.generate(seed)
         assert part.validate(), f"seed {seed} does not build a valid solid"
         assert part.params.independent(), "the family declares no editable parameter"
-        report = probe_edits(part)
+        report = probe_edits(part, until_moved=True)  # the same dead parameters, fewer rebuilds
         assert not report.dead_parameters, (
             f"seed {seed}: parameters {report.dead_parameters} never move the geometry "
             f"({report.count('no_change')} no-change, {report.count('broke')} broke of {len(report.counted)} edits)")
