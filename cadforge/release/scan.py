@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import contextlib
 import json
+import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
 
 from cadforge.release.layout import CONTENT_HASH_FILES, MODALITIES, SAMPLE_FILES
 from cadforge.release.package_rows import PackagedSample
 from cadforge.release.parquet_tables import ParquetRow
-from cadforge.release.storage import ReleasePath, file_digest, read_json
+from cadforge.release.storage import ReleasePath, fetch_folder, file_digest, read_json
 from cadforge.release.storage import read_text as read_text
 
 MANIFEST_HASHES = ("program", "tree", "ir", "step", "mesh", "pointcloud", "signature", "solid")
@@ -60,7 +62,12 @@ class _SampleTexts:
 
 def scan_sample(root: ReleasePath, row: PackagedSample) -> ScannedSample:
     """Read one sample folder (local, or a bucket's prefix): per-modality completeness, problems, coverage
-    sets and its Parquet row."""
+    sets and its Parquet row. A bucket's sample is first fetched whole into a temporary local folder, its
+    objects downloaded concurrently (:func:`~cadforge.release.storage.fetch_folder`), and read there."""
+    if not isinstance(root, Path):
+        with tempfile.TemporaryDirectory(prefix="cadforge-scan-") as tmp:
+            fetch_folder(root / row.relpath, Path(tmp) / row.relpath)
+            return scan_sample(Path(tmp), row)
     folder = root / row.relpath
     scan = ScannedSample()
     meta = _read_metadata(folder, row, scan)

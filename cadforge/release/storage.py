@@ -115,6 +115,20 @@ def list_files(folder: ReleasePath) -> dict[str, int]:
             if key.startswith(base + "/") and info.get("type") != "directory"}
 
 
+def fetch_folder(folder: UPath, local: Path) -> Path:
+    """Copy every object under the bucket prefix ``folder`` into the local folder ``local`` with one listing and
+    one batch of concurrent downloads (fsspec's), instead of a metadata request and a read per file; returns
+    ``local``. A reader of a whole sample (the packager's scan) then reads it as a local folder."""
+    files = list_files(folder)
+    for rel in files:
+        (local / rel).parent.mkdir(parents=True, exist_ok=True)
+    local.mkdir(parents=True, exist_ok=True)
+    if files:
+        base = folder.path.rstrip("/")
+        folder.fs.get([f"{base}/{rel}" for rel in files], [str(local / rel) for rel in files])
+    return local
+
+
 def verified_metadata(folder: ReleasePath, raise_transient: bool = False) -> dict[str, Any] | None:
     """The metadata of a committed sample folder whose every listed file hash verifies, else None.
 
