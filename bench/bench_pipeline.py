@@ -1,13 +1,17 @@
 """Benchmark of the embedded release pipeline (prints figures; not a timed test).
 
 Usage: python bench/bench_pipeline.py [--samples 200] [--seed 0] [--skip-release] [--isolation-runs 100]
-       [--cold 20] [--release-samples N] [--release-repeats 1] [--json [FILE]]
+       [--ahead-runs 40] [--ahead-work 100] [--cold 20] [--release-samples N] [--release-repeats 1] [--json [FILE]]
 
 Prints, for the same planned candidates:
   * the warm parent a worker forks from: RSS, anonymous memory, how much of it is huge pages, the CPU
     time of a bare fork (what prepare_fork_image lowers);
   * isolation overhead per candidate: median of run_isolated(_noop) x100 after preload_pipeline()
-    (fork sandbox), and a fresh interpreter for comparison;
+    (fork sandbox: a direct fork per call), and a fresh interpreter for comparison;
+  * isolation overhead on a candidate's critical path, as the pipeline starts candidates
+    (fork_ahead.start_ahead: the child was forked during the previous candidate) and with a direct
+    fork, interleaved: a child that computes --ahead-work ms, wall from start to outcome minus the
+    child's own time (its fork of the next spare overlaps that work), and the parent's CPU per call;
   * whole pipeline per candidate, sequential in one worker (fork sandbox + every export),
     samples/s per worker and each stage's share of the time (the stage table);
   * the kernel floor: build + validate + STEP write/reload only, in-process, same candidates;
@@ -37,9 +41,10 @@ from typing import Any
 from cadforge.cad.validity import check_solid
 from cadforge.geometry.step import read_step, write_step
 from cadforge.release.execution import execute_candidate, limits_for, preload_pipeline
+from cadforge.release.fork_ahead import dismiss_spare, start_ahead
 from cadforge.release.planner import Planner
 from cadforge.release.sample import produce_sample
-from cadforge.release.sandbox import reap_all, run_isolated
+from cadforge.release.sandbox import reap_all, run_isolated, start_isolated
 from cadforge.release.spec import ReleaseSpec
 from cadforge.templates import get_template
 
@@ -84,6 +89,37 @@ def isolation(runs: int) -> dict[str, Any]:
         fresh.append(time.perf_counter() - t0)
     return {"runs": runs, "median_ms": _ms(statistics.median(walls)), "mean_ms": _ms(statistics.mean(walls)),
             "p95_ms": _ms(walls[int(0.95 * (len(walls) - 1))]), "fresh_interpreter_ms": _ms(statistics.median(fresh))}
+
+
+def _busy(ms: float) -> tuple[float, float]:
+    """Compute for ``ms`` milliseconds (a stand-in candidate); its own start and end (CLOCK_MONOTONIC)."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < ms / 1000:
+        pass
+    return t0, time.perf_counter()
+
+
+def critical_path(runs: int, work_ms: float) -> dict[str, Any]:
+    """Overhead a candidate's wall time carries, started ahead (the pipeline's way) and by a direct fork."""
+    over: dict[str, list[float]] = {"ahead": [], "direct": []}
+    cpu: dict[str, list[float]] = {"ahead": [], "direct": []}
+    for i in range(runs):
+        for mode in ("ahead", "direct") if i % 2 else ("direct", "ahead"):
+            start = start_ahead if mode == "ahead" else start_isolated
+            t0, c0 = time.perf_counter(), time.thread_time()
+            outcome = start(_busy, work_ms).wait()
+            t1, c1 = time.perf_counter(), time.thread_time()
+            if outcome.status == "ok":
+                over[mode].append((t1 - t0) - (outcome.value[1] - outcome.value[0]))
+                cpu[mode].append(c1 - c0)
+    reap_all()
+    dismiss_spare()
+    out: dict[str, Any] = {"runs": runs, "work_ms": work_ms}
+    for mode, walls in over.items():
+        walls.sort()
+        out[mode] = {"median_ms": _ms(statistics.median(walls)), "p95_ms": _ms(walls[int(0.95 * (len(walls) - 1))]),
+                     "parent_cpu_ms": _ms(statistics.median(cpu[mode]))}
+    return out
 
 
 def whole_pipeline(candidates, spec: ReleaseSpec, tmp: Path) -> dict[str, Any]:
@@ -190,6 +226,11 @@ def report(fig: dict[str, Any]) -> None:
     print(f"isolation overhead, fork sandbox (run_isolated(_noop) x{iso['runs']}): median {iso['median_ms']:.1f} ms, "
           f"mean {iso['mean_ms']:.1f} ms, p95 {iso['p95_ms']:.1f} ms per candidate")
     print(f"isolation overhead, fresh interpreter: median {iso['fresh_interpreter_ms']:.0f} ms per candidate")
+    if crit := fig.get("critical_path"):
+        for mode in ("ahead", "direct"):
+            row = crit[mode]
+            print(f"isolation overhead on the critical path, {mode:6} ({crit['runs']} x {crit['work_ms']:g} ms candidates): "
+                  f"median {row['median_ms']:.1f} ms, p95 {row['p95_ms']:.1f} ms; parent CPU {row['parent_cpu_ms']:.1f} ms")
     if cold := fig.get("cold_child"):
         print(f"cold child ({cold['candidates']} candidates): in-process {cold['in_process_ms']:.1f} ms, in a fresh "
               f"child {cold['in_child_ms']:.1f} ms: x{cold['penalty']:.3f} (build x{cold['build_penalty']:.3f}); "
@@ -208,6 +249,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip-release", action="store_true")
     ap.add_argument("--isolation-runs", type=int, default=100)
+    ap.add_argument("--ahead-runs", type=int, default=40, help="candidates of the critical-path comparison (0: skip)")
+    ap.add_argument("--ahead-work", type=float, default=100.0, help="ms each of those computes")
     ap.add_argument("--cold", type=int, default=20, help="candidates of the cold-child comparison (0: skip)")
     ap.add_argument("--release-samples", type=int, default=None, help="samples of each release run (default --samples)")
     ap.add_argument("--release-repeats", type=int, default=1)
@@ -217,6 +260,8 @@ def main() -> None:
     preload_pipeline()  # as every worker does before it forks candidates
     # the forking state first, before any in-process kernel work changes the parent
     fig: dict[str, Any] = {"parent": parent_image(), "isolation": isolation(args.isolation_runs)}
+    if args.ahead_runs:
+        fig["critical_path"] = critical_path(args.ahead_runs, args.ahead_work)
     planner = Planner(spec)
     candidates = [planner.candidate(slot, 0) for slot in planner.slots]
     tmp = Path(tempfile.mkdtemp(prefix="cadforge-bench-"))

@@ -12,10 +12,11 @@ from typing import Any
 
 from cadforge.crashpoint import crash_point
 from cadforge.fsio import fsync_tree, make_dirs, replace_folder
+from cadforge.release.fork_ahead import start_ahead
 from cadforge.release.layout import STAGING_DIR, sample_id, sample_relpath
 from cadforge.release.records import AttemptOutcome, Candidate
 from cadforge.release.sample import produce_sample
-from cadforge.release.sandbox import Limits, prepare_fork_image, start_isolated
+from cadforge.release.sandbox import Limits, prepare_fork_image
 from cadforge.release.spec import ReleaseSpec
 
 Producer = Callable[[Candidate, str, str], AttemptOutcome]
@@ -116,12 +117,18 @@ class RunningCandidate:
 
 def start_candidate(candidate: Candidate, spec_json: str, root: str,
                     producer: Producer = produce_sample) -> RunningCandidate:
-    """Fork the candidate's child and return at once, so the caller can work while it runs."""
+    """Start the candidate's child and return at once, so the caller can work while it runs.
+
+    The child is the spare forked at the previous call (:func:`~cadforge.release.fork_ahead.start_ahead`:
+    the fork's cost is paid while the previous candidate computed), and the next spare is forked now.
+    ``producer`` therefore runs in a snapshot of this process taken one candidate earlier: it must depend
+    on its arguments and the preloaded modules only (a producer that does not pickle by reference runs
+    in a direct fork)."""
     spec = ReleaseSpec.model_validate_json(spec_json)
     staging = staging_path(Path(root), candidate.slot, candidate.attempt)
     shutil.rmtree(staging, ignore_errors=True)
     staging.parent.mkdir(parents=True, exist_ok=True)
-    return RunningCandidate(start_isolated(producer, candidate, spec_json, str(staging), limits=limits_for(spec)),
+    return RunningCandidate(start_ahead(producer, candidate, spec_json, str(staging), limits=limits_for(spec)),
                             staging)
 
 
