@@ -19,7 +19,19 @@ EDIT_SEEDS = range(int(os.environ.get("CADFORGE_EDIT_SEEDS", "6")))
 
 @pytest.fixture
 def cli():
-    """Run the cadforge CLI in a subprocess; returns CompletedProcess."""
+    """Run the cadforge CLI in a child process (forked by the warm server of :mod:`tests.cli_zygote`: the
+    same ``python -m cadforge.cli`` run without a fresh interpreter's ~4 s of imports); returns CompletedProcess."""
+    from tests import cli_zygote
+
+    def run(*args, cwd=None):
+        return cli_zygote.run(args, cwd=cwd, timeout=300)
+
+    return run
+
+
+@pytest.fixture
+def fresh_cli():
+    """Run the cadforge CLI as a fresh ``python -m cadforge.cli`` subprocess; returns CompletedProcess."""
     import subprocess
 
     def run(*args, cwd=None):

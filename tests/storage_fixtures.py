@@ -104,12 +104,14 @@ class S3Server:
         self.stop()
         raise RuntimeError(f"the S3 server did not come up in {timeout:g} s: {last!r}; log: {self.log.read_text()[-2000:]}")
 
-    def stop(self) -> None:
+    def stop(self, grace: float = 3.0) -> None:
+        """SIGTERM, then SIGKILL after ``grace`` seconds: weed's graceful stop takes ~25 s (measured), and it
+        was killed at 20 s before its volume server shut down anyway; its writes are in files by then."""
         if self.process is None:
             return
         self.process.terminate()
         try:
-            self.process.wait(timeout=20)
+            self.process.wait(timeout=grace)
         except subprocess.TimeoutExpired:
             self.process.kill()
             self.process.wait(timeout=10)

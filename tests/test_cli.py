@@ -39,8 +39,9 @@ def test_to_program_ir_tree_and_replay(tmp_path, cli):
     assert abs(read_step(out / "model.step").Volume() - part.build().Volume()) < 1e-6 * part.build().Volume()
 
 
-def test_ops_lists_the_vocabulary(cli):
-    res = cli("ops", "--json")
+def test_ops_lists_the_vocabulary(fresh_cli):
+    """Through a fresh interpreter: the ``python -m cadforge.cli`` start itself (the other tests fork a warm one)."""
+    res = fresh_cli("ops", "--json")
     assert res.returncode == 0
     ops = json.loads(res.stdout)
     assert len(ops) >= 44 and {"token", "method", "args", "id_base", "role"} <= set(ops[0])

@@ -29,6 +29,7 @@ import stat
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -38,6 +39,7 @@ from cadforge import fsio
 from cadforge.crashpoint import ENV
 from cadforge.release.engine import verified_metadata
 from cadforge.release.verify import verify_release
+from tests import cli_zygote
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = 6
@@ -54,13 +56,17 @@ def _chain(k: int) -> list[tuple[str, int]]:
             ("package.done", 1)]
 
 
-def _generate(out: Path, seed: int, crash: str | None = None) -> subprocess.CompletedProcess:
+def _generate(out: Path, seed: int, crash: str | None = None, fresh: bool = False) -> subprocess.CompletedProcess:
+    """``cadforge generate`` in a session of its own: forked by the warm server of :mod:`tests.cli_zygote`, or
+    (``fresh``) a new interpreter, with its own hash seed, as the references are (so comparing a resumed
+    release with its reference also compares two interpreters)."""
     env = {k: v for k, v in os.environ.items() if k != ENV}
     if crash:
         env[ENV] = crash
-    proc = subprocess.Popen([sys.executable, "-m", "cadforge.cli", "generate", "--out", str(out), "--seed", str(seed),
-                             *ARGS], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    args = ["generate", "--out", str(out), "--seed", str(seed), *ARGS]
+    start = (partial(subprocess.Popen, [sys.executable, "-m", "cadforge.cli", *args]) if fresh
+             else partial(cli_zygote.popen, args))
+    proc = start(cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         stdout, stderr = proc.communicate(timeout=600)
     finally:
@@ -139,7 +145,7 @@ def references(tmp_path_factory):
     def get(seed: int) -> Path:
         if seed not in made:
             out = tmp_path_factory.mktemp("reference") / f"seed{seed}"
-            res = _generate(out, seed)
+            res = _generate(out, seed, fresh=True)
             assert res.returncode == 0, res.stderr[-3000:]
             made[seed] = out
         return made[seed]

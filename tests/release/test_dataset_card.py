@@ -5,8 +5,6 @@ from __future__ import annotations
 import io
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -22,6 +20,7 @@ from cadforge.release.dataset_card import (
     render_export_card,
 )
 from cadforge.release.spec import ReleaseSpec
+from tests import cli_zygote
 
 datasets = pytest.importorskip("datasets")
 hub = pytest.importorskip("huggingface_hub")
@@ -191,9 +190,8 @@ def test_export_card_is_read_by_the_hub_parser_and_datasets(tmp_path):
 def generated(tmp_path_factory):
     """A small release made by ``cadforge generate`` (L2/L3 parts, small views and clouds)."""
     out = tmp_path_factory.mktemp("card") / "release"
-    run = subprocess.run([sys.executable, "-m", "cadforge.cli", "generate", "--out", str(out), "--samples", "10",
-                          "--workers", "1", "--quotas", "0,50,50,0", "--splits", "60,20,20", "--points", "128",
-                          "--image-size", "64", "--no-progress"], capture_output=True, text=True, timeout=600)
+    run = cli_zygote.run(["generate", "--out", str(out), "--samples", "10", "--workers", "1", "--quotas", "0,50,50,0",
+                          "--splits", "60,20,20", "--points", "128", "--image-size", "64", "--no-progress"], timeout=600)
     assert run.returncode == 0, run.stderr[-3000:]
     return out
 
@@ -221,8 +219,7 @@ def test_load_dataset_reads_a_generated_release(generated):
 
 def test_the_export_card_snippets_run_on_an_export(generated, tmp_path):
     out = tmp_path / "export"
-    run = subprocess.run([sys.executable, "-m", "cadforge.cli", "export", str(generated), str(out), "--to", "hf",
-                          "--workers", "1"], capture_output=True, text=True, timeout=600)
+    run = cli_zygote.run(["export", str(generated), str(out), "--to", "hf", "--workers", "1"], timeout=600)
     if "No such command" in run.stderr:
         pytest.skip("this checkout has no `cadforge export`")
     assert run.returncode == 0, run.stderr[-3000:]

@@ -168,8 +168,9 @@ def test_sandbox_contains_crash_hang_and_memory(tmp_path):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "cadforge.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=300)
+    from tests import cli_zygote  # a child of the warm cadforge server (test_kill_and_resume starts fresh ones)
+
+    return cli_zygote.run(args, timeout=300)
 
 
 @pytest.mark.parametrize("args, message", [

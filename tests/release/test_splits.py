@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from collections import Counter
 
 import pytest
@@ -20,6 +18,7 @@ from cadforge.release.splits import (
     empty_splits,
     split_counts,
 )
+from tests import cli_zygote
 
 
 def _rows(spec: ReleaseSpec) -> list[dict]:
@@ -120,8 +119,7 @@ def test_empty_split_problems_name_the_split_and_the_count():
 ])
 def test_generate_refuses_an_empty_split_up_front(tmp_path, args, message):
     out = tmp_path / "refused"
-    res = subprocess.run([sys.executable, "-m", "cadforge.cli", "generate", "--out", str(out), "--no-progress", *args],
-                         capture_output=True, text=True, timeout=120)
+    res = cli_zygote.run(["generate", "--out", str(out), "--no-progress", *args], timeout=120)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr
     assert not out.exists()

@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import uuid
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -30,6 +31,7 @@ from cadforge.release.export import export_release
 from cadforge.release.spec import ReleaseSpec
 from cadforge.release.storage import ObjectStorage, list_files, release_path, storage_for
 from cadforge.release.verify import verify_release
+from tests import cli_zygote
 from tests.storage_fixtures import s3_server  # noqa: F401 - the session fixture
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,13 +40,16 @@ ARGS = ("--samples", "4", "--seed", "11", "--splits", "50,25,25", "--workers", "
 _TIMINGS = re.compile(rb'("timings": )\{[^{}]*\}')
 
 
-def _cli(*args: str, crash: str | None = None, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    """``cadforge ARGS`` in its own process group, which is killed afterwards (pool workers of a killed run)."""
+def _cli(*args: str, crash: str | None = None, timeout: float = 300, fresh: bool = False) -> subprocess.CompletedProcess[str]:
+    """``cadforge ARGS`` in its own process group, which is killed afterwards (pool workers of a killed run):
+    forked by the warm server of :mod:`tests.cli_zygote`, or (``fresh``) a new interpreter, as the local
+    reference release is made (the bucket releases compared with it come from another interpreter)."""
     env = {k: v for k, v in os.environ.items() if k != ENV}
     if crash:
         env[ENV] = crash
-    proc = subprocess.Popen([sys.executable, "-m", "cadforge.cli", *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    start = (partial(subprocess.Popen, [sys.executable, "-m", "cadforge.cli", *args]) if fresh
+             else partial(cli_zygote.popen, args))
+    proc = start(cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         stdout, stderr = proc.communicate(timeout=timeout)
     finally:
@@ -53,9 +58,10 @@ def _cli(*args: str, crash: str | None = None, timeout: float = 300) -> subproce
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
-def _generate(out: str, state: Path | None = None, crash: str | None = None) -> subprocess.CompletedProcess[str]:
+def _generate(out: str, state: Path | None = None, crash: str | None = None,
+              fresh: bool = False) -> subprocess.CompletedProcess[str]:
     extra = ("--state", str(state)) if state is not None else ()
-    return _cli("generate", "--out", out, *ARGS, *extra, crash=crash)
+    return _cli("generate", "--out", out, *ARGS, *extra, crash=crash, fresh=fresh)
 
 
 def _digests(location: str) -> dict[str, str]:
@@ -89,7 +95,7 @@ def bucket(s3_server) -> str:  # noqa: F811
 @pytest.fixture(scope="module")
 def local_release(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("local") / "release"
-    done = _generate(str(out))
+    done = _generate(str(out), fresh=True)
     assert done.returncode == 0, done.stderr[-2000:]
     return out
 

@@ -11,7 +11,6 @@ import contextlib
 import json
 import math
 import socket
-import sys
 import threading
 import time
 
@@ -304,11 +303,11 @@ def test_real_server_default_burst(stack_factory, redis_url):
 
 
 def test_generate_cli_refuses_out_of_range_values(tmp_path):
-    import subprocess
+    from tests import cli_zygote  # a child of the warm cadforge server
 
     for args, message in ((["--samples", "20000000"], "samples"), (["--template", "x" * 65], "templates")):
-        res = subprocess.run([sys.executable, "-m", "cadforge.cli", "generate", "--out", str(tmp_path / "out"),
-                              "--no-progress", "--samples", "5", *args], capture_output=True, text=True, timeout=300)
+        res = cli_zygote.run(["generate", "--out", str(tmp_path / "out"), "--no-progress", "--samples", "5", *args],
+                             timeout=300)
         assert res.returncode == 2 and "invalid release spec" in res.stderr and message in res.stderr, res.stderr
         assert not (tmp_path / "out").exists()
 
