@@ -12,7 +12,8 @@ transaction, but a candidate that writes a one-file sample instead of building a
 * sustained samples/s (between the 10th and 90th percentile of accepted samples) and the whole
   release's wall time (creation -> quotas met);
 * CPU per accepted sample of each component, read from /proc (user + system, children reaped by a
-  process included): scheduler(s), PostgreSQL (postmaster and every backend), Redis, the API,
+  process included): scheduler(s), PostgreSQL (postmaster and every backend but this bench's own, whose
+  watching queries are reported as ``bench`` by client), Redis, the API,
   Celery main processes, pool children (the task, its bookkeeping and commit) and the null
   candidates' sandbox children; ``cp`` = scheduler + PostgreSQL + Redis, the control plane;
 * the queue over time: the Redis list length, queued and running attempts at tenths of the run;
@@ -231,8 +232,9 @@ def run_config(pg: PrivatePostgres, redis: PrivateRedis, tmp: Path, workers: int
         run.sustained_per_s = (hi - lo) / (times[hi] - times[lo]) if hi > lo and times[hi] > times[lo] else 0.0
         n = len(times)
         run.cpu_ms = {k: 1000 * (cpu1[k] - cpu0[k]) / n for k in COMPONENTS}
-        run.pg_by_client_ms = {k: round(1000 * v / n, 2) for k, v in
-                               postgres_by_client(engine, roles, t0, t1).items() if v > 0}
+        by_client = postgres_by_client(engine, roles, t0, t1)
+        run.pg_by_client_ms = {k: round(1000 * v / n, 2) for k, v in by_client.items() if v > 0}
+        run.cpu_ms["postgres"] -= 1000 * by_client.get("bench", 0.0) / n  # this bench's own watching is no control plane
         busy, total = (b - a for a, b in zip(host0, host1))
         run.host_busy = busy / total if total else 0.0
         if args.statements:
@@ -257,7 +259,7 @@ def _watch(engine, client, queue: str, rid: int, started: float, run: Run, stack
 
     deadline, looked = time.time() + 1800, 0.0
     while True:
-        with engine.connect() as conn:  # the status every 0.25 s, the queue once a second (this costs PostgreSQL CPU too)
+        with engine.connect() as conn:  # the status every 0.25 s, the queue once a second (not counted as PostgreSQL)
             status = conn.execute(text("SELECT status FROM releases WHERE id = :r"), {"r": rid}).scalar_one()
             if time.time() - looked >= 1.0:
                 looked = time.time()
@@ -361,8 +363,9 @@ def main() -> None:
     args = ap.parse_args()
 
     tmp = Path(tempfile.mkdtemp(prefix="cadforge-capacity-"))
-    pg = PrivatePostgres(tmp / "pg", extra_conf="shared_preload_libraries = 'pg_stat_statements'\n"
-                         "pg_stat_statements.track = top\nmax_connections = 400")
+    # pg_stat_statements only when asked for: its bookkeeping of every statement is no control plane either
+    pg = PrivatePostgres(tmp / "pg", extra_conf=("shared_preload_libraries = 'pg_stat_statements'\n"
+                         "pg_stat_statements.track = top\n" if args.statements else "") + "max_connections = 400")
     redis = PrivateRedis(tmp / "redis")
     runs: list[Run] = []
     try:

@@ -65,9 +65,9 @@ _TASK_ID = re.compile(r"^attempt-(\d+)-")
 MAX_SCAN = 100_000
 
 
-def task_id(attempt_id: int) -> str:
+def task_id(attempt_id: int, nonce: uuid.UUID | None = None) -> str:
     """The Celery task id of one publication of an attempt (``attempt-<id>-<nonce>``)."""
-    return f"attempt-{int(attempt_id)}-{uuid.uuid4().hex[:12]}"
+    return f"attempt-{int(attempt_id)}-{(nonce or uuid.uuid4()).hex[:12]}"
 
 
 UNACKED_KEY = "unacked"
@@ -121,6 +121,11 @@ def _attempt_of(raw: bytes | str) -> int | None:
     return None
 
 
+_ID, _TID, _BODY, _TAG = "@@aid@@", "@@tid@@", "@@body@@", "@@tag@@"  # the template's slots (never JSON-escaped)
+_BODY_JSON = json.dumps([[0], {}, {"callbacks": None, "errbacks": None, "chain": None, "chord": None}]).replace(
+    "[[0]", f"[[{_ID}]", 1)
+
+
 class TaskPublisher:
     """Publishes ``run_attempt(attempt_id)`` messages for many attempts with one Redis command.
 
@@ -134,20 +139,27 @@ class TaskPublisher:
         self.redis, self.queue = redis_client, queue
         self.origin = f"gen{os.getpid()}@{socket.gethostname()}"
         self.reply_to = str(uuid.uuid4())
+        self._template = self._build(_ID, _TID, _BODY, _TAG)  # every message but its id, task id, body and tag
 
-    def message(self, attempt_id: int) -> str:
-        tid = task_id(attempt_id)
-        body = json.dumps([[int(attempt_id)], {}, {"callbacks": None, "errbacks": None, "chain": None, "chord": None}])
+    def _build(self, attempt_id: int | str, tid: str, body: str, tag: str) -> str:
         headers: dict[str, Any] = {"lang": "py", "task": TASK_NAME, "id": tid, "shadow": None, "eta": None, "expires": None,
                    "group": None, "group_index": None, "retries": 0, "timelimit": [None, None], "root_id": tid,
-                   "parent_id": None, "argsrepr": f"[{int(attempt_id)}]", "kwargsrepr": "{}", "origin": self.origin,
+                   "parent_id": None, "argsrepr": f"[{attempt_id}]", "kwargsrepr": "{}", "origin": self.origin,
                    "ignore_result": None, "replaced_task_nesting": 0, "stamped_headers": None, "stamps": {}}
         return json.dumps({
-            "body": base64.b64encode(body.encode()).decode(), "content-encoding": "utf-8",
+            "body": body, "content-encoding": "utf-8",
             "content-type": "application/json", "headers": headers,
             "properties": {"correlation_id": tid, "reply_to": self.reply_to, "delivery_mode": 2,
                            "delivery_info": {"exchange": "", "routing_key": self.queue}, "priority": 0,
-                           "body_encoding": "base64", "delivery_tag": str(uuid.uuid4())}})
+                           "body_encoding": "base64", "delivery_tag": tag}})
+
+    def message(self, attempt_id: int) -> str:
+        """The message of one publication of ``attempt_id``: the publisher's template with this id, a fresh
+        task id and delivery tag, and the base64 body ``[[attempt_id], {}, {...}]``."""
+        aid, nonce = int(attempt_id), uuid.uuid4()
+        body = base64.b64encode(_BODY_JSON.replace(_ID, str(aid)).encode()).decode()
+        return (self._template.replace(_TID, task_id(aid, nonce)).replace(_ID, str(aid))
+                .replace(_BODY, body).replace(_TAG, str(nonce)))
 
     def publish(self, attempt_ids: list[int]) -> None:
         """Push one message per attempt (raises the broker's error; then nothing or all of them was sent)."""
