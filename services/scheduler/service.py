@@ -1,6 +1,7 @@
 """The scheduler: plans candidates, claims signatures, keeps the broker queue at a bounded depth.
 
-Each tick, for every running release (in id order):
+Each tick reads what it decides on in one statement (:func:`scheduling.tick_state`, on the scheduler's own
+connection) and runs the steps below only where that shows work; for every running release (in id order):
 
 1. a pending release gets its slots (levels from the deterministic :class:`Planner`);
 2. lost tasks are recovered: a *running* attempt whose slot lock is free lost its worker (kill -9,

@@ -10,6 +10,10 @@ database makes it effectively once:
   after ``CADFORGE_MAX_DELIVERIES`` and its slot re-planned with the next attempt;
 * a delivery of a final attempt, or of a slot that is done, returns at once.
 
+An accepted delivery takes four statements and no explicit transaction: the slot's lock with the attempt's
+row (:func:`~services.common.store.locks.delivery_lock`), the start (signature claimed, marked running:
+:func:`~services.common.store.attempts.start`), the accepting statement, and the unlock.
+
 An accepted sample is committed and recorded while the worker's next candidate runs
 (:mod:`services.worker.deferred_commit`): the task returns ``committing``, and the outcome is
 logged when it is recorded. ``CADFORGE_COMMIT_DELAY_S=0`` commits inside the task instead.
