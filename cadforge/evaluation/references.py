@@ -17,7 +17,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from cadforge.errors import InputError, ManifestError
-from cadforge.release.layout import SPLITS
+from cadforge.release.layout import SPLITS, split_list_path
 
 FORMATS = ("program", "tree", "ir")
 REFERENCE_FILES = {"program": "program.py", "tree": "feature_tree.json", "ir": "training_ir.txt"}
@@ -60,16 +60,22 @@ def release_point_count(release: Path) -> int:
     return int((header.get("spec") or {}).get("point_count", 2048))
 
 
+_SPLIT_ALIASES = {"val": "validation"}
+
+
 def split_relpaths(release: Path, split: str) -> list[str]:
     """Sample folders of a split (``all``: every split), sorted, without duplicates."""
-    names = SPLITS if split == "all" else (split,)
+    names = SPLITS if split == "all" else (_SPLIT_ALIASES.get(split, split),)
     rels: set[str] = set()
     for name in names:
-        path = release / "splits" / f"{name}.txt"
+        if name not in SPLITS:
+            raise InputError(f"unknown split {split!r} (expected all or one of {', '.join(SPLITS)}; 'val' means validation)")
+        listed = split_list_path(name)  # splits/val.txt for validation (the real layout's stem)
+        path = release / listed
         if not path.is_file():
             if split == "all":
                 continue
-            raise InputError(f"{release}: no splits/{name}.txt")
+            raise InputError(f"{release}: no {listed}")
         rels.update(line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip())
     if not rels:
         raise InputError(f"{release}: split {split!r} lists no samples")
