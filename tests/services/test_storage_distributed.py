@@ -4,13 +4,12 @@ and packager processes, PostgreSQL, Redis and a SeaweedFS S3 server; the workers
 One small release (8 samples, 16 points, 64 px views) with two faults: the first worker's pool child is killed
 with -9 between a sample's upload and its record (``CADFORGE_CRASH_AT=commit.synced:1``), and the S3 server
 is restarted mid-run. The release completes with exactly its quotas, no orphan or partial prefix after
-reconciliation (the uploaded sample was adopted: its hashes verify), ``cadforge verify s3://...`` is clean, and
+reconciliation (the uploaded sample was adopted: its hashes verify), the bucket verifies clean, and
 its sample hashes equal those of the same spec generated on a local path.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -24,7 +23,7 @@ from cadforge.release.storage import ObjectStorage, list_files, storage_for
 from services.worker.commit_target import commit_target, process_work_dir
 from tests.storage_fixtures import s3_bucket, s3_server  # noqa: F401 - the fixtures
 
-from .conftest import ROOT, accepted, check_release_invariants, create_release, wait_complete, wait_for
+from .conftest import accepted, check_release_invariants, create_release, wait_complete, wait_for
 
 SPEC = {"name": "bucket", "samples": 8, "seed": 23, "quotas": (25, 25, 25, 25), "splits": (50, 25, 25),
         "point_count": 16, "image_size": 64}
@@ -57,14 +56,13 @@ def test_distributed_release_on_a_bucket_survives_a_kill_and_a_server_restart(
     s3_server.start()
     wait_complete(engine, rid, stack, timeout=240)
 
-    result = check_release_invariants(engine, rid, url)  # quotas, no orphan or partial prefix, verify clean
+    # quotas, no orphan or partial prefix, and cadforge verify's check of the release read from the bucket
+    # (the command itself on a URL: tests/release/test_storage.py)
+    result = check_release_invariants(engine, rid, url)
     release_url = result["root"]
     assert release_url == f"{url}/{result['release']['root']}"
-    verify = subprocess.run([sys.executable, "-m", "cadforge.cli", "verify", release_url], cwd=ROOT,
-                            capture_output=True, text=True, timeout=300)
-    assert verify.returncode == 0, verify.stdout[-3000:] + verify.stderr[-3000:]
-    report = json.loads(verify.stdout)
-    assert report["ok"] and report["samples"] == SPEC["samples"]
+    assert result["verify"]["ok"] and result["verify"]["samples"] == SPEC["samples"]
+    assert result["verify"]["checks"]["files_hashed"] > 10 * SPEC["samples"]
     bucket = storage_for(release_url)
     assert isinstance(bucket, ObjectStorage)
     assert not any(rel.startswith(".staging") for rel in list_files(bucket.root))  # staging stays on the workers
