@@ -158,6 +158,43 @@ def test_similarity_is_exact_when_small_and_bounded_when_hostile():
     assert hostile.note == "skipped" and hostile.value is None
 
 
+
+def test_similarity_budget_is_counted_as_difflib_hands_out_positions(monkeypatch):
+    """The budget is charged per ``find_longest_match`` call from prefix sums (and an equal text in one call):
+    at every budget the outcome equals counting each ``b2j`` lookup as difflib makes it."""
+    import difflib
+    import random
+
+    from cadforge.evaluation import program_metrics
+
+    def counted(a: str, b: str, limit: int) -> float | None:
+        matcher = difflib.SequenceMatcher(None, a, b)
+        index, left = matcher.b2j, [limit]
+
+        class Counting(dict):
+            def get(self, key, default=None):
+                found = dict.get(self, key, default)
+                left[0] -= 1 + len(found or ())
+                if left[0] < 0:
+                    raise OverflowError
+                return found
+
+        matcher.b2j = Counting(index)
+        try:
+            return 2.0 * sum(m.size for m in matcher.get_matching_blocks()) / (len(a) + len(b))
+        except OverflowError:
+            return None
+
+    rng = random.Random(5)
+    texts = [BASE, BASE.replace("10.0", "12.5"), BASE[::-1], BASE * 3, "", "ab" * 150]
+    texts += ["".join(rng.choice("ab c\n()") for _ in range(rng.randint(1, 700))) for _ in range(12)]
+    pairs = [(a, b) for a in texts for b in texts if a or b]
+    assert bounded_similarity(BASE, BASE) == program_metrics.Similarity(1.0)
+    for limit in (5_000_000, 20_000, 3_000, 400):
+        monkeypatch.setattr(program_metrics, "SIMILARITY_WORK", limit)
+        for a, b in pairs:
+            assert bounded_similarity(a, b).value == counted(a, b, limit), (limit, len(a), len(b))
+
 @pytest.mark.parametrize("kind", ["reversed_reference", "one_rare_character"])
 def test_a_1mb_row_of_rare_characters_costs_the_evaluator_bounded_time(kind, ref):
     """difflib's worst case: the prediction's characters are in the reference but rare there (the
@@ -274,3 +311,21 @@ def test_a_lone_surrogate_exception_does_not_end_the_run(release, tmp_path):
     assert "\ufffd" in rows[IDS[0]]["message"] or "\\udc80" in rows[IDS[0]]["message"], rows[IDS[0]]
     assert all(rows[IDS[1]]["gates"].values()) and rows[IDS[1]]["chamfer"] == 0.0
     assert result.evaluated == 2
+
+
+def test_the_validation_split_is_read_from_val_txt(tmp_path):
+    """A release lists its validation split in ``splits/val.txt`` (the real layout's name): ``validation`` and
+    ``val`` read it, ``all`` includes it, and an unknown split name is a clear input error."""
+    from cadforge.errors import InputError
+
+    root = make_release(tmp_path / "release", IDS[:3])
+    lines = (root / "splits" / "test.txt").read_text().splitlines()
+    (root / "splits" / "test.txt").write_text(lines[0] + "\n")
+    (root / "splits" / "val.txt").write_text("\n".join(lines[1:]) + "\n")
+    assert [r.sample_id for r in load_references(root, "validation")] == IDS[1:3]
+    assert [r.sample_id for r in load_references(root, "val")] == IDS[1:3]
+    assert [r.sample_id for r in load_references(root, "all")] == IDS[:3]
+    with pytest.raises(InputError, match="unknown split 'dev'"):
+        load_references(root, "dev")
+    with pytest.raises(InputError, match="no splits/train.txt"):
+        load_references(root, "train")
