@@ -10,6 +10,7 @@ strings are not numbers. A program with no number in any call has coverage 1.
 from __future__ import annotations
 
 import ast
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from cadforge.errors import FormatError
@@ -54,9 +55,15 @@ def parametric_coverage(text: str) -> Coverage:
         tree = ast.parse(text)
     except SyntaxError as exc:
         raise FormatError(f"syntax error: {exc.msg}", line=exc.lineno) from None
+    return calls_coverage(node for node in ast.walk(tree) if isinstance(node, ast.Call))
+
+
+def calls_coverage(calls: Iterable[ast.Call]) -> Coverage:
+    """Coverage of a parsed program given its calls (every ``ast.Call`` of its tree; the others are skipped),
+    for a caller that walked the tree already."""
     refs = lits = 0
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and _is_modeling_call(node):
+    for node in calls:
+        if _is_modeling_call(node):
             for keyword in node.keywords:
                 r, n = _count(keyword.value)
                 refs, lits = refs + r, lits + n

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import ast
 import base64
+import contextlib
 import fcntl
 import json
 import mmap
@@ -346,13 +347,8 @@ def _collect_child(rfd: int, pid: int, budget_s: float) -> tuple[bytearray, str 
                 break
     finally:
         os.close(rfd)
-        while not killed_for:  # it closed the pipe: give it until the deadline to exit
-            if os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None:
-                break
-            if time.monotonic() >= deadline:
-                killed_for = "timeout"
-                break
-            time.sleep(0.005)
+        if not killed_for:  # it closed the pipe: give it until the deadline to exit
+            killed_for = _await_exit(pid, deadline)
         if killed_for:
             try:
                 os.kill(pid, signal.SIGKILL)
@@ -360,6 +356,28 @@ def _collect_child(rfd: int, pid: int, budget_s: float) -> tuple[bytearray, str 
                 pass
         _, status, _rusage = os.wait4(pid, 0)
     return buf, killed_for, status
+
+
+def _await_exit(pid: int, deadline: float) -> str | None:
+    """Wait until child ``pid`` has exited (not reaped), at most until ``deadline``; ``"timeout"`` when it has not.
+
+    Woken by a pidfd as it exits (polled every 5 ms where pidfds are missing)."""
+    pidfd = None
+    with contextlib.suppress(AttributeError, OSError):
+        pidfd = os.pidfd_open(pid)
+    try:
+        while os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return "timeout"
+            if pidfd is None:
+                time.sleep(min(0.005, left))
+            else:
+                select.select([pidfd], [], [], left)
+    finally:
+        if pidfd is not None:
+            os.close(pidfd)
+    return None
 
 
 def _untrusted_result(data: bytes, killed_for: str | None, status: int, budget_s: float) -> dict[str, Any]:
@@ -519,4 +537,11 @@ def evaluate_request(req: dict[str, Any]) -> dict[str, Any]:
     result["passed"].append("point_cloud")
     result["points"] = base64.b64encode(pts.tobytes()).decode("ascii")
     _mark("done")
+    result["cpu_s"] = _cpu_so_far()
     return result
+
+
+def _cpu_so_far() -> dict[str, float]:
+    """CPU seconds of this child so far and of its untrusted grandchild (a diagnostic for the benchmarks)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"child": round(own.ru_utime + own.ru_stime, 5), "program": round(kids.ru_utime + kids.ru_stime, 5)}

@@ -48,7 +48,7 @@ def normalize(points: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarra
 
 def directed_sq(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
     """Mean squared nearest-neighbour distance from ``a`` to ``b``, and the distances themselves."""
-    dist, _ = cKDTree(b).query(a, k=1)
+    dist, _ = cKDTree(b, balanced_tree=False, compact_nodes=False).query(a, k=1)  # quicker to build; exact either way
     return float(np.mean(dist ** 2)), dist
 
 

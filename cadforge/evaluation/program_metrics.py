@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ast
 import difflib
+import itertools
 import json
 import re
 from collections import Counter
@@ -52,10 +53,12 @@ class ProgramInfo:
         self.calls: list[ast.Call] = []
         self.bindings: dict[str, int] = {}
         self.params: dict[str, tuple[Any, ...]] = {}
+        self._modeling_calls: list[ast.Call] | None = None
         if module is None:
             return
         found = [n for n in ast.walk(module) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
                  and isinstance(n.func.value, ast.Name) and n.func.value.id == "part"]
+        self._modeling_calls = found  # every part.<op>(...) call, for the coverage (no cap)
         self.calls = sorted(found, key=lambda n: (n.lineno, n.col_offset))[:MAX_CALLS]
         index = {id(c): i for i, c in enumerate(self.calls)}
         for stmt in module.body:
@@ -70,6 +73,20 @@ class ProgramInfo:
                 kws = tuple(sorted((k.arg or "**", _canon(k.value, {}, None)) for k in call.keywords
                                    if k.arg in PARAM_KEYS))
                 self.params[call.args[0].value] = (rest, kws)
+
+    @property
+    def parsed(self) -> bool:
+        """Whether a program was parsed (False: the empty info of a text that did not parse)."""
+        return self._modeling_calls is not None
+
+    def coverage(self) -> dict[str, Any]:
+        """:func:`parametric_coverage` of the program parsed (without parsing it again)."""
+        if self._modeling_calls is None:
+            return {"parametric": 0, "literal": 0, "coverage": None}
+        from cadforge.cad.coverage import calls_coverage
+
+        cov = calls_coverage(self._modeling_calls)
+        return {"parametric": cov.references, "literal": cov.literals, "coverage": cov.ratio}
 
     @property
     def ops(self) -> list[str]:
@@ -133,23 +150,31 @@ the largest real comparisons, a 17 KB feature tree against a shuffled copy, take
 million). Over budget, the similarity is skipped."""
 
 
-class _Budget(dict[str, Any]):
-    """difflib's ``b2j`` index that counts the candidate positions each lookup hands out."""
-
-    def __init__(self, index: dict[str, Any], limit: int):
-        super().__init__(index)
-        self.left = limit
-
-    def get(self, key: Any, default: Any = None) -> Any:  # difflib's find_longest_match calls b2j.get per character
-        found = dict.get(self, key, default)
-        self.left -= 1 + len(found or ())
-        if self.left < 0:
-            raise _OverBudget
-        return found
-
-
 class _OverBudget(CadforgeError):
     """The similarity matching ran past its budget (caught where the matching starts)."""
+
+
+class _BudgetedMatcher(difflib.SequenceMatcher):  # type: ignore[type-arg]  # str sequences
+    """difflib's matcher, its work counted in candidate positions: each ``find_longest_match`` call looks up
+    every element of its ``a`` range in ``b2j`` and is handed that element's whole position list, so its cost
+    is known before it runs (one plus the list's length per element, summed by prefix sums) and a call that
+    would run past the budget is not made (:class:`_OverBudget`). The values are difflib's own."""
+
+    def __init__(self, a: str, b: str, limit: int):
+        super().__init__(None, a, b)
+        lengths = {key: len(positions) for key, positions in self.b2j.items()}  # type: ignore[attr-defined]
+        self.cost = [0, *itertools.accumulate(1 + lengths.get(ch, 0) for ch in a)]
+        self.left = limit
+
+    def charge(self, alo: int, ahi: int) -> None:
+        self.left -= self.cost[ahi] - self.cost[alo]
+        if self.left < 0:
+            raise _OverBudget
+
+    def find_longest_match(self, alo: int = 0, ahi: int | None = None, blo: int = 0,
+                           bhi: int | None = None) -> difflib.Match:
+        self.charge(alo, len(self.cost) - 1 if ahi is None else ahi)
+        return super().find_longest_match(alo, ahi, blo, bhi)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -172,10 +197,14 @@ def bounded_similarity(pred: str, ref: str) -> Similarity:
     if not total:
         return Similarity(1.0)
     clipped = len(pred) > SIMILARITY_MAX_CHARS or len(ref) > SIMILARITY_MAX_CHARS
-    matcher = difflib.SequenceMatcher(None, pred[:SIMILARITY_MAX_CHARS], ref[:SIMILARITY_MAX_CHARS])
-    matcher.b2j = _Budget(matcher.b2j, SIMILARITY_WORK)  # type: ignore[attr-defined]  # difflib's private index
+    a, b = pred[:SIMILARITY_MAX_CHARS], ref[:SIMILARITY_MAX_CHARS]
+    matcher = _BudgetedMatcher(a, b, SIMILARITY_WORK)
     try:
-        matches = sum(block.size for block in matcher.get_matching_blocks())
+        if a == b:  # difflib matches equal texts in one block, found by one call over the whole range
+            matcher.charge(0, len(a))
+            matches = len(a)
+        else:
+            matches = sum(block.size for block in matcher.get_matching_blocks())
     except _OverBudget:
         return Similarity(None, "skipped")
     except RecursionError:  # not expected: get_matching_blocks keeps its own queue

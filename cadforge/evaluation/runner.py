@@ -1,8 +1,8 @@
 """The text-to-program benchmark run: predictions through the sandbox, metrics, resumable rows.
 
-Each prediction's row is appended (and fsynced) to ``<out>.rows.jsonl`` as soon as it is
-known, keyed by a hash of the prediction, its format, seed and point count; a re-run reuses
-the rows whose key still matches and evaluates the rest. Before a prediction is sent to the
+Each prediction's row is appended to ``<out>.rows.jsonl`` as soon as it is known (and fsynced
+within a second), keyed by a hash of the prediction, its format, seed and point count; a re-run
+reuses the rows whose key still matches and evaluates the rest. Before a prediction is sent to the
 sandbox its key is appended to ``<out>.attempts.jsonl``: a prediction that took the whole
 evaluator down twice is then recorded as a crash instead of being retried forever.
 """
@@ -10,14 +10,13 @@ evaluator down twice is then recorded as a crash instead of being retried foreve
 from __future__ import annotations
 
 import base64
-import functools
 import json
 import os
 import queue
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,6 +49,7 @@ from cadforge.fsio import clean_text
 
 EVALUATOR_VERSION = "cadforge-eval/2"
 MAX_ATTEMPTS = 2
+FSYNC_EVERY_S = 1.0
 _STATUS_CLASS: dict[object, str] = {"timeout": "timeout", "crash": "crash", "oom": "memory", "error": "crash"}
 
 
@@ -138,12 +138,18 @@ def json_line(obj: dict[str, Any]) -> bytes:
 
 
 class _Appender:
-    """Appends JSON lines durably, from several threads (see :func:`json_line`)."""
+    """Appends JSON lines durably, from several threads (see :func:`json_line`).
+
+    Each line reaches the OS at once (an evaluator killed after it loses nothing); with ``fsync`` the
+    file is also fsynced when :data:`FSYNC_EVERY_S` has passed since the last fsync, and on close (a
+    crash of the OS loses at most that last second of rows, which a re-run evaluates again).
+    """
 
     def __init__(self, path: Path, fsync: bool = True):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.fh = open(path, "a+b")  # noqa: SIM115
         self.fsync = fsync
+        self.synced = time.monotonic()
         self.lock = threading.Lock()
         self.fh.seek(0, os.SEEK_END)
         if self.fh.tell() > 0:
@@ -157,11 +163,16 @@ class _Appender:
         with self.lock:
             self.fh.write(data)
             self.fh.flush()
-            if self.fsync:
+            if self.fsync and time.monotonic() - self.synced >= FSYNC_EVERY_S:
                 os.fsync(self.fh.fileno())
+                self.synced = time.monotonic()
 
     def close(self) -> None:
-        self.fh.close()
+        with self.lock:
+            if self.fsync and not self.fh.closed:
+                self.fh.flush()
+                os.fsync(self.fh.fileno())
+            self.fh.close()
 
 
 def _decode_points(data: object, count: int) -> np.ndarray | None:
@@ -234,31 +245,47 @@ class _RefCache:
             return self.infos[ref.sample_id]
 
 
-def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxServer | None, point_count: int,
-                 ref_info: ProgramInfo | None = None, before_sandbox: Callable[[], None] | None = None) -> dict[str, Any]:
-    """Evaluate one prediction against its reference.
+@dataclass
+class _Prepared:
+    """A prediction past the evaluator's static gates, ready for the sandbox (``payload`` None: it failed them)."""
 
-    ``server`` may be None only when the prediction fails the static gates; ``before_sandbox``
-    is called just before the prediction is sent to it.
-    """
+    ref: Reference
+    text: str
+    fmt: str
+    key: str
+    t0: float
+    passed: list[str]
+    failure: dict[str, Any] | None
+    pred_info: ProgramInfo
+    payload: dict[str, Any] | None
+    row: dict[str, Any] | None = None  # already known (a nesting too deep for the evaluator's parsers)
+
+
+def _prepare(ref: Reference, text: str, fmt: str, key: str, point_count: int) -> _Prepared:
     t0 = time.perf_counter()
-    passed, failure, module = static_gates(text, fmt)
-    pred_info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
+    try:
+        passed, failure, module = static_gates(text, fmt)
+        pred_info = ProgramInfo(module) if fmt == "program" else ProgramInfo(None)
+    except RecursionError:
+        return _Prepared(ref, text, fmt, key, t0, [], None, ProgramInfo(None), None, nesting_row(ref, fmt, key))
+    payload = None if failure is not None else {"format": fmt, "text": text, "seed": ref.seed, "point_count": point_count}
+    return _Prepared(ref, text, fmt, key, t0, passed, failure, pred_info, payload)
+
+
+def _finish(item: _Prepared, reply: dict[str, Any] | None, point_count: int, ref_info: ProgramInfo | None) -> dict[str, Any]:
+    """The row of a prepared prediction, from the sandbox's reply (None: it failed the static gates)."""
+    ref, fmt, text = item.ref, item.fmt, item.text
+    passed, failure, pred_info = item.passed, item.failure, item.pred_info
     extra: dict[str, Any] = {}
     reply_info: dict[str, Any] = {}
-    if failure is None:
-        payload = {"format": fmt, "text": text, "seed": ref.seed, "point_count": point_count}
-        if before_sandbox is not None:
-            before_sandbox()
-        assert server is not None, "a prediction that passes the static gates needs a server"
-        reply = server.request("predict", payload)
+    if reply is not None:
         reply_info = {"status": reply.get("status"), "sandbox_wall_s": reply.get("wall_s")}
         passed, failure, extra = interpret_reply(reply, fmt, point_count)
         if fmt != "program" and "program" in extra:
             pred_info = parse_program(extra["program"])
     ref_info = ref_info or parse_program(ref.text("program"))
     program = (text if "syntax" in passed else None) if fmt == "program" else extra.get("program")
-    row = {"key": key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
+    row = {"key": item.key, "sample_id": ref.sample_id, "level": ref.level, "format": fmt,
            "gates": {g: g in passed for g in GATES},
            "failed_gate": failure["gate"] if failure else None,
            "failure_class": failure["class"] if failure else None,
@@ -273,13 +300,101 @@ def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxS
         row["solid"] = extra["solid"]
     if "timings" in extra:
         row["timings"] = extra["timings"]
-    row.update(reply_info, wall_s=round(time.perf_counter() - t0, 4))
+    row.update(reply_info, wall_s=round(time.perf_counter() - item.t0, 4))
     return row
 
 
-def _coverage(program: str | None) -> dict[str, Any]:
-    """Parametric coverage of the prediction's program (its text, or the one rendered from its tree or IR)."""
-    cov = parametric_coverage(program) if program is not None else {"parametric": 0, "literal": 0, "coverage": None}
+def evaluate_row(ref: Reference, text: str, fmt: str, key: str, server: SandboxServer | None, point_count: int,
+                 ref_info: ProgramInfo | None = None, before_sandbox: Callable[[], None] | None = None) -> dict[str, Any]:
+    """Evaluate one prediction against its reference.
+
+    ``server`` may be None only when the prediction fails the static gates; ``before_sandbox``
+    is called just before the prediction is sent to it.
+    """
+    item = _prepare(ref, text, fmt, key, point_count)
+    reply = None
+    if item.payload is not None:
+        if before_sandbox is not None:
+            before_sandbox()
+        assert server is not None, "a prediction that passes the static gates needs a server"
+        reply = server.request("predict", item.payload)
+    return _finish(item, reply, point_count, ref_info)
+
+
+def evaluate_rows(items: Iterable[tuple[Reference, str, str]], fmt: str, server: SandboxServer, point_count: int,
+                  ref_info: Callable[[Reference], ProgramInfo] | None = None,
+                  before_sandbox: Callable[[Reference, str], None] | None = None,
+                  on_row: Callable[[dict[str, Any]], None] | None = None, stop: threading.Event | None = None,
+                  alone: Callable[[str], bool] | None = None) -> list[dict[str, Any]]:
+    """Rows of ``(reference, prediction text, key)`` items on one server, the same as :func:`evaluate_row` each.
+
+    Pipelined: the next prediction is sent to the sandbox before the metrics of the last one are
+    computed, so that the evaluator's work overlaps the sandbox's (one request in flight at a time).
+    ``before_sandbox(ref, key)`` runs before a prediction is sent, ``on_row`` as each row is ready;
+    ``stop`` ends the run after the row in progress. A key for which ``alone`` is true (a prediction
+    tried before, while the evaluator died) overlaps nothing: all the evaluator's work before it is
+    done before it is sent, and its row is made before the next one is sent, so a death is its own.
+    """
+    infos: dict[str, ProgramInfo] = {}
+
+    def info(ref: Reference) -> ProgramInfo:
+        if ref_info is not None:
+            return ref_info(ref)
+        if ref.sample_id not in infos:
+            infos[ref.sample_id] = parse_program(ref.text("program"))
+        return infos[ref.sample_id]
+
+    rows: list[dict[str, Any]] = []
+    done: tuple[_Prepared, dict[str, Any] | None] | None = None  # replied, its metrics not computed yet
+    for ref, text, key in items:
+        if stop is not None and stop.is_set():
+            break
+        item = _prepare(ref, text, fmt, key, point_count)
+        reply = None
+        single = alone is not None and alone(key)
+        if single and done is not None:
+            rows.append(_row_of(done, point_count, info, on_row))
+            done = None
+        if item.payload is not None:
+            if before_sandbox is not None:
+                before_sandbox(ref, key)
+            pending = server.send("predict", item.payload)
+            try:
+                if done is not None:
+                    rows.append(_row_of(done, point_count, info, on_row))
+                    done = None
+            finally:
+                reply = server.receive(pending)
+        if done is not None:
+            rows.append(_row_of(done, point_count, info, on_row))
+        done = (item, reply)
+        if single:
+            rows.append(_row_of(done, point_count, info, on_row))
+            done = None
+    if done is not None:
+        rows.append(_row_of(done, point_count, info, on_row))
+    return rows
+
+
+def _row_of(done: tuple[_Prepared, dict[str, Any] | None], point_count: int, info: Callable[[Reference], ProgramInfo],
+            on_row: Callable[[dict[str, Any]], None] | None) -> dict[str, Any]:
+    item, reply = done
+    try:
+        row = item.row or _finish(item, reply, point_count, info(item.ref))
+    except RecursionError:  # a parser of the evaluator's own, on a deep nesting
+        row = nesting_row(item.ref, item.fmt, item.key)
+    if on_row is not None:
+        on_row(row)
+    return row
+
+
+def _coverage(program: str | None, info: ProgramInfo | None = None) -> dict[str, Any]:
+    """Parametric coverage of the prediction's program (its text, or the one rendered from its tree or IR);
+    ``info``: that program already parsed."""
+    if program is None:
+        cov: dict[str, Any] = {"parametric": 0, "literal": 0, "coverage": None}
+    else:
+        cov = info.coverage() if info is not None and info.parsed else parametric_coverage(program)
     return {"parametric_coverage": cov["coverage"], "param_refs": cov["parametric"], "param_literals": cov["literal"]}
 
 
@@ -293,7 +408,7 @@ def _text_metrics(text: str, fmt: str, ref: Reference, pred_info: ProgramInfo, r
         out["code_similarity_note"] = sim.note
     try:
         out.update(compare(pred_info, ref_info, pred_ops=None if fmt == "program" else token_ops(text, fmt)))
-        out.update(_coverage(program))
+        out.update(_coverage(program, pred_info))
     except RecursionError:
         out.update(compare(ProgramInfo(None), ref_info, pred_ops=[]), **_coverage(None))
     return out
@@ -382,7 +497,7 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
         if todo:
             require_sandbox(config)
         t0 = time.perf_counter()
-        sandbox_info = _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, progress)
+        sandbox_info = _run(todo, rows, fmt, workers, config, point_count, appender, attempt_log, progress, attempts)
         seconds = time.perf_counter() - t0
     finally:
         appender.close()
@@ -398,7 +513,7 @@ def evaluate(release: Path, predictions: Path, out: Path, split: str = "test", f
 
 def _run(todo: list[tuple[Reference, str, str]], rows: dict[str, dict[str, Any]], fmt: str, workers: int,
          config: SandboxConfig, point_count: int, appender: _Appender, attempt_log: _Appender,
-         progress: Callable[[int, int], None] | None) -> dict[str, Any]:
+         progress: Callable[[int, int], None] | None, tried: dict[str, int]) -> dict[str, Any]:
     if not todo:
         return {}
     jobs: queue.Queue[tuple[Reference, str, str]] = queue.Queue()
@@ -416,24 +531,27 @@ def _run(todo: list[tuple[Reference, str, str]], rows: dict[str, dict[str, Any]]
             server.start()  # eagerly, so that its start-up is measured apart
             with lock:
                 info["startup_s"] = max(info.get("startup_s", 0.0), time.perf_counter() - t0)
-            while not stop.is_set():
-                try:
-                    ref, text, key = jobs.get_nowait()
-                except queue.Empty:
-                    return
-                try:
-                    row = evaluate_row(ref, text, fmt, key, server, point_count, cache.info(ref),
-                                       functools.partial(attempt_log.write, {"key": key, "sample_id": ref.sample_id}))
-                except RecursionError:  # a parser of the evaluator's own, on a deep nesting
-                    row = nesting_row(ref, fmt, key)
+
+            def todo_items() -> Iterator[tuple[Reference, str, str]]:
+                while True:
+                    try:
+                        yield jobs.get_nowait()
+                    except queue.Empty:
+                        return
+
+            def record(row: dict[str, Any]) -> None:
                 appender.write(row)
                 with lock:
-                    rows[ref.sample_id] = row
+                    rows[row["sample_id"]] = row
                     done[0] += 1
                     if server.info and "isolation" not in info:
                         info.update(server.info)
                     if progress:
                         progress(done[0], len(todo))
+
+            evaluate_rows(todo_items(), fmt, server, point_count, cache.info,
+                          lambda ref, key: attempt_log.write({"key": key, "sample_id": ref.sample_id}), record, stop,
+                          alone=lambda key: tried.get(key, 0) > 0)
         except BaseException as exc:  # noqa: BLE001 - surfaced by the main thread
             errors.append(exc)
             stop.set()

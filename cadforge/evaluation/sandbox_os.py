@@ -48,7 +48,7 @@ from typing import IO, Any, cast
 from cadforge.errors import SandboxUnavailable
 from cadforge.fsio import clean_text
 
-__all__ = ["PROC_READONLY", "SandboxConfig", "SandboxServer", "SandboxUnavailable", "bwrap_argv", "clean_reply",
+__all__ = ["PROC_READONLY", "Pending", "SandboxConfig", "SandboxServer", "SandboxUnavailable", "bwrap_argv", "clean_reply",
            "probe_sandbox", "readonly_paths", "sandbox_uid"]
 
 REPLY_STATUSES = ("ok", "error", "timeout", "crash", "oom")
@@ -419,27 +419,60 @@ class SandboxServer:
         Never raises for what the prediction does; raises :class:`SandboxUnavailable` only when
         a server cannot be started at all.
         """
+        return self.receive(self.send(kind, payload, timeout_s))
+
+    def send(self, kind: str, payload: dict[str, Any], timeout_s: float | None = None) -> Pending:
+        """Send one request and return at once; :meth:`receive` gives its reply (the caller may work meanwhile).
+
+        One request at a time: the server is held (other threads' requests wait) until :meth:`receive`,
+        which must follow exactly once.
+        """
         timeout = float(timeout_s if timeout_s is not None else self.config.timeout_s)
-        with self._lock:
+        self._lock.acquire()
+        try:
             self._ensure()
             self._next_id += 1
-            rid = self._next_id
-            req = {"id": rid, "kind": kind, "payload": payload, "timeout_s": timeout,
+            pending = Pending(self._next_id, time.monotonic(), timeout)
+            req = {"id": pending.rid, "kind": kind, "payload": payload, "timeout_s": timeout,
                    "memory_mb": self.config.memory_mb}
-            t0 = time.monotonic()
             try:
                 stdin = self._running().stdin
                 stdin.write(json.dumps(req).encode() + b"\n")
                 stdin.flush()
-                reply = self._read_line(t0 + timeout + self.config.grace_s + min(20.0, timeout / 2))
             except (OSError, ValueError) as exc:
-                reply = f"pipe error {exc!r}"
-            if isinstance(reply, dict) and reply.get("id") == rid and reply.get("status") in REPLY_STATUSES:
+                pending.error = f"pipe error {exc!r}"
+        except BaseException:
+            self._lock.release()
+            raise
+        return pending
+
+    def receive(self, pending: Pending) -> dict[str, Any]:
+        """The reply to a request :meth:`send` sent (a ``"crash"``/``"timeout"`` one when the server is lost)."""
+        try:
+            reply: object = pending.error
+            if reply is None:
+                try:
+                    reply = self._read_line(pending.t0 + pending.timeout + self.config.grace_s + min(20.0, pending.timeout / 2))
+                except (OSError, ValueError) as exc:
+                    reply = f"pipe error {exc!r}"
+            if isinstance(reply, dict) and reply.get("id") == pending.rid and reply.get("status") in REPLY_STATUSES:
                 if reply.get("restart"):  # it could not empty its scratch: the next request gets a new one
                     self._kill()
                 return cast("dict[str, Any]", clean_reply(reply))  # a dict stays a dict
             status = "timeout" if reply == "timeout" else "crash"
             self._kill()
-            return {"id": rid, "status": status, "value": None, "error_type": "SandboxServer",
+            return {"id": pending.rid, "status": status, "value": None, "error_type": "SandboxServer",
                     "message": f"sandbox server lost ({reply if isinstance(reply, str) else 'bad reply'})",
-                    "stage": None, "wall_s": round(time.monotonic() - t0, 4)}
+                    "stage": None, "wall_s": round(time.monotonic() - pending.t0, 4)}
+        finally:
+            self._lock.release()
+
+
+@dataclass
+class Pending:
+    """A request :meth:`SandboxServer.send` sent, awaiting :meth:`SandboxServer.receive`."""
+
+    rid: int
+    t0: float
+    timeout: float
+    error: str | None = None

@@ -212,7 +212,10 @@ def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, An
 
     kind: Any = req.get("kind")
     rid: Any = req.get("id")
-    if kind == "ping":
+    if kind == "ping":  # children left to exit on their own are reaped first: their CPU is then counted
+        from cadforge.release.sandbox import reap_all
+
+        reap_all(1.0)
         return {"id": rid, "status": "ok", "value": {"pid": os.getpid(), "cpu_s": _cpu_seconds()}}
     fn = {"predict": gates.evaluate_request, "edits": editability_eval.probe_request, "tree": gates.tree_request}.get(kind)
     if fn is None:
@@ -225,6 +228,7 @@ def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, An
     payload["exec_budget_s"] = min(20.0, max(1.0, timeout / 2))
     limits = Limits(address_space_mb=int(req.get("memory_mb", 4096)), cpu_seconds=int(timeout * 2) + 5,
                     file_size_mb=512, open_files=256, wall_seconds=timeout, max_result_mb=64)
+    cpu0 = _cpu_seconds()
     page = _STAGE_PAGE[0]
     if page is not None:  # the gate in progress is read from the shared page: the child's output is not
         page[:] = bytes(len(page))  # captured, and its result is taken without waiting for its exit
@@ -235,7 +239,8 @@ def _handle(req: dict[str, Any], scratch: str, seccomp_ok: bool) -> dict[str, An
         stage = _stage(outcome.output)
     reply = {"id": rid, "status": outcome.status, "error_type": outcome.error_type,
              "message": (outcome.message or "")[:1000], "stage": stage,
-             "wall_s": round(outcome.wall_s, 4), "max_rss_mb": outcome.max_rss_mb}
+             "wall_s": round(outcome.wall_s, 4), "max_rss_mb": outcome.max_rss_mb,
+             "server_cpu_s": round(_cpu_seconds() - cpu0, 5)}  # its own and its reaped children's, a diagnostic
     if outcome.status == "ok":
         reply["value"] = outcome.value
     return reply

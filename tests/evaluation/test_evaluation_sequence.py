@@ -117,3 +117,79 @@ def test_a_prediction_that_hangs_costs_only_itself(tmp_path):
     walls = {r["sample_id"]: r["wall_s"] for r in map(json.loads, result.rows_path.read_text().splitlines())}
     assert walls[ids[2]] < 2 * TIMEOUT
     assert result.sandbox["server_starts"] == 1
+
+
+CLOSE_AND_LINGER = """import os, time
+os.closerange(3, 4096)  # its own answer pipe too: the supervisor sees the end of its answer at once
+while True:
+    time.sleep(0.01)
+"""
+"""Closes every descriptor (the answer pipe included) and stays: the supervisor must not take the closed pipe
+for the end of the program, nor wait past its budget for it to exit."""
+
+
+@needs_bwrap
+def test_a_prediction_that_closes_its_pipe_and_stays_is_a_timeout():
+    with SandboxServer(SandboxConfig(timeout_s=TIMEOUT, scratch_mb=64)) as server:
+        lingering = _predict(server, CLOSE_AND_LINGER + BASE)
+        assert lingering["value"]["failure_class"] == "timeout", lingering
+        assert lingering["value"]["failed_gate"] == "load" and lingering["value"]["passed"] == ["syntax", "part_defined"]
+        assert lingering["wall_s"] < TIMEOUT, lingering  # its budget is half the request's
+        assert _passes(_predict(server, BASE))
+        assert server.starts == 1
+
+
+def _rows_without_timings(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in row.items() if k not in ("wall_s", "sandbox_wall_s", "timings")} for row in rows]
+
+
+@needs_bwrap
+def test_pipelined_rows_equal_rows_one_at_a_time(tmp_path):
+    """evaluate_rows sends a prediction before the last one's metrics are computed: the rows must be those of
+    evaluate_row, in order, whatever mix of passing, statically failing and sandbox-failing predictions."""
+    from cadforge.evaluation.references import load_references
+    from cadforge.evaluation.runner import evaluate_row, evaluate_rows
+
+    ids = [f"cf_{i:07d}" for i in range(1, 7)]
+    refs = load_references(make_release(tmp_path / "release", ids), "test")
+    texts = [BASE, "part = (", FORGE_STAGE + BASE, BASE.replace("10.0", "12.0"), "x = 1\n", KILL_SUPERVISORS + BASE]
+    items = [(ref, text, f"k{i}") for i, (ref, text) in enumerate(zip(refs, texts))]
+    with SandboxServer(SandboxConfig(timeout_s=TIMEOUT, scratch_mb=64)) as server:
+        seen: list[str] = []
+        piped = evaluate_rows(items, "program", server, 2048, on_row=lambda row: seen.append(row["key"]))
+        single = [evaluate_row(ref, text, "program", key, server, 2048) for ref, text, key in items]
+    assert seen == [key for _, _, key in items]
+    assert _rows_without_timings(piped) == _rows_without_timings(single)
+    assert [r["failure_class"] for r in piped] == [None, "syntax", "sandbox_denied", None, "no_part", "sandbox_denied"]
+    assert piped[3]["code_similarity"] < 1.0 and piped[0]["code_similarity"] == 1.0
+
+
+class _Recorder:
+    """A stand-in server that records the order of sends and receives (no sandbox)."""
+
+    def __init__(self, events: list[str]):
+        self.events = events
+
+    def send(self, kind, payload, timeout_s=None):
+        self.events.append(f"send {payload['text'][:2]}")
+        return payload["text"][:2]
+
+    def receive(self, pending):
+        self.events.append(f"receive {pending}")
+        return {"status": "crash", "message": "recorded", "stage": None}
+
+
+def test_a_prediction_tried_before_overlaps_nothing(tmp_path):
+    """A prediction that was being evaluated when the evaluator died (its key has an attempt) is sent only after
+    the last row is made, and its own row is made before the next one is sent: a second death is its own."""
+    from cadforge.evaluation.references import load_references
+    from cadforge.evaluation.runner import evaluate_rows
+
+    ids = [f"cf_{i:07d}" for i in range(1, 5)]
+    refs = load_references(make_release(tmp_path / "release", ids), "test")
+    items = [(ref, f"p{i}" + BASE[2:], f"k{i}") for i, ref in enumerate(refs)]
+    events: list[str] = []
+    evaluate_rows(items, "program", _Recorder(events), 2048, on_row=lambda row: events.append(f"row {row['key']}"),
+                  alone=lambda key: key == "k2")
+    assert events == ["send p0", "receive p0", "send p1", "row k0", "receive p1", "row k1",
+                      "send p2", "receive p2", "row k2", "send p3", "receive p3", "row k3"]
