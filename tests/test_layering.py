@@ -17,7 +17,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("cadforge", "services")
-FOUNDATION = ("cadforge", "cadforge.errors", "cadforge.fsio", "cadforge.crashpoint", "cadforge.console")
+FOUNDATION = ("cadforge", "cadforge.errors", "cadforge.fsio", "cadforge.crashpoint", "cadforge.console",
+              "cadforge._deferred_vtk")
 LAYERS = ("foundation", "cadforge.cad", "cadforge.geometry", "cadforge.templates", "cadforge.text",
           "cadforge.release", "cadforge.data", "cadforge.evaluation", "cadforge.cli", "services")
 
