@@ -26,6 +26,7 @@ import json
 import locale
 import os
 import selectors
+import shutil
 import signal
 import socket
 import subprocess
@@ -227,6 +228,7 @@ class Server:
         with suppress(subprocess.TimeoutExpired):
             self.proc.wait(10)
         self.log.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
     def popen(self, args: Sequence[Any], cwd: str | os.PathLike[str] | None = None,
               env: Mapping[str, str] | None = None, stdout: int | None = None, stderr: int | None = None,
