@@ -33,6 +33,7 @@ on the triangulation alone (no timestamps, no random names).
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,6 +65,10 @@ WELD_TOLERANCE = 1e-7
 
 _MAX_FACE_ID = 2 ** 24  # float32 holds every whole number below this exactly
 _MAX_REFINEMENTS = 4  # each halves both deflections: the volume error of curved faces falls about 4x
+_MIN_ERROR_FALL = 1.5
+"""Refining stops when halving the deflections cut the volume error by less than this factor: what is left
+is not chordal error (a knob's knurl missed 0.68 % after four refinements, from 1.36 %, at 117K triangles
+and 5 s), so the refined mesh is kept and no finer one is made."""
 
 
 @dataclass(frozen=True)
@@ -216,7 +221,8 @@ def solid_mesh(solid: Any, volume: float, meshed: Any | None = None,
     Returns:
         ``meshed``'s mesh when its volume is within :data:`VOLUME_TOLERANCE` of ``volume`` (most parts);
         otherwise (coarse cones, tori, spheres: the default angular deflection allows 16-gons) a fresh
-        copy of ``solid`` meshed with both deflections halved, up to 4 times, until it is. ``meshing``
+        copy of ``solid`` meshed with both deflections halved, up to 4 times, until it is or until a
+        halving cuts the error by less than :data:`_MIN_ERROR_FALL` (that last mesh is kept). ``meshing``
         records the deflections used. A function of the solid alone.
     """
     from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
@@ -227,14 +233,16 @@ def solid_mesh(solid: Any, volume: float, meshed: Any | None = None,
     topo = to_topods(solid)
     chordal, angular = MESH_REL_DEFLECTION * _bounding_radius(topo), MESH_ANG_DEFLECTION
     work = triangulated_copy(topo) if meshed is None else to_topods(meshed)
+    error = math.inf
     for refinement in range(_MAX_REFINEMENTS + 1):
         if refinement:
             chordal, angular = chordal / 2.0, angular / 2.0
             work = BRepBuilderAPI_Copy(topo, True, False).Shape()
             BRepMesh_IncrementalMesh(work, chordal, False, angular, False)  # sequential: deterministic
         mesh = mesh_from_triangulation(work, triangulations if meshed is not None and not refinement else None)
-        if abs(mesh.volume - volume) <= VOLUME_TOLERANCE * abs(volume):
-            break
+        error, previous = abs(mesh.volume - volume), error
+        if error <= VOLUME_TOLERANCE * abs(volume) or error * _MIN_ERROR_FALL > previous:
+            break  # close enough, or the error is not the deflections' (halving them barely moved it)
     return TriangleMesh(mesh.vertices, mesh.triangles, mesh.face_ids, mesh.vertex_face_ids,
                         {"chordal_deflection_mm": round(chordal, 9), "angular_deflection_rad": round(angular, 9)})
 

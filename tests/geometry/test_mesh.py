@@ -138,6 +138,28 @@ def test_a_coarse_shared_mesh_is_refined_for_the_glb(samples):
     assert plate_mesh.meshing is not None and plate_mesh.meshing["angular_deflection_rad"] == 0.4
 
 
+def test_refining_stops_when_halving_the_deflections_barely_cuts_the_error(monkeypatch):
+    # a knob whose knurl leaves the mesh 1.36 % short, then 1.00 % after one halving (1.36x, not the ~4x a curved
+    # face's chordal error falls): refining on to 117K triangles (5 s) only reached 0.68 %
+    import cadforge.geometry.mesh as mesh_module
+
+    solid = get_template("knob").generate(1506347974).build()
+    volume = check_solid(solid)["volume"]
+    made = []
+    real = mesh_module.mesh_from_triangulation
+
+    def counted(*args, **kwargs):
+        made.append(real(*args, **kwargs))
+        return made[-1]
+
+    monkeypatch.setattr(mesh_module, "mesh_from_triangulation", counted)
+    mesh = solid_mesh(solid, volume)
+    errors = [abs(m.volume - volume) / volume for m in made]
+    assert len(made) == 2 and errors[0] > VOLUME_TOLERANCE and errors[1] * 1.5 > errors[0]
+    assert mesh.triangles.shape == made[-1].triangles.shape and len(mesh.triangles) < 20_000
+    assert mesh.meshing is not None and mesh.meshing["angular_deflection_rad"] == pytest.approx(0.2)
+
+
 def test_metadata_lists_and_hashes_the_mesh(samples):
     import hashlib
 
