@@ -38,9 +38,9 @@ ReadablePath = StrPath | Any
 """A local path, or a path object with its own ``open`` (a UPath of an object store)."""
 """A path as the functions here take it."""
 
-__all__ = ["atomic_write", "clean_text", "exchange_paths", "file_digest", "fsync_path", "fsync_tree", "make_dirs", "read_json",
-           "recover_asides", "remove_stale_temps", "replace_folder", "sha256_file", "sha256_text", "temp_name", "write_bytes",
-           "write_json", "write_text"]
+__all__ = ["atomic_write", "clean_text", "exchange_paths", "file_digest", "fsync_path", "fsync_tree", "make_dirs",
+           "process_alive", "read_json", "recover_asides", "remove_stale_temps", "replace_folder", "sha256_file",
+           "sha256_text", "temp_name", "write_bytes", "write_json", "write_text"]
 
 _COUNTER = itertools.count()
 _SURROGATES = re.compile("[\ud800-\udfff]")
@@ -253,7 +253,8 @@ def recover_asides(folder: StrPath) -> list[str]:
     return restored
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """True unless no process ``pid`` exists (another user's process counts as alive)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -278,7 +279,7 @@ def remove_stale_temps(folder: StrPath, names: set[str] | None = None) -> list[s
         if m is None or (names is not None and m.group("name") not in names):
             continue
         pid = int(m.group("pid"))
-        if pid == os.getpid() or _alive(pid):  # a writer that may still be at work
+        if pid == os.getpid() or process_alive(pid):  # a writer that may still be at work
             continue
         with contextlib.suppress(FileNotFoundError):
             os.unlink(os.path.join(folder, entry))

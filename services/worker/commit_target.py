@@ -26,6 +26,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from cadforge.fsio import process_alive
 from cadforge.release.execution import staging_path
 from cadforge.release.layout import sample_relpath
 from cadforge.release.storage import LocalStorage, ReleaseStorage, is_url, storage_for
@@ -87,7 +88,7 @@ def process_work_dir(base: Path) -> Path:
     mine = base / str(os.getpid())
     removed = 0
     for entry in sorted(base.iterdir()):
-        if entry.name.isdigit() and (entry == mine or not _alive(int(entry.name))):
+        if entry.name.isdigit() and (entry == mine or not process_alive(int(entry.name))):
             shutil.rmtree(entry, ignore_errors=True)
             removed += 1
     if removed:
@@ -96,12 +97,3 @@ def process_work_dir(base: Path) -> Path:
     _process_dirs[key] = mine
     return mine
 
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # another user's process
-    return True
