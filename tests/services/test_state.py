@@ -20,6 +20,7 @@ from cadforge.release.layout import sample_relpath
 from cadforge.release.records import SampleSummary
 from services.common import store
 from services.common.settings import SchedulerSettings, WorkerSettings
+from services.common.store import attempts as attempt_store
 
 from .conftest import create_release
 
@@ -127,10 +128,9 @@ def test_accepting_is_conditional_and_constrained(engine, planned):
     first = attempts[0]
     _, result = _produce(first, storage)
     with engine.begin() as conn:
-        assert store.record_accepted(conn, store.lock_attempt(conn, first["id"]), result, "w", 1.0,
-                                     f"{first['root']}/{result.relpath}") == "accepted"
+        assert attempt_store.accept(conn, rid, store.candidate_of(first), result, "w", 1.0) == "accepted"
     with engine.begin() as conn:  # the same delivery again: the slot is done, nothing changes
-        assert store.record_accepted(conn, store.lock_attempt(conn, first["id"]), result, "w", 1.0, "x") == "duplicate"
+        assert attempt_store.accept(conn, rid, store.candidate_of(first), result, "w", 1.0) == "duplicate"
     level = first["level"]
     with engine.begin() as conn:  # a full level refuses another sample (the UPDATE's condition)
         conn.execute(text("UPDATE quotas SET target = accepted WHERE release_id = :r AND level = :l"),
@@ -139,7 +139,7 @@ def test_accepting_is_conditional_and_constrained(engine, planned):
     fake = dataclasses.replace(result, sample_id="cf_x", relpath=sample_relpath(other["slot"]),
                                hashes={**result.hashes, "signature": "f" * 64})
     with engine.begin() as conn:
-        assert store.record_accepted(conn, store.lock_attempt(conn, other["id"]), fake, "w", 1.0, "x") == "quota_full"
+        assert attempt_store.accept(conn, rid, store.candidate_of(other), fake, "w", 1.0) == "quota_full"
     with engine.connect() as conn:
         n = conn.execute(text("SELECT count(*) FROM samples WHERE release_id = :r"), {"r": rid}).scalar_one()
         assert n == 1

@@ -7,7 +7,7 @@ API's read-only queries. The names below are the ones used as ``store.<name>``; 
 from their module.
 """
 
-from services.common.store.attempts import attempt_rows, candidate_of, lock_attempt, record_accepted, sample_rows
+from services.common.store.attempts import attempt_rows, candidate_of, lock_attempt, sample_rows
 from services.common.store.releases import (
     cancel_release,
     create_release,
@@ -19,4 +19,4 @@ from services.common.store.releases import (
 )
 
 __all__ = ["attempt_rows", "cancel_release", "candidate_of", "create_release", "get_release", "lock_attempt",
-           "record_accepted", "release_dir", "sample_rows", "spec_of", "start_release", "targets_of"]
+           "release_dir", "sample_rows", "spec_of", "start_release", "targets_of"]

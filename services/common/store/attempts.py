@@ -79,7 +79,7 @@ def start(conn: Connection, attempt: Row, signature: str, worker: str) -> int | 
 
 def accept(conn: Connection, release_id: int, candidate: Candidate, summary: SampleSummary, worker: str | None,
            wall_s: float | None) -> str:
-    """Record a committed sample in one statement (the caller holds the slot's lock): :func:`record_accepted`
+    """Record a committed sample in one statement (the caller holds the slot's lock): the accepting statement
     of the attempt (release, slot, attempt number) locked by the statement itself while it is live and its
     slot is not done. ``"accepted"``, ``"duplicate"`` (final already, or the slot holds a sample; nothing
     changed) or ``"quota_full"``; raises IntegrityError when another sample holds the signature."""
@@ -115,71 +115,36 @@ def planned_of(attempt: Row) -> Planned:
     return Planned(candidate_of(attempt), attempt.get("signature"))
 
 
-def record_accepted(conn: Connection, attempt: Row, summary: SampleSummary, worker: str | None, wall_s: float | None,
-                    storage_path: str) -> str:
-    """Record a committed sample: sample row + quota + attempt + slot, conditioned on the attempt still live.
-
-    ``attempt`` is the row of :func:`lock_attempt` in this transaction (its slot row is locked, so
-    its ``slot_status`` is current). Returns ``"accepted"``, ``"duplicate"`` (the slot is done
-    already, nothing changed) or ``"quota_full"`` (the level's quota is met; nothing recorded: the
-    caller removes the folder).
-    """
-    if attempt["slot_status"] == "done":
-        return "duplicate"
-    has, bumped = conn.execute(text(_ACCEPT), {
-        "r": attempt["release_id"], "s": attempt["slot"], "sid": summary.sample_id, "rel": summary.relpath,
-        "lvl": summary.level, "tpl": summary.template, "cat": summary.category, "a": attempt["attempt"],
-        "aid": attempt["id"], "seed": int(attempt["seed"]), "sig": summary.signature,
-        "hashes": json.dumps(summary.hashes, sort_keys=True), "timings": json.dumps(summary.timings),
-        "path": storage_path, "worker": worker, "wall": wall_s}).one()
-    if has:
-        return "duplicate"
-    return "accepted" if bumped else "quota_full"
-
-
-def _accept_statement(live: bool) -> str:
-    """The accepting statement. One statement (one round trip) does what the accepting transaction does:
-    every part sees the state before the statement, and each write is conditioned on the quota's increment.
-
-    ``live``: the statement finds the attempt (release, slot, attempt number) itself and locks it with its
-    slot while it is live (not final, the slot not done); that gates the increment, and the sample's attempt
-    id, seed and storage path come from it. Else the caller locked the attempt and passes them.
-    """
-    gate = "AND EXISTS (SELECT 1 FROM live) " if live else ""
-    return (
-        ("WITH live AS (SELECT a.id, a.seed, r.root FROM attempts a JOIN slots s ON s.release_id = a.release_id "
-         "  AND s.slot = a.slot JOIN releases r ON r.id = a.release_id WHERE a.release_id = :r AND a.slot = :s "
-         "  AND a.attempt = :a AND a.status NOT IN ('accepted', 'failed', 'cancelled') AND s.status <> 'done' "
-         "  FOR UPDATE OF a, s), " if live else "WITH ")
-        + "has AS (SELECT EXISTS (SELECT 1 FROM samples WHERE release_id = :r AND slot = :s) AS v), "
-        "bumped AS (UPDATE quotas SET accepted = accepted + 1 WHERE release_id = :r AND level = :lvl "
-        f"  AND accepted < target {gate}AND NOT (SELECT v FROM has) RETURNING accepted), "
-        "ins AS (INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, "
-        "  attempt_id, seed, signature, hashes, timings, storage_path, worker, wall_s) "
-        "  SELECT CAST(:r AS bigint), CAST(:s AS integer), CAST(:sid AS text), CAST(:rel AS text), "
-        "  CAST(:lvl AS smallint), CAST(:tpl AS text), CAST(:cat AS text), CAST(:a AS integer), "
-        + ("live.id, live.seed, " if live else "CAST(:aid AS bigint), CAST(:seed AS bigint), ")
-        + "  CAST(:sig AS text), CAST(:hashes AS jsonb), CAST(:timings AS jsonb), "
-        + ("live.root || '/' || CAST(:rel AS text), " if live else "CAST(:path AS text), ")
-        + "  CAST(:worker AS text), CAST(:wall AS double precision) FROM bumped"
-        + (", live" if live else "") + " RETURNING slot), "
-        "att AS (UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :worker, "
-        "  wall_s = :wall, finished_at = now() WHERE id = "
-        + ("(SELECT id FROM live)" if live else ":aid") + " AND EXISTS (SELECT 1 FROM bumped) RETURNING id), "
-        "sl AS (UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s "
-        "  AND EXISTS (SELECT 1 FROM bumped) RETURNING slot), "
-        # The sample that meets the last quota hands the release to the packager at once: the quotas as
-        # they were plus this increment. A concurrent increment this snapshot misses only makes the sum
-        # smaller (never an early hand-off); the scheduler's hand-off catches that case on its next pass.
-        "handed AS (UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
-        "  WHERE id = :r AND status = 'running' AND EXISTS (SELECT 1 FROM bumped) "
-        "  AND (SELECT sum(accepted) + 1 = sum(target) FROM quotas WHERE release_id = :r) RETURNING id) "
-        + ("SELECT EXISTS (SELECT 1 FROM live), " if live else "SELECT ")
-        + "(SELECT v FROM has), EXISTS (SELECT 1 FROM bumped)")
-
-
-_ACCEPT = _accept_statement(live=False)
-_ACCEPT_LIVE = _accept_statement(live=True)
+_ACCEPT_LIVE = (
+    # One statement (one round trip) does what the accepting transaction does: every part sees the state
+    # before the statement, and each write is conditioned on the quota's increment. It finds the attempt
+    # (release, slot, attempt number) itself and locks it with its slot while it is live (not final, the slot
+    # not done); that gates the increment, and the sample's attempt id, seed and storage path come from it.
+    "WITH live AS (SELECT a.id, a.seed, r.root FROM attempts a JOIN slots s ON s.release_id = a.release_id "
+    "  AND s.slot = a.slot JOIN releases r ON r.id = a.release_id WHERE a.release_id = :r AND a.slot = :s "
+    "  AND a.attempt = :a AND a.status NOT IN ('accepted', 'failed', 'cancelled') AND s.status <> 'done' "
+    "  FOR UPDATE OF a, s), "
+    "has AS (SELECT EXISTS (SELECT 1 FROM samples WHERE release_id = :r AND slot = :s) AS v), "
+    "bumped AS (UPDATE quotas SET accepted = accepted + 1 WHERE release_id = :r AND level = :lvl "
+    "  AND accepted < target AND EXISTS (SELECT 1 FROM live) AND NOT (SELECT v FROM has) RETURNING accepted), "
+    "ins AS (INSERT INTO samples (release_id, slot, sample_id, relpath, level, template, category, attempt, "
+    "  attempt_id, seed, signature, hashes, timings, storage_path, worker, wall_s) "
+    "  SELECT CAST(:r AS bigint), CAST(:s AS integer), CAST(:sid AS text), CAST(:rel AS text), "
+    "  CAST(:lvl AS smallint), CAST(:tpl AS text), CAST(:cat AS text), CAST(:a AS integer), live.id, live.seed, "
+    "  CAST(:sig AS text), CAST(:hashes AS jsonb), CAST(:timings AS jsonb), live.root || '/' || CAST(:rel AS text), "
+    "  CAST(:worker AS text), CAST(:wall AS double precision) FROM bumped, live RETURNING slot), "
+    "att AS (UPDATE attempts SET status = 'accepted', outcome = 'accepted', message = '', worker = :worker, "
+    "  wall_s = :wall, finished_at = now() WHERE id = (SELECT id FROM live) AND EXISTS (SELECT 1 FROM bumped) "
+    "  RETURNING id), "
+    "sl AS (UPDATE slots SET status = 'done', updated_at = now() WHERE release_id = :r AND slot = :s "
+    "  AND EXISTS (SELECT 1 FROM bumped) RETURNING slot), "
+    # The sample that meets the last quota hands the release to the packager at once: the quotas as
+    # they were plus this increment. A concurrent increment this snapshot misses only makes the sum
+    # smaller (never an early hand-off); the scheduler's hand-off catches that case on its next pass.
+    "handed AS (UPDATE releases SET status = 'packaging', quotas_met_at = now(), updated_at = now() "
+    "  WHERE id = :r AND status = 'running' AND EXISTS (SELECT 1 FROM bumped) "
+    "  AND (SELECT sum(accepted) + 1 = sum(target) FROM quotas WHERE release_id = :r) RETURNING id) "
+    "SELECT EXISTS (SELECT 1 FROM live), (SELECT v FROM has), EXISTS (SELECT 1 FROM bumped)")
 
 
 def record_failure(conn: Connection, attempt: Row, reason: str, message: str, worker: str | None,
